@@ -96,6 +96,19 @@ class ScenarioSpec:
     snapshot : callable ``(belief) -> dict`` or None
         Replaces :func:`probrob.experiments.snapshots.snapshot` for this scenario's belief
         snapshots (JSON-able; keep the generic keys so the generic figures still draw).
+    run : str, callable or None
+        A custom comparison for scenarios that are not a passive estimator fed recorded
+        episodes (error-handling levels that act on the world, next-best-view strategies).
+        ``"module:function"`` or a callable ``run(spec, *, runs, seed, jobs, world, fast)
+        -> doc``; it is also given ``estimators`` (the selected entries of ``estimators``,
+        a dict ``name -> value``, in order), ``progress`` and ``max_frames`` when its
+        signature accepts them (or ``**kwargs``). :func:`~probrob.experiments.compare`
+        checks its arguments as usual and then calls it instead of the episode runner; the
+        document it returns carries the keys of a comparison document (``scenario``,
+        ``world``, ``seed``, ``runs``, ``fast``, ``versions``, ``estimators`` with
+        ``metrics`` and ``timing``; ``traces`` may be left out). With a ``run`` hook,
+        ``make_scenario`` and ``metrics`` are not called by the runner and the values of
+        ``estimators`` need not be factories (they are the strategies the hook knows).
     """
 
     name: str
@@ -114,6 +127,7 @@ class ScenarioSpec:
     metrics_context: Callable[[Any], Any] | None = None
     snapshot: Callable[[Any], dict] | None = None
     table: str | Callable[[dict], str] | None = None
+    run: str | Callable[..., dict] | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -126,6 +140,9 @@ class ScenarioSpec:
                              f"{sorted(self.estimators)}")
         if not (isinstance(self.default_runs, int) and self.default_runs > 0):
             raise ValueError(f"default_runs: expected a positive int, got {self.default_runs!r}")
+        if self.run is not None and not callable(self.run) and not (
+                isinstance(self.run, str) and ":" in self.run):
+            raise ValueError(f"run: expected None, a callable or 'module:function', got {self.run!r}")
         object.__setattr__(self, "estimators", dict(self.estimators))
         object.__setattr__(self, "default_estimators", tuple(self.default_estimators))
 
@@ -153,6 +170,22 @@ class ScenarioSpec:
             raise ValueError(f"estimators: unknown estimator {', '.join(map(repr, unknown))} for "
                              f"scenario {self.name!r}; known: {', '.join(sorted(self.estimators))}")
         return {n: self.estimators[n] for n in dict.fromkeys(names)}
+
+    def resolve_run(self) -> Callable[..., dict] | None:
+        """The ``run`` hook as a callable (a ``"module:function"`` string is imported), or None.
+
+        Raises
+        ------
+        ValueError
+            If the named module has no such function.
+        """
+        if self.run is None or callable(self.run):
+            return self.run
+        module, _, name = self.run.partition(":")
+        fn = getattr(importlib.import_module(module), name, None)
+        if not callable(fn):
+            raise ValueError(f"run: module {module!r} has no function {name!r}")
+        return fn
 
 
 def _load_builtins() -> None:

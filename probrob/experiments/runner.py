@@ -273,6 +273,8 @@ def compare(scenario: str | ScenarioSpec, estimators: Sequence[str] | str | Mapp
         ``world``, ``seed``, ``runs``, ``n_steps``, ``fast``, ``versions``, ``run_seeds``,
         ``scenario_info``, ``estimators`` (per name ``metrics`` and ``timing``) and
         ``traces``. Compare two documents with :func:`metrics_equal`, which ignores timing.
+        A spec with a ``run`` hook returns the hook's document (see :func:`run_custom`):
+        the same keys, ``traces`` optional.
     """
     spec = get_scenario(scenario)
     factories = spec.resolve_estimators(estimators)
@@ -281,6 +283,11 @@ def compare(scenario: str | ScenarioSpec, estimators: Sequence[str] | str | Mapp
     max_frames = _check_int("max_frames", max_frames, 1)
     if isinstance(jobs, bool) or not isinstance(jobs, (int, np.integer)) or jobs == 0:
         raise ValueError(f"jobs: expected a non-zero int (-1 for all cores), got {jobs!r}")
+    custom = spec.resolve_run()
+    if custom is not None:
+        return run_custom(spec, custom, factories, runs=runs, seed=seed, jobs=int(jobs),
+                          dask_scheduler=dask_scheduler, world=world, fast=fast,
+                          progress=progress, max_frames=max_frames)
     from joblib import delayed
 
     run_seeds = np.random.SeedSequence(seed).spawn(runs)
@@ -296,6 +303,72 @@ def compare(scenario: str | ScenarioSpec, estimators: Sequence[str] | str | Mapp
     else:
         results = _execute(tasks, int(jobs), progress, desc)
     return build_document(spec, results, seed=seed, world=world, fast=fast)
+
+
+#: Keys every document of a custom ``run`` hook must carry (``traces`` is optional).
+CUSTOM_DOC_KEYS = ("scenario", "world", "seed", "runs", "fast", "versions", "estimators")
+
+
+def _accepts(fn: Callable, name: str) -> bool:
+    import inspect
+
+    try:
+        params = inspect.signature(fn).parameters
+    except (TypeError, ValueError):
+        return False
+    return name in params or any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
+
+
+def run_custom(spec: ScenarioSpec, fn: Callable[..., dict], selected: Mapping[str, Any], *,
+               runs: int, seed: int, jobs: int, dask_scheduler: str | None, world: str | None,
+               fast: bool, progress: bool, max_frames: int) -> dict[str, Any]:
+    """Call a spec's ``run`` hook and check the document it returns.
+
+    The hook is called as ``fn(spec, runs=, seed=, jobs=, world=, fast=)`` plus
+    ``estimators=`` (the selected strategies, ``name -> value``), ``progress=`` and
+    ``max_frames=`` where its signature accepts them. With ``dask_scheduler`` the call runs
+    inside ``joblib.parallel_config(backend="dask")`` with ``jobs=-1``, so the hook's own
+    ``joblib.Parallel`` sends its tasks to the cluster.
+
+    Raises
+    ------
+    ValueError
+        If the hook returns something other than a dict with :data:`CUSTOM_DOC_KEYS` and
+        ``estimators`` of the form ``{name: {"metrics": ...}}``.
+    """
+    kwargs: dict[str, Any] = {"runs": runs, "seed": seed, "jobs": jobs, "world": world, "fast": bool(fast)}
+    for name, value in (("estimators", dict(selected)), ("progress", progress), ("max_frames", max_frames)):
+        if _accepts(fn, name):
+            kwargs[name] = value
+    if dask_scheduler:
+        import joblib
+        from dask.distributed import Client
+
+        kwargs["jobs"] = -1
+        with Client(dask_scheduler, timeout="20s") as _client, joblib.parallel_config(backend="dask"):
+            doc = fn(spec, **kwargs)
+    else:
+        doc = fn(spec, **kwargs)
+    if not isinstance(doc, dict):
+        raise ValueError(f"run: the hook of scenario {spec.name!r} returned {type(doc).__name__}, "
+                         "expected a results document (dict)")
+    missing = [k for k in CUSTOM_DOC_KEYS if k not in doc]
+    if missing:
+        raise ValueError(f"run: the document of scenario {spec.name!r} lacks {missing}")
+    if not isinstance(doc["estimators"], Mapping) or not all(
+            isinstance(e, Mapping) and "metrics" in e for e in doc["estimators"].values()):
+        raise ValueError(f"run: the document of scenario {spec.name!r} needs estimators: "
+                         "{name: {'metrics': ..., 'timing': ...}}")
+    return doc
+
+
+def summarise_runs(values: Sequence[float]) -> dict[str, Any]:
+    """``{mean, std, median, runs}`` of per-run values, as in every comparison document.
+
+    For the documents of custom ``run`` hooks (NaN entries count in the mean as NaN, like
+    :func:`compare`'s own summaries).
+    """
+    return _summary(list(values))
 
 
 def build_document(spec: ScenarioSpec, results: list[dict], *, seed: int, world: str | None,

@@ -58,8 +58,9 @@ def metrics_table(doc: dict, *, digits: int = 3, timing: bool = True) -> str:
 
 
 def summary_line(doc: dict) -> str:
-    """One line naming the comparison: scenario, world, runs, steps and seed."""
-    return (f"{doc.get('scenario')}: {doc.get('runs')} runs of {doc.get('n_steps')} steps, "
+    """One line naming the comparison: scenario, world, runs, steps (if any) and seed."""
+    steps = f" of {doc['n_steps']} steps" if doc.get("n_steps") is not None else ""
+    return (f"{doc.get('scenario')}: {doc.get('runs')} runs{steps}, "
             f"seed {doc.get('seed')}, world {doc.get('world')}")
 
 

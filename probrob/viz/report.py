@@ -18,6 +18,9 @@ def write_report(doc: dict, out_dir: str | os.PathLike, *, gif: bool = True,
     """Write ``results.json``, ``table.md``, ``error_over_time.png``, ``belief_snapshots.png``
     and ``belief.gif`` (plus the scenario's own figures, if its spec has any) into ``out_dir``.
 
+    A document without per-step ``traces`` (a custom ``run`` hook's) gets the JSON, the
+    table and the scenario's own figures only.
+
     Returns
     -------
     dict of str to pathlib.Path
@@ -30,9 +33,11 @@ def write_report(doc: dict, out_dir: str | os.PathLike, *, gif: bool = True,
     table = out / "table.md"
     table.write_text(f"{summary_line(doc)}\n\n{results_table(doc)}", encoding="utf-8")
     written["table"] = table
-    written["error"] = out / "error_over_time.png"
-    error_over_time(doc, written["error"])
-    if doc["traces"].get("snapshot_steps"):
+    traces = doc.get("traces") or {}
+    if traces.get("error"):             # a custom comparison may have no per-step traces
+        written["error"] = out / "error_over_time.png"
+        error_over_time(doc, written["error"])
+    if traces.get("snapshot_steps"):
         written["snapshots"] = out / "belief_snapshots.png"
         belief_snapshots(doc, written["snapshots"])
         if gif:
