@@ -111,6 +111,24 @@ _REGISTRY: tuple[Exercise, ...] = (
         reference="probrob.localization.kernels:two_camera_belief_update",
     ),
     Exercise(
+        id="cosine_codebook_likelihood",
+        title="Codebook likelihood of the multi-view RBPF: cosine similarity, P(R|T,Z) by the mapping Phi, P(Z|T) as the sum (Naik et al. 2022)",
+        function="rotation_likelihood",
+        reference="probrob.tracking.kernels:rotation_likelihood",
+    ),
+    Exercise(
+        id="marginal_resampling",
+        title="Histogram Bayes update and low-variance resampling of translation particles by their marginals (Naik et al. 2022)",
+        function="resample_by_marginals",
+        reference="probrob.tracking.kernels:resample_by_marginals",
+    ),
+    Exercise(
+        id="translation_expectation",
+        title="Translation expectation: weighted mean if Henze-Zirkler finds the particles unimodal, else the best particle (Naik et al. 2022)",
+        function="translation_expectation",
+        reference="probrob.tracking.kernels:translation_expectation",
+    ),
+    Exercise(
         id="projective_association",
         title='"Project and walk" data association between two depth views, 3x3 neighbourhood (Wang et al. 2015, Algorithm 1)',
         function="projective_associate",
@@ -139,6 +157,18 @@ _REGISTRY: tuple[Exercise, ...] = (
         title="Analytic geometric Jacobian of a DH arm, against central differences (IRB 120)",
         function="geometric_jacobian",
         reference="probrob.arm.jacobian:geometric_jacobian",
+    ),
+    Exercise(
+        id="blur_indicator",
+        title="Blur fault indicator: Laplacian variance, gradient energy or edge sharpness on the expected region (seed 003)",
+        function="blur_indicator",
+        reference="probrob.recovery.indicators:blur_indicator",
+    ),
+    Exercise(
+        id="recovery_decision",
+        title="Reliable enough to grasp? The decision from the fault indicators and the localisation (seed 003, Fig. 7)",
+        function="decide",
+        reference="probrob.recovery.planner:decide",
     ),
 )
 
