@@ -9,7 +9,12 @@ same code path, :class:`~probrob.tracking.MultiViewRBPF`):
 * ``multi_view`` -- every camera (the prior has one component per camera that detects the
   object at step 0);
 * ``single_view`` -- the robot camera only (``cameras=("robot",)``; PoseRBPF), its prior
-  the robot camera's component.
+  the robot camera's component;
+* ``multi_view_dae``, ``single_view_dae`` -- the same two with the de-noising auto-encoder
+  (PoseRBPF's encoder, :class:`~probrob.tracking.DenoisingAutoencoder`, trained on
+  augmented renders of the object, weights cached as ``.npz``) in place of PCA: options
+  :data:`~probrob.sim.tracking.DAE_OPTIONS` (``--fast``: the small
+  :data:`~probrob.sim.tracking.DAE_FAST_OPTIONS`, trained in seconds).
 
 Runs: each run tracks one object, ``objects[scenario_seed % 8]`` (the run's seed chooses;
 ``--world tracking_table:duck,mug`` restricts the pool, ``--fast`` uses duck and cube, 4
@@ -26,7 +31,8 @@ rotation) + log N, 0 = uniform, floored at -30), ``add_final_mm``, ``adds_final_
 (first step after which translation < 30 mm and orientation < 30 deg stay, ``n`` if never),
 ``object_index``, ``widened_updates`` / ``skipped_updates`` (see
 :meth:`TrackingRBPF._update`), and the per-step traces ``t_err_mm_kk`` /
-``r_err_deg_kk`` (kk = 00..n) for the figures.
+``r_err_deg_kk``, the uncertainties ``t_spread_mm_kk`` / ``r_spread_deg_kk`` and the
+orientation log-likelihood ``loglik_kk`` (kk = 00..n) for the figures.
 
 How the runner's channels are used: :class:`TrackingRBPF` (the filter, its prior restricted
 to its cameras) records the state ``(t, rotvec, translation spread (m), orientation spread
@@ -48,13 +54,14 @@ from probrob.experiments.registry import ScenarioSpec, register_scenario
 from probrob.experiments.scenarios import steps_to_threshold
 from probrob.tracking import MultiViewRBPF, RotationGrid, TranslationPrior
 
-__all__ = ["TrackingRBPF", "make_tracking", "multi_view", "single_view", "tracking_metrics",
-           "pose_errors", "add_metrics", "tracking_table", "FAST_OBJECTS", "SETTINGS"]
+__all__ = ["TrackingRBPF", "make_tracking", "multi_view", "single_view", "multi_view_dae",
+           "single_view_dae", "tracking_metrics", "pose_errors", "add_metrics",
+           "tracking_table", "single_view_better", "FAST_OBJECTS", "SETTINGS"]
 
 FAST_OBJECTS = ("duck", "cube")
 #: Scenario and filter settings of the full and the fast comparison.
-SETTINGS = {False: {"n_steps": 12, "step_deg": 10.0, "n_particles": 100},
-            True: {"n_steps": 4, "step_deg": 15.0, "n_particles": 20}}
+SETTINGS = {False: {"n_steps": 12, "step_deg": 10.0, "n_particles": 100, "dae": "full"},
+            True: {"n_steps": 4, "step_deg": 15.0, "n_particles": 20, "dae": "fast"}}
 TRANSLATION_CONVERGED_MM = 30.0
 ORIENTATION_CONVERGED_DEG = 30.0
 #: Orientation log-likelihoods below this (a true bin of probability ~0) count as this.
@@ -151,19 +158,39 @@ def make_tracking(world: str | None, fast: bool) -> Any:
     return scenario
 
 
-def _filter(scenario: Any, cameras: Any) -> TrackingRBPF:
-    codebook, encoder = scenario.codebook()
-    return TrackingRBPF(codebook, encoder, cameras=cameras,
-                        n_particles=SETTINGS[bool(getattr(scenario, "fast", False))]["n_particles"],
+def _filter(scenario: Any, cameras: Any, encoder: str = "pca") -> TrackingRBPF:
+    from probrob.sim.tracking import DAE_FAST_OPTIONS, DAE_OPTIONS, DAE_TRAIN
+
+    settings = SETTINGS[bool(getattr(scenario, "fast", False))]
+    if encoder == "pca":
+        codebook, enc = scenario.codebook("pca")
+    else:
+        fast = settings["dae"] == "fast"
+        codebook, enc = scenario.codebook("dae", DAE_FAST_OPTIONS if fast else DAE_OPTIONS,
+                                          n_train=DAE_TRAIN[settings["dae"]])
+    codebook.check_matches(object_name=scenario.object_name, grid=scenario.grid)
+    return TrackingRBPF(codebook, enc, cameras=cameras, n_particles=settings["n_particles"],
                         crop_size_m=scenario.config.crop_size_m)
 
 
 def multi_view(scenario: Any) -> TrackingRBPF:
+    """Every camera, PCA codebook."""
     return _filter(scenario, None)
 
 
 def single_view(scenario: Any) -> TrackingRBPF:
+    """The robot camera only (PoseRBPF), PCA codebook."""
     return _filter(scenario, (scenario.config.robot_camera,))
+
+
+def multi_view_dae(scenario: Any) -> TrackingRBPF:
+    """Every camera, de-noising auto-encoder codebook."""
+    return _filter(scenario, None, "dae")
+
+
+def single_view_dae(scenario: Any) -> TrackingRBPF:
+    """The robot camera only, de-noising auto-encoder codebook."""
+    return _filter(scenario, (scenario.config.robot_camera,), "dae")
 
 
 def tracking_prior(scenario: Any) -> TranslationPrior:
@@ -235,6 +262,9 @@ def tracking_metrics(result: EpisodeResult, context: dict) -> dict[str, float]:
     for k in range(len(trans)):
         out[f"t_err_mm_{k:02d}"] = trans[k]
         out[f"r_err_deg_{k:02d}"] = rot[k]
+        out[f"t_spread_mm_{k:02d}"] = 1e3 * result.states[k, 6]
+        out[f"r_spread_deg_{k:02d}"] = result.states[k, 7]
+        out[f"loglik_{k:02d}"] = ll[k]
     return {k: float(v) for k, v in out.items()}
 
 
@@ -284,20 +314,35 @@ def tracking_table(doc: dict, *, digits: int = 3) -> str:
             n = len(doc["estimators"][est]["metrics"]["object_index"]["runs"]) if obj == "all" \
                 else len(per_object(doc, est, "object_index")[obj])
             rows.append(f"| {obj} | {est} | {n} | " + " | ".join(vals) + " |")
-    if {"multi_view", "single_view"} <= set(ests):
-        mv = doc["estimators"]["multi_view"]["metrics"]
-        sv = doc["estimators"]["single_view"]["metrics"]
-        names = (doc.get("scenario_info") or {}).get("objects") or []
-        better = [f"run {i} ({names[int(o)] if int(o) < len(names) else int(o)}: "
-                  f"{fmt(s)} vs {fmt(m)} mm)"
-                  for i, (o, m, s) in enumerate(zip(mv["object_index"]["runs"],
-                                                    mv["adds_final_mm"]["runs"],
-                                                    sv["adds_final_mm"]["runs"])) if s < m]
-        rows.append("")
-        rows.append("Single view ends with the lower ADD-S in "
-                    f"{len(better)} of {len(mv['object_index']['runs'])} runs"
-                    + (": " + ", ".join(better) if better else "."))
+    for multi, single in _PAIRS:
+        if {multi, single} <= set(ests):
+            better = single_view_better(doc, multi, single)
+            n = len(doc["estimators"][multi]["metrics"]["object_index"]["runs"])
+            rows.append("")
+            rows.append(f"Single view ends with the lower ADD-S in {len(better)} of {n} runs"
+                        + ("" if multi == "multi_view" else f" ({single} vs {multi})")
+                        + (": " + ", ".join(f"run {i} ({o}: {fmt(s)} vs {fmt(m)} mm)"
+                                            for i, o, s, m in better) if better else "."))
     return "\n".join(rows) + "\n"
+
+
+_PAIRS = (("multi_view", "single_view"), ("multi_view_dae", "single_view_dae"))
+
+
+def single_view_better(doc: dict, multi: str = "multi_view", single: str = "single_view",
+                       key: str = "adds_final_mm") -> list[tuple[int, str, float, float]]:
+    """The runs where ``single`` ends with a lower ``key`` than ``multi``: ``(run, object,
+    single's value, multi's value)`` each (the paper's "where single view does better")."""
+    for est in (multi, single):
+        if est not in doc["estimators"]:
+            raise ValueError(f"multi / single: no estimator {est!r} in the document "
+                             f"(has {sorted(doc['estimators'])})")
+    m = doc["estimators"][multi]["metrics"]
+    sv = doc["estimators"][single]["metrics"]
+    names = (doc.get("scenario_info") or {}).get("objects") or []
+    return [(i, names[int(o)] if int(o) < len(names) else str(int(o)), float(b), float(a))
+            for i, (o, a, b) in enumerate(zip(m["object_index"]["runs"], m[key]["runs"],
+                                              sv[key]["runs"])) if b < a]
 
 
 TRACKING = register_scenario(ScenarioSpec(
@@ -305,7 +350,8 @@ TRACKING = register_scenario(ScenarioSpec(
     description="Multi-view RBPF object pose tracking (Naik et al. 2022) against the "
                 "single-view PoseRBPF, a robot approaching objects on a table",
     make_scenario=make_tracking,
-    estimators={"multi_view": multi_view, "single_view": single_view},
+    estimators={"multi_view": multi_view, "single_view": single_view,
+                "multi_view_dae": multi_view_dae, "single_view_dae": single_view_dae},
     default_estimators=("multi_view", "single_view"),
     metrics=tracking_metrics,
     default_world="tracking_table",

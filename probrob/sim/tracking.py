@@ -37,6 +37,7 @@ from __future__ import annotations
 import hashlib
 import time
 from dataclasses import dataclass
+from enum import Enum
 from pathlib import Path
 from typing import Any
 
@@ -55,12 +56,14 @@ from probrob.sim.transforms import pose_matrix
 from probrob.sim.world import World
 from probrob.sim.worldfile import read_world_file
 from probrob.tracking import (COARSE_GRID, CameraMotion, CameraView, Codebook, CropAugmenter,
-                              MultiViewObservation, PCAEncoder, RotationGrid, TranslationPrior,
+                              DenoisingAutoencoder, MultiViewObservation, PCAEncoder, RotationGrid, TranslationPrior,
                               build_codebook, codebook_path)
 from probrob.tracking.crops import crop_at
 
 __all__ = ["TrackingConfig", "TrackingScenario", "read_tracking_config", "render_view_crops",
-           "object_codebook", "model_points", "model_center", "detect"]
+           "object_codebook", "model_points", "model_center", "detect", "EncoderKind",
+           "make_encoder", "DAE_OPTIONS", "DAE_FAST_OPTIONS", "DAE_AUGMENTER", "DAE_TRAIN",
+           "camera_look_at"]
 
 _FIELDS = {
     "robot": Field("str", "robot"),
@@ -76,6 +79,9 @@ _FIELDS = {
     "crop_size_m": Field("float", 0.3, minimum=1e-3),
     "codebook_distance_m": Field("float", 0.6, minimum=0.05),
     "crop_pixels": Field("int", 32, minimum=8),
+    "arm_height_m": Field("vector", None, length=2, minimum=0.05),
+    "arm_sweep_m": Field("float", 0.0),
+    "arm_look_at_object": Field("bool", False),
 }
 
 
@@ -96,6 +102,15 @@ class TrackingConfig:
     crop_size_m: float
     codebook_distance_m: float
     crop_pixels: int
+    arm_height_m: tuple[float, float] | None = None
+    arm_sweep_m: float = 0.0
+    arm_look_at_object: bool = False
+
+    @property
+    def has_arm(self) -> bool:
+        """Whether the robot camera moves on its arm (mast lift, sideways swing, pointing)."""
+        return (self.arm_height_m is not None or self.arm_sweep_m != 0.0
+                or self.arm_look_at_object)
 
 
 def read_tracking_config(spec: Any) -> TrackingConfig:
@@ -219,38 +234,114 @@ def render_view_crops(spec: Any, name: str, grid: RotationGrid, *, distance_m: f
     return out
 
 
-def _training_crops(views: np.ndarray, grid: RotationGrid, n: int, rng: Any) -> np.ndarray:
-    """``n`` augmented crops: random views at random in-plane bins, misaligned a little."""
+def _rotated_views(views: np.ndarray, grid: RotationGrid, n: int, g: np.random.Generator
+                   ) -> np.ndarray:
+    """``n`` clean crops: random views turned to random in-plane bins."""
     from probrob.tracking import rotate_crop
 
-    g = np.random.default_rng(rng)
     pick = g.integers(0, views.shape[0], n)
     angles = grid.crop_angle_deg(g.integers(0, grid.n_inplane, n))
-    rotated = np.stack([rotate_crop(views[k], a) for k, a in zip(pick, angles)])
+    return np.stack([rotate_crop(views[k], a) for k, a in zip(pick, angles)])
+
+
+def _training_crops(views: np.ndarray, grid: RotationGrid, n: int, rng: Any) -> np.ndarray:
+    """PCA's training set: the views and ``n`` augmented crops (random views at random
+    in-plane bins, misaligned a little)."""
+    g = np.random.default_rng(rng)
+    rotated = _rotated_views(views, grid, n, g)
     aug = CropAugmenter(noise_std=0.03, occlusion_prob=0.3, clutter_prob=0.0,
                         shift_fraction=0.05, scale_range=(0.9, 1.1))
     return np.concatenate([views, aug(rotated, g)])
 
 
+class EncoderKind(str, Enum):
+    """The crop encoder of a codebook: PCA (linear, the default) or the de-noising
+    auto-encoder of PoseRBPF / Sundermeyer et al. (scikit-learn MLP, bottleneck code)."""
+
+    PCA = "pca"
+    DAE = "dae"
+
+
+#: The de-noising auto-encoder's training augmentations: pixel noise, light changes,
+#: occlusion, background clutter and crop misalignment (the filter crops about particles).
+DAE_AUGMENTER = CropAugmenter(noise_std=0.05, gain_range=(0.6, 1.4), bias_range=(-0.15, 0.15),
+                              occlusion_prob=0.5, occlusion_max_fraction=0.4, clutter_prob=0.5,
+                              shift_fraction=0.05, scale_range=(0.9, 1.1))
+#: Options of :class:`~probrob.tracking.DenoisingAutoencoder` for the 10 degree grid
+#: (about a minute of training per object on 2 cores), and a small one for CI (seconds).
+DAE_OPTIONS = {"hidden_layer_sizes": (256, 64, 256), "activation": "tanh", "center": True,
+               "max_iter": 40, "n_augmented": 2, "tol": 0.0, "augmenter": DAE_AUGMENTER}
+DAE_FAST_OPTIONS = {"hidden_layer_sizes": (128, 32, 128), "activation": "tanh", "center": True,
+                    "max_iter": 12, "n_augmented": 2, "tol": 0.0, "augmenter": DAE_AUGMENTER}
+#: Clean crops (besides the views) the auto-encoder trains on, per setting.
+DAE_TRAIN = {"full": 2000, "fast": 600}
+
+
+def make_encoder(kind: Any = EncoderKind.PCA, options: dict | None = None, *,
+                 n_components: int = 64) -> PCAEncoder | DenoisingAutoencoder:
+    """An unfitted encoder of ``kind`` (``"pca"`` / ``"dae"``); ``options`` go to its
+    constructor (DAE default: :data:`DAE_OPTIONS`)."""
+    try:
+        kind = EncoderKind(kind)
+    except ValueError:
+        raise ValueError(f"encoder: expected one of {[k.value for k in EncoderKind]}, got "
+                         f"{kind!r}") from None
+    if options is not None and not isinstance(options, dict):
+        raise ValueError(f"encoder_options: expected a dict or None, got {options!r}")
+    try:
+        if kind is EncoderKind.PCA:
+            return PCAEncoder(**({"n_components": n_components} | dict(options or {})))
+        return DenoisingAutoencoder(**(DAE_OPTIONS | dict(options or {})))
+    except TypeError as err:
+        raise ValueError(f"encoder_options: {err}") from None
+
+
 def object_codebook(spec: Any, name: str, grid: RotationGrid = COARSE_GRID, *,
                     crop_size_m: float = 0.3, distance_m: float = 0.6, crop_pixels: int = 32,
-                    n_components: int = 64, n_train: int = 3000, seed: int = 0,
-                    cache_dir: str | Path | None = None) -> tuple[Codebook, PCAEncoder, dict]:
+                    n_components: int = 64, n_train: int | None = None, seed: int = 0,
+                    cache_dir: str | Path | None = None, encoder: Any = EncoderKind.PCA,
+                    encoder_options: dict | None = None
+                    ) -> tuple[Codebook, PCAEncoder | DenoisingAutoencoder, dict]:
     """Codebook and fitted encoder of world body ``name`` on ``grid`` (cached).
+
+    Cache files under ``cache_dir`` (default ``default_cache_dir() / "tracking"``), all
+    ``.npz`` without pickles:
+
+    * ``renders__<object>__<grid>__<model>.npz`` -- the view crops (``model``: a sha1 of
+      the URDF and mesh files, scale, crop and light settings);
+    * ``encoder__<object>__<grid>__<model>__<settings>__s<seed>n<n_train>.npz`` -- the
+      trained auto-encoder's weights (DAE only; PCA is refitted, in a fraction of a second);
+    * ``<object>__<grid>__<encoder fingerprint>.npz`` -- the codebook
+      (:func:`~probrob.tracking.codebook_path`), so PCA and DAE codebooks coexist.
+
+    Parameters
+    ----------
+    encoder : EncoderKind or str
+        ``"pca"`` (default) or ``"dae"``.
+    encoder_options : dict, optional
+        Constructor arguments of the encoder (DAE: merged over :data:`DAE_OPTIONS`).
+    n_train : int, optional
+        Extra training crops (random views at random in-plane bins); default 3000 for PCA
+        (augmented here), ``DAE_TRAIN["full"]`` for the DAE (clean; it augments them).
 
     Returns
     -------
     codebook : Codebook
-    encoder : PCAEncoder
+    encoder : PCAEncoder or DenoisingAutoencoder
     info : dict
-        ``render_s``, ``encoder_s``, ``codebook_s`` (0 when cached), ``cached`` flags.
+        ``render_s``, ``encoder_s``, ``codebook_s`` (0 when cached), ``cached`` flags,
+        ``encoder`` (kind), ``codebook_bytes``.
     """
     if not isinstance(grid, RotationGrid):
         raise ValueError(f"grid: expected a RotationGrid, got {type(grid).__name__}")
+    enc = make_encoder(encoder, encoder_options, n_components=n_components)
+    kind = EncoderKind.PCA if isinstance(enc, PCAEncoder) else EncoderKind.DAE
+    if n_train is None:
+        n_train = 3000 if kind is EncoderKind.PCA else DAE_TRAIN["full"]
     folder = Path(cache_dir) if cache_dir is not None else default_cache_dir() / "tracking"
     key = model_fingerprint(spec, name, "centred", crop_size_m, distance_m, crop_pixels,
                             tuple(spec.light.__dict__.values()))
-    info: dict[str, Any] = {"object": name, "grid": grid.key}
+    info: dict[str, Any] = {"object": name, "grid": grid.key, "encoder": kind.value}
     t0 = time.perf_counter()
     built = []
 
@@ -271,21 +362,34 @@ def object_codebook(spec: Any, name: str, grid: RotationGrid = COARSE_GRID, *,
                     save_views)
     info["render_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    encoder = PCAEncoder(n_components).fit(_training_crops(views, grid, n_train, seed), rng=seed)
+    if kind is EncoderKind.PCA:
+        enc.fit(_training_crops(views, grid, n_train, seed), rng=seed)
+    else:
+        def train() -> DenoisingAutoencoder:
+            built.append("encoder")
+            g = np.random.default_rng(seed)
+            clean = np.concatenate([views, _rotated_views(views, grid, int(n_train), g)])
+            return enc.fit(clean, rng=g)
+
+        enc = _cached(folder / f"encoder__{name}__{grid.key}__{key}__{enc.cache_key}"
+                               f"__s{seed}n{int(n_train)}.npz",
+                      DenoisingAutoencoder.load, train, lambda e, f: e.save(f))
     info["encoder_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
 
     def build() -> Codebook:
         built.append("codebook")
-        return build_codebook(views, grid, encoder, name)
+        return build_codebook(views, grid, enc, name)
 
-    path = codebook_path(folder, name, grid, encoder.fingerprint)
+    path = codebook_path(folder, name, grid, enc.fingerprint)
     codebook = _cached(path, lambda f: Codebook.load(f, object_name=name, grid=grid,
-                                                     encoder_fingerprint=encoder.fingerprint),
+                                                     encoder_fingerprint=enc.fingerprint),
                        build, lambda cb, f: cb.save(f))
     info["codebook_s"] = time.perf_counter() - t0
-    info["cached"] = {"renders": "renders" not in built, "codebook": "codebook" not in built}
-    return codebook, encoder, info
+    info["codebook_bytes"] = codebook.nbytes
+    info["cached"] = {"renders": "renders" not in built, "codebook": "codebook" not in built,
+                      "encoder": "encoder" not in built}
+    return codebook, enc, info
 
 
 # -- detection -------------------------------------------------------------------------------
@@ -297,6 +401,27 @@ def detect(mask: np.ndarray, depth: np.ndarray, min_pixels: int, depth_offset_m:
     if u.size < min_pixels:
         return None
     return float(u.mean()), float(v.mean()), float(np.median(depth[mask]) + depth_offset_m)
+
+
+def camera_look_at(position: Any, target: Any, up: Any = (0.0, 0.0, 1.0)) -> np.ndarray:
+    """``T`` (4, 4) of an OpenCV camera (x right, y down, z forward) at ``position`` looking
+    at ``target`` (both in the same frame):
+
+        z = (target - position) / |.|,   x = z x up / |z x up|,   y = z x x
+    """
+    pos, tgt = np.asarray(position, float), np.asarray(target, float)
+    z = tgt - pos
+    if not np.linalg.norm(z) > 1e-9:
+        raise ValueError("target: expected a point other than the camera position")
+    z /= np.linalg.norm(z)
+    x = np.cross(z, np.asarray(up, float))
+    if not np.linalg.norm(x) > 1e-9:
+        raise ValueError("up: expected a direction not parallel to the viewing direction")
+    x /= np.linalg.norm(x)
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    T[:3, 3] = pos
+    return T
 
 
 def _truth(T: np.ndarray) -> np.ndarray:
@@ -322,6 +447,18 @@ class TrackingScenario:
         Grid of :meth:`codebook` (the estimator's).
     objects : sequence of str, optional
         Restricts the objects ``object=None`` chooses from.
+    encoder : EncoderKind or str
+        Default encoder of :meth:`codebook` (``"pca"`` or ``"dae"``).
+    encoder_options : dict, optional
+        Its constructor options (see :func:`object_codebook`).
+
+    Robot motion: the base drives along the approach line; when the world's ``[tracking]``
+    table sets ``arm_height_m = [start, stop]``, ``arm_sweep_m`` or ``arm_look_at_object``,
+    the arm also moves the camera relative to the base (the paper's sequences move base and
+    arm): its height goes linearly from ``start`` to ``stop``, it swings sideways by
+    ``arm_sweep_m sin(pi s)`` (``s`` = 0 .. 1 over the episode; the sign drawn from the
+    seed) and, with ``arm_look_at_object``, the wrist points the camera at the object's
+    centre. The odometry of the robot camera (base and arm together) is noisy either way.
 
     Attributes (after ``reset``)
     ----------------------------
@@ -330,7 +467,8 @@ class TrackingScenario:
 
     def __init__(self, world: Any = "tracking_table", object: str | None = None, *,
                  n_steps: int = 15, cameras: Any = None, grid: RotationGrid = COARSE_GRID,
-                 objects: Any = None, cache_dir: str | Path | None = None) -> None:
+                 objects: Any = None, cache_dir: str | Path | None = None,
+                 encoder: Any = EncoderKind.PCA, encoder_options: dict | None = None) -> None:
         self.world_path = resolve_world_path(world)
         self.spec = read_world_file(self.world_path)
         self.config = read_tracking_config(self.spec)
@@ -350,22 +488,34 @@ class TrackingScenario:
         if not isinstance(grid, RotationGrid):
             raise ValueError(f"grid: expected a RotationGrid, got {type(grid).__name__}")
         self.grid, self.cache_dir = grid, cache_dir
+        make_encoder(encoder, encoder_options)                   # validates both
+        self.encoder, self.encoder_options = EncoderKind(encoder), encoder_options
         self.world = World(self.spec)
         self._t: int | None = None
         self._models: dict[str, tuple] = {}
 
     # -- public models ------------------------------------------------------------------------
-    def codebook(self) -> tuple[Codebook, PCAEncoder]:
-        """The tracked object's codebook and encoder (rendered once, cached on disk)."""
+    def codebook(self, encoder: Any = None, encoder_options: dict | None = None, *,
+                 n_train: int | None = None) -> tuple[Codebook, Any]:
+        """The tracked object's codebook and encoder (rendered once, cached on disk).
+
+        ``encoder`` / ``encoder_options`` default to the scenario's; ``n_train`` as in
+        :func:`object_codebook`. The build's timings are in ``codebook_info``.
+        """
         self._check_reset()
         name = self.object_name
-        if name not in self._models:
+        kind = self.encoder if encoder is None else EncoderKind(encoder)
+        options = self.encoder_options if encoder is None else encoder_options
+        key = (name, kind.value, repr(sorted((options or {}).items())), n_train)
+        if key not in self._models:
             c = self.config
-            self._models[name] = object_codebook(
+            self._models[key] = object_codebook(
                 self.spec, name, self.grid, crop_size_m=c.crop_size_m,
                 distance_m=c.codebook_distance_m, crop_pixels=c.crop_pixels,
-                cache_dir=self.cache_dir)
-        return self._models[name][:2]
+                cache_dir=self.cache_dir, encoder=kind, encoder_options=options,
+                n_train=n_train)
+        self.codebook_info = self._models[key][2]
+        return self._models[key][:2]
 
     def model_points(self) -> np.ndarray:
         self._check_reset()
@@ -395,6 +545,7 @@ class TrackingScenario:
         c = self.config
         heading = np.deg2rad(np.random.default_rng(s_path).uniform(-1, 1) * c.approach_spread_deg)
         self._heading = heading
+        self._sweep_sign = 1.0 if np.random.default_rng(s_path).random() < 0.5 else -1.0
         self._distances = np.linspace(c.start_distance_m, c.stop_distance_m, self.n_steps + 1)
         self._odo = np.random.default_rng(s_odo)
         self.world.reset_cameras(s_cam)
@@ -424,8 +575,27 @@ class TrackingScenario:
         c = self.config
         d, h = self._distances[self._t], self._heading
         x, y = self.T_world_object[:2, 3] - d * np.array([np.cos(h), np.sin(h)])
-        self.world.robot(c.robot).set_planar_pose(float(x), float(y), float(h))
-        return self.world.camera(c.robot_camera).pose
+        robot = self.world.robot(c.robot)
+        robot.set_planar_pose(float(x), float(y), float(h))
+        camera = self.world.camera(c.robot_camera)
+        if c.has_arm:
+            camera.mount_from_camera = self._arm_pose(robot.base_pose, camera)
+        return camera.pose
+
+    def _arm_pose(self, T_world_base: np.ndarray, camera: Any) -> np.ndarray:
+        """``T^base_camera`` of the arm at this step (see the class docstring)."""
+        c = self.config
+        if not hasattr(self, "_mount0"):
+            self._mount0 = camera.mount_from_camera.copy()       # the world file's pose
+        s = self._t / max(self.n_steps, 1)                        # 0 .. 1 over the episode
+        T = self._mount0.copy()
+        if c.arm_height_m is not None:
+            T[2, 3] = (1 - s) * c.arm_height_m[0] + s * c.arm_height_m[1]
+        T[1, 3] += self._sweep_sign * c.arm_sweep_m * np.sin(np.pi * s)
+        if c.arm_look_at_object:
+            target = (np.linalg.inv(T_world_base) @ self.T_world_object)[:3, 3]
+            T = camera_look_at(T[:3, 3], target)
+        return T
 
     def _observe(self, T_prev: np.ndarray | None = None, T_est_prev: np.ndarray | None = None
                  ) -> tuple[MultiViewObservation, dict]:

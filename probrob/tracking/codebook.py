@@ -14,7 +14,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -23,7 +23,8 @@ from probrob.tracking.encoder import check_crops
 from probrob.tracking.kernels import normalize_rows
 from probrob.tracking.rotations import RotationGrid, rotate_crop
 
-__all__ = ["CropEncoder", "Codebook", "build_codebook", "codebook_path"]
+__all__ = ["CropEncoder", "Codebook", "build_codebook", "codebook_path", "RetrievalScores",
+           "augmented_queries", "retrieval_scores"]
 
 _FORMAT = "probrob-tracking-codebook-1"
 
@@ -192,3 +193,85 @@ def build_codebook(view_crops: ArrayLike, grid: RotationGrid, encoder: CropEncod
         rows.append(codes)
     embeddings = np.concatenate(rows)                    # row (v * n_ip + i) = rotation index
     return Codebook(embeddings, grid, object_name, encoder.fingerprint)
+
+
+# -- embedding robustness ----------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class RetrievalScores:
+    """How well an encoder recognises augmented crops of known codebook rotations.
+
+    Attributes
+    ----------
+    cosine : ndarray of shape (n,)
+        ``f(Z_clean) . f(Z_augmented)``, the embedding's robustness to the augmentation.
+    rank : ndarray of int, shape (n,)
+        Rank of the true rotation's row among all codebook rows by similarity to the
+        augmented crop's code (0: the best row).
+    top1_error_deg : ndarray of shape (n,)
+        Geodesic angle between the best row's rotation and the true one (a symmetric object
+        can score a large angle on a correct look-alike).
+    step_deg : float
+        The grid's bin size.
+    """
+
+    cosine: NDArray[np.float64]
+    rank: NDArray[np.intp]
+    top1_error_deg: NDArray[np.float64]
+    step_deg: float
+
+    def summary(self) -> dict[str, float]:
+        """Means and medians as plain floats (JSON-able)."""
+        return {"cosine_mean": float(self.cosine.mean()),
+                "cosine_median": float(np.median(self.cosine)),
+                "rank_median": float(np.median(self.rank)),
+                "rank_mean": float(self.rank.mean()),
+                "top1_rate": float(np.mean(self.rank == 0)),
+                "top1_error_median_deg": float(np.median(self.top1_error_deg)),
+                "top1_within_2_bins_rate": float(np.mean(self.top1_error_deg
+                                                         <= 2 * self.step_deg + 1e-6)),
+                "n": int(self.rank.size)}
+
+
+def augmented_queries(view_crops: ArrayLike, grid: RotationGrid, augmenter: Any, n: int,
+                      rng: Any) -> tuple[NDArray[np.float32], NDArray[np.float32], NDArray[np.intp]]:
+    """``n`` random grid rotations as (clean crop, augmented crop, rotation index).
+
+    The clean crop of rotation ``k = v * n_inplane + i`` is ``rotate_crop(view_crops[v],
+    crop_angle(i))`` (the codebook's own crop); the augmented one is ``augmenter(clean)``.
+    """
+    from probrob.core.seeding import as_generator
+
+    crops = check_crops(view_crops, name="view_crops")
+    if crops.shape[0] != grid.n_views:
+        raise ValueError(f"view_crops: expected {grid.n_views} crops for {grid.key}, got "
+                         f"{crops.shape[0]}")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"n: expected a positive int, got {n!r}")
+    g = as_generator(rng)
+    index = g.integers(0, grid.n_rotations, int(n))
+    views, inplane = grid.view_index(index), grid.unravel(index)[2]
+    clean = np.stack([rotate_crop(crops[v], float(grid.crop_angle_deg(i)))
+                      for v, i in zip(views, inplane)])
+    return clean, augmenter(clean, g), index.astype(np.intp)
+
+
+def retrieval_scores(codebook: Codebook, encoder: CropEncoder, clean: ArrayLike,
+                     augmented: ArrayLike, true_index: ArrayLike) -> RetrievalScores:
+    """Cosine of clean vs augmented codes and the rank of the true row (see
+    :class:`RetrievalScores`); ``codebook`` must be built with ``encoder``."""
+    codebook.check_matches(encoder_fingerprint=encoder.fingerprint)
+    idx = np.asarray(true_index, dtype=np.intp).reshape(-1)
+    f_clean, f_aug = encoder.encode(clean), encoder.encode(augmented)
+    if not (f_clean.shape[0] == f_aug.shape[0] == idx.size):
+        raise ValueError(f"true_index: expected one index per crop ({f_aug.shape[0]}), got "
+                         f"{idx.size}")
+    if idx.size and (idx.min() < 0 or idx.max() >= codebook.n_rotations):
+        raise ValueError(f"true_index: expected indices in [0, {codebook.n_rotations})")
+    cosine = np.sum(f_clean * f_aug, axis=1, dtype=np.float64)          # f(Z) . f(Z~)
+    sims = f_aug @ codebook.embeddings.T                                  # (n, n_rotations)
+    true = sims[np.arange(idx.size), idx]
+    rank = np.sum(sims > true[:, None], axis=1)                          # rows better than truth
+    best = np.argmax(sims, axis=1)
+    err = (codebook.grid.rotations(best).inv() * codebook.grid.rotations(idx)).magnitude()
+    return RetrievalScores(cosine, rank.astype(np.intp), np.degrees(err),
+                           codebook.grid.step_deg)

@@ -15,7 +15,10 @@ background is 0.
 from __future__ import annotations
 
 import hashlib
+import json
+import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -191,13 +194,23 @@ def _unit(z: NDArray[np.float32]) -> NDArray[np.float32]:
     return normalize_rows(z, "embeddings")
 
 
+_DAE_FORMAT = "probrob-tracking-dae-1"
+
+
 class DenoisingAutoencoder:
     """De-noising auto-encoder: an ``MLPRegressor`` from augmented crops to clean crops, the
     bottleneck (smallest hidden layer) as the embedding.
 
     Forward pass to the bottleneck b with the fitted weights ``coefs_`` / ``intercepts_``::
 
-        a_0 = vec(Z);  a_k = act(a_{k-1} W_k + b_k),  k = 1..b;   f(Z) = a_b / ||a_b||
+        a_0 = vec(Z);  a_k = act(a_{k-1} W_k + b_k),  k = 1..b;
+        f(Z) = (a_b - mu) / ||a_b - mu||      (mu: mean code of the training crops if
+                                               ``center``, else 0)
+
+    and on to the output (the de-noised crop) with the identity as the last activation.
+    Training (Sundermeyer et al. 2018, "augmented auto-encoder"): inputs are
+    ``augmenter(Z)`` (noise, light, occlusion, clutter, misalignment), targets the clean
+    ``Z``, so the code has to ignore what the augmentations change.
 
     Parameters
     ----------
@@ -211,17 +224,66 @@ class DenoisingAutoencoder:
         Adam epochs.
     activation : str
         ``"relu"`` or ``"tanh"`` (scikit-learn's names).
+    alpha : float
+        L2 penalty.
+    center : bool
+        Subtract the mean bottleneck code of the training crops before normalising (the
+        cosine similarities then spread over [-1, 1] as PCA's do, instead of crowding near
+        1 for non-negative ReLU codes).
+    learning_rate_init : float
+        Adam's step size.
+    tol : float
+        Training stops early when the loss improves by less than this for 10 epochs
+        (scikit-learn's ``tol``; 0 trains all ``max_iter`` epochs while the loss falls).
+
+    Attributes (after :meth:`fit` or :meth:`load`)
+    ---------------------------------------------
+    coefs_, intercepts_ : list of float32 arrays (every layer, as ``MLPRegressor``'s)
+    bottleneck_ : int
+        Index of the bottleneck layer in ``coefs_``.
+    code_mean_ : ndarray of shape (d,)
+    crop_shape_ : tuple
+    fingerprint_ : str
+        ``"dae<d>-<sha1 of the encoding weights and mu>"``.
+    mlp_ : MLPRegressor
+        Only after :meth:`fit` (a loaded encoder has none; :meth:`reconstruct` needs none).
     """
 
     def __init__(self, hidden_layer_sizes: tuple[int, ...] = (256, 64, 256),
                  augmenter: CropAugmenter = CropAugmenter(), n_augmented: int = 4,
-                 max_iter: int = 60, activation: str = "relu", alpha: float = 1e-4):
+                 max_iter: int = 60, activation: str = "relu", alpha: float = 1e-4, *,
+                 center: bool = False, learning_rate_init: float = 1e-3, tol: float = 1e-4):
         self.hidden_layer_sizes = hidden_layer_sizes
         self.augmenter = augmenter
         self.n_augmented = n_augmented
         self.max_iter = max_iter
         self.activation = activation
         self.alpha = alpha
+        self.center = center
+        self.learning_rate_init = learning_rate_init
+        self.tol = tol
+
+    def _sizes(self) -> tuple[int, ...]:
+        if self.activation not in ("relu", "tanh"):
+            raise ValueError(f"activation: expected 'relu' or 'tanh', got {self.activation!r}")
+        try:
+            sizes = tuple(int(s) for s in self.hidden_layer_sizes)
+        except (TypeError, ValueError):
+            sizes = ()
+        if not sizes or min(sizes) < 1:
+            raise ValueError(f"hidden_layer_sizes: expected positive layer sizes, got "
+                             f"{self.hidden_layer_sizes!r}")
+        return sizes
+
+    @property
+    def cache_key(self) -> str:
+        """The training settings as a file-name part (the weights' cache key; the
+        ``fingerprint`` names the weights themselves)."""
+        sizes = self._sizes()
+        aug = hashlib.sha1(repr(self.augmenter).encode()).hexdigest()[:8]
+        return (f"dae{'x'.join(map(str, sizes))}-{self.activation}-c{int(bool(self.center))}"
+                f"-a{float(self.alpha):g}-lr{float(self.learning_rate_init):g}-tol{float(self.tol):g}"
+                f"-n{int(self.n_augmented)}-it{int(self.max_iter)}-aug{aug}")
 
     def fit(self, crops: ArrayLike, rng: RNGLike = 0) -> "DenoisingAutoencoder":
         """Train on clean crops (n, h, w[, 3]): inputs augmented by ``augmenter`` from ``rng``."""
@@ -229,36 +291,45 @@ class DenoisingAutoencoder:
 
         from sklearn.exceptions import ConvergenceWarning
 
-        if self.activation not in ("relu", "tanh"):
-            raise ValueError(f"activation: expected 'relu' or 'tanh', got {self.activation!r}")
-        sizes = tuple(int(s) for s in self.hidden_layer_sizes)
-        if not sizes or min(sizes) < 1:
-            raise ValueError(f"hidden_layer_sizes: expected positive layer sizes, got {sizes}")
+        sizes = self._sizes()
         g = as_generator(rng)
         clean = check_crops(crops)
         reps = max(1, int(self.n_augmented))
         targets = np.concatenate([clean] * reps).reshape(reps * clean.shape[0], -1)
         inputs = np.concatenate([self.augmenter(clean, g) for _ in range(reps)])
         inputs = inputs.reshape(targets.shape)
-        self.mlp_ = MLPRegressor(hidden_layer_sizes=sizes, activation=self.activation,
-                                 alpha=self.alpha, max_iter=int(self.max_iter),
-                                 batch_size=min(256, targets.shape[0]),
-                                 random_state=int(g.integers(2**31 - 1)))
+        mlp = MLPRegressor(hidden_layer_sizes=sizes, activation=self.activation,
+                           alpha=self.alpha, max_iter=int(self.max_iter),
+                           learning_rate_init=float(self.learning_rate_init),
+                           tol=float(self.tol), batch_size=min(256, targets.shape[0]),
+                           random_state=int(g.integers(2**31 - 1)))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)
-            self.mlp_.fit(inputs, targets)
-        self.crop_shape_ = tuple(clean.shape[1:])
-        self.bottleneck_ = int(np.argmin(sizes))                          # layer index b - 1
-        self._weights = [(W.astype(np.float32), b.astype(np.float32))
-                         for W, b in zip(self.mlp_.coefs_[:self.bottleneck_ + 1],
-                                         self.mlp_.intercepts_[:self.bottleneck_ + 1])]
-        self.fingerprint_ = _fingerprint(f"dae{sizes[self.bottleneck_]}",
-                                         *[a for wb in self._weights for a in wb])
+            mlp.fit(inputs, targets)
+        self.mlp_ = mlp
+        self._set_weights(mlp.coefs_, mlp.intercepts_, tuple(clean.shape[1:]), None)
+        if self.center:                                   # mu = mean code of the clean crops
+            self._set_weights(self.coefs_, self.intercepts_, self.crop_shape_,
+                              self._codes(clean.reshape(clean.shape[0], -1)).mean(axis=0))
         return self
+
+    def _set_weights(self, coefs, intercepts, crop_shape, code_mean) -> None:
+        self.coefs_ = [np.ascontiguousarray(W, dtype=np.float32) for W in coefs]
+        self.intercepts_ = [np.ascontiguousarray(b, dtype=np.float32) for b in intercepts]
+        self.crop_shape_ = tuple(int(s) for s in crop_shape)
+        self.bottleneck_ = int(np.argmin([W.shape[1] for W in self.coefs_[:-1]]))
+        d = self.coefs_[self.bottleneck_].shape[1]
+        self.code_mean_ = (np.zeros(d, np.float32) if code_mean is None
+                           else np.asarray(code_mean, dtype=np.float32).reshape(d))
+        arrays = [a for wb in zip(self.coefs_[:self.bottleneck_ + 1],
+                                  self.intercepts_[:self.bottleneck_ + 1]) for a in wb]
+        self.fingerprint_ = _fingerprint(f"dae{d}", *arrays, self.code_mean_)
 
     @property
     def embedding_dim(self) -> int:
-        return int(min(self.hidden_layer_sizes))
+        if hasattr(self, "coefs_"):
+            return int(self.coefs_[self.bottleneck_].shape[1])
+        return int(min(self._sizes()))
 
     @property
     def fingerprint(self) -> str:
@@ -269,20 +340,74 @@ class DenoisingAutoencoder:
         return self._fitted().crop_shape_
 
     def _fitted(self) -> "DenoisingAutoencoder":
-        if not hasattr(self, "mlp_"):
-            raise ValueError("encoder: not fitted; call fit(crops) first")
+        if not hasattr(self, "fingerprint_"):
+            raise ValueError("encoder: not fitted; call fit(crops) or load(path) first")
         return self
 
+    def _act(self, a: NDArray[np.float32]) -> NDArray[np.float32]:
+        return np.maximum(a, 0, out=a) if self.activation == "relu" else np.tanh(a, out=a)
+
+    def _codes(self, a: NDArray[np.float32]) -> NDArray[np.float32]:
+        for W, b in zip(self.coefs_[:self.bottleneck_ + 1],
+                        self.intercepts_[:self.bottleneck_ + 1]):
+            a = self._act(a @ W + b)                                     # a_k = act(a W + b)
+        return a
+
     def encode(self, crops: ArrayLike) -> NDArray[np.float32]:
-        """Bottleneck codes of shape (n, d), unit length, float32."""
+        """Bottleneck codes of shape (n, d), centred if ``center``, unit length, float32."""
         x = check_crops(crops, self._fitted().crop_shape_)
-        a = x.reshape(x.shape[0], -1)
-        for W, b in self._weights:                                       # a_k = act(a W + b)
-            a = a @ W + b
-            a = np.maximum(a, 0, out=a) if self.activation == "relu" else np.tanh(a)
-        return _unit(a)
+        return _unit(self._codes(x.reshape(x.shape[0], -1)) - self.code_mean_)
 
     def reconstruct(self, crops: ArrayLike) -> NDArray[np.float32]:
         """The decoder's output (the de-noised crops), shape as ``crops``."""
         x = check_crops(crops, self._fitted().crop_shape_)
-        return self.mlp_.predict(x.reshape(x.shape[0], -1)).reshape(x.shape).astype(np.float32)
+        a = x.reshape(x.shape[0], -1)
+        last = len(self.coefs_) - 1
+        for k, (W, b) in enumerate(zip(self.coefs_, self.intercepts_)):
+            a = a @ W + b
+            a = a if k == last else self._act(a)                         # identity output
+        return a.reshape(x.shape).astype(np.float32)
+
+    # -- weights on disk -----------------------------------------------------------------
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the settings and every layer's weights to ``path`` (``.npz``, no pickles)."""
+        self._fitted()
+        p = Path(path)
+        p.parent.mkdir(parents=True, exist_ok=True)
+        arrays = {f"W{k}": W for k, W in enumerate(self.coefs_)}
+        arrays.update({f"b{k}": b for k, b in enumerate(self.intercepts_)})
+        aug = {f: getattr(self.augmenter, f) for f in self.augmenter.__dataclass_fields__}
+        with open(p, "wb") as fh:
+            np.savez(fh, format=np.array(_DAE_FORMAT), n_layers=np.array(len(self.coefs_)),
+                     hidden_layer_sizes=np.array(self._sizes()),
+                     activation=np.array(self.activation), alpha=np.array(float(self.alpha)),
+                     n_augmented=np.array(int(self.n_augmented)),
+                     max_iter=np.array(int(self.max_iter)), center=np.array(bool(self.center)),
+                     learning_rate_init=np.array(float(self.learning_rate_init)),
+                     tol=np.array(float(self.tol)),
+                     augmenter=np.array(json.dumps(aug)), crop_shape=np.array(self.crop_shape_),
+                     code_mean=self.code_mean_, fingerprint=np.array(self.fingerprint_),
+                     **arrays)
+        return p
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "DenoisingAutoencoder":
+        """Read weights written by :meth:`save`; raises ValueError if ``path`` is not a
+        probrob DAE file or its weights do not match its stored fingerprint."""
+        with np.load(Path(path), allow_pickle=False) as d:
+            if "format" not in d.files or str(d["format"]) != _DAE_FORMAT:
+                raise ValueError(f"path: {path} is not a probrob de-noising auto-encoder file")
+            aug = {k: tuple(v) if isinstance(v, list) else v
+                   for k, v in json.loads(str(d["augmenter"])).items()}
+            enc = cls(tuple(int(s) for s in d["hidden_layer_sizes"]), CropAugmenter(**aug),
+                      int(d["n_augmented"]), int(d["max_iter"]), str(d["activation"]),
+                      float(d["alpha"]), center=bool(d["center"]),
+                      learning_rate_init=float(d["learning_rate_init"]), tol=float(d["tol"]))
+            n = int(d["n_layers"])
+            enc._set_weights([d[f"W{k}"] for k in range(n)], [d[f"b{k}"] for k in range(n)],
+                             tuple(int(s) for s in d["crop_shape"]), d["code_mean"])
+            stored = str(d["fingerprint"])
+        if enc.fingerprint_ != stored:
+            raise ValueError(f"path: the weights in {path} do not match its fingerprint "
+                             f"{stored!r} (got {enc.fingerprint_!r})")
+        return enc
