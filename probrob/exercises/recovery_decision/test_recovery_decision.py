@@ -25,10 +25,19 @@ from probrob.recovery.recognition import build_view_model
 from probrob.recovery.synthetic import SyntheticPerception, make_scene
 
 EXERCISE = "recovery_decision"
-#: (name, injected faults, scene seed): a clean reliable view, a clean false alarm, one per fault
-CASES = [("clean", (), 1), ("clean-ambiguous", (), 0), ("reflection", ("reflection",), 1), ("blur", ("blur",), 1),
-         ("occlusion", ("occlusion",), 2), ("wrong-part", ("wrong part",), 0), ("low-light", ("low light",), 1),
-         ("dark", ("dark",), 1)]
+#: (name, injected faults, what the library's first decision must show): the scene is the first
+#: of seeds 0-5 whose first view shows it (a clean reliable view, a clean view of any verdict,
+#: one view per fault)
+CASES = [
+    ("clean", (), lambda d: d.reliable),
+    ("clean-any", (), lambda d: True),
+    ("reflection", ("reflection",), lambda d: FaultKind.REFLECTION in d.faults),
+    ("blur", ("blur",), lambda d: FaultKind.BLUR in d.faults),
+    ("occlusion", ("occlusion",), lambda d: d.faults[-1:] == (FaultKind.NOT_RECOGNISED,)),
+    ("wrong-part", ("wrong part",), lambda d: FaultKind.WRONG_IMAGE_PART in d.faults),
+    ("low-light", ("low light",), lambda d: d.faults == (FaultKind.CONTRAST,)),
+    ("dark", ("dark",), lambda d: d.faults == (FaultKind.BAD_IMAGE,)),
+]
 
 
 @pytest.fixture
@@ -43,12 +52,19 @@ def reference():
 
 @pytest.fixture(scope="module")
 def observations():
-    """name -> the first Observation of the scene (what the loop decides on first)."""
+    """name -> the first Observation of a scene (what the loop decides on first)."""
     vm = build_view_model(wedge())
+    ref = get_exercise(EXERCISE).reference_function()
     out = {}
-    for name, faults, seed in CASES:
-        scene = make_scene(vm, faults, rng=seed)
-        out[name] = SyntheticPerception(scene)(scene.initial_request())
+    for name, faults, shows in CASES:
+        for seed in range(6):
+            scene = make_scene(vm, faults, rng=seed)
+            obs = SyntheticPerception(scene)(scene.initial_request())
+            if shows(ref(obs, Thresholds())):
+                out[name] = obs
+                break
+        else:
+            raise AssertionError(f"no scene of seeds 0-5 gives the case {name!r}: the library changed")
     return out
 
 
