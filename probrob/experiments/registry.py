@@ -33,7 +33,8 @@ BUILTIN_SCENARIO_MODULES: tuple[str, ...] = ("probrob.experiments.scenarios",
                                              "probrob.experiments.localization",
                                              "probrob.experiments.cooperative",
                                              "probrob.experiments.arm",
-                                             "probrob.experiments.tracking")
+                                             "probrob.experiments.tracking",
+                                             "probrob.experiments.recovery")
 
 _REGISTRY: dict[str, "ScenarioSpec"] = {}
 _BUILTINS_LOADED = False

@@ -17,7 +17,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from probrob.core.seeding import RNGLike, as_generator
-from probrob.recovery.planner import ErrorHandling, RecoveryLimits, RecoveryOperator, run_recovery
+from probrob.recovery.planner import ErrorHandling, RecoveryLimits, RecoveryOperator, StopReason, run_recovery
 from probrob.recovery.pose import pose_error
 from probrob.recovery.recognition import ViewModel
 from probrob.recovery.synthetic import EXPECTED_FAULT, InjectedFault, SyntheticPerception, make_scene
@@ -33,7 +33,8 @@ DEFAULT_FAULT_SETS = ((),) + tuple((f,) for f in InjectedFault) + (
 class EpisodeRecord:
     """One episode's measures (see the module docstring); errors are NaN without a pose.
 
-    ``flagged`` are the faults of the first decision (empty for ErrorHandling.NONE).
+    ``flagged`` are the faults of the first decision (empty for ErrorHandling.NONE);
+    ``n_images`` the images taken (motion stereo's second image not counted).
     """
 
     faults: tuple[str, ...]
@@ -49,6 +50,7 @@ class EpisodeRecord:
     translation_mm: float
     rotation_deg: float
     stop: str
+    n_images: int = 0
 
 
 def synthetic_factory(view_model: ViewModel, faults, seed: int):
@@ -65,16 +67,26 @@ def synthetic_factory(view_model: ViewModel, faults, seed: int):
 
 def run_episode(view_model: ViewModel, faults, mode: ErrorHandling, *, seed: int, tolerance_mm: float = 5.0,
                 limits: RecoveryLimits = RecoveryLimits(), perception_factory=synthetic_factory) -> EpisodeRecord:
-    """One episode (scene from ``seed``) through ``perception_factory``."""
+    """One episode (scene from ``seed``) through ``perception_factory``.
+
+    The perception is closed after the episode when it has a ``close()`` (a simulated
+    world's physics client).
+    """
     faults = tuple(InjectedFault(f) for f in faults)
     perception, request = perception_factory(view_model, faults, seed)
-    out = run_recovery(perception, request, mode=mode, limits=limits)
+    try:
+        out = run_recovery(perception, request, mode=mode, limits=limits)
+        truth = None if perception.truth is None else np.array(perception.truth)
+    finally:
+        close = getattr(perception, "close", None)         # a simulated world holds a client
+        if callable(close):
+            close()
     flagged = set(out.detected_faults)
     detected = bool(flagged)
     identified = all(EXPECTED_FAULT[f] in flagged for f in faults) if faults else not detected
     nan = float("nan")
     if out.T_camera_object is not None:
-        e = pose_error(out.T_camera_object, perception.truth, view_model.model)
+        e = pose_error(out.T_camera_object, truth, view_model.model)
         adds, tr, rot = e.adds_mm, e.translation_mm, e.rotation_deg
     else:
         adds = tr = rot = nan
@@ -83,7 +95,8 @@ def run_episode(view_model: ViewModel, faults, mode: ErrorHandling, *, seed: int
     return EpisodeRecord(tuple(f.value for f in faults), mode.value,
                          tuple(f.value for f in out.detected_faults), detected, identified,
                          out.T_camera_object is not None, bool(success), n_actions, out.n_camera_moves,
-                         float(adds), float(tr), float(rot), out.stop.value)
+                         float(adds), float(tr), float(rot), out.stop.value,
+                         len(out.decisions) + (mode is ErrorHandling.NONE and out.stop is not StopReason.PERCEPTION_FAILED))
 
 
 def run_episodes(view_model: ViewModel, fault_sets=DEFAULT_FAULT_SETS, *, runs: int = 5,

@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from probrob.recovery.camera import check_camera_matrix
 from probrob.recovery.images import check_image
 from probrob.recovery.lines import Preprocessing, extract_lines
+from probrob.recovery.models import face_flips
 from probrob.recovery.pose import PoseResult, refine_pose
 from probrob.recovery.recognition import Hypothesis, Interpretation, ViewModel, generate_hypotheses
 
@@ -86,7 +87,7 @@ class Localisation:
 def localise(image, K: ArrayLike, view_model: ViewModel, *, preprocessing: Preprocessing = Preprocessing(),
              interpretation: Interpretation = Interpretation(), first_hypothesis: int = 0, n_verify: int = 3,
              min_matched_fraction: float = 0.6, max_rms_px: float = 1.5, min_explained_fraction: float = 0.6,
-             rival_adds_mm: float = 5.0, extra_views=()) -> Localisation:
+             rival_adds_mm: float = 5.0, extra_views=(), check_flips: bool = False) -> Localisation:
     """Recognise and localise ``view_model``'s object in ``image`` (see the module docstring).
 
     ``K=None`` (a camera that was never calibrated) gives status UNCALIBRATED; an invalid
@@ -95,6 +96,10 @@ def localise(image, K: ArrayLike, view_model: ViewModel, *, preprocessing: Prepr
 
     ``extra_views`` are ``(T_ci_c1, image_i)`` pairs for motion stereo: the lines of every
     further image join the refinement of each hypothesis.
+
+    ``check_flips``: also refine the half-turned partners ``T F`` of the best candidate
+    (:func:`probrob.recovery.models.face_flips`) and let them compete; a partner that
+    verifies nearly as well becomes the rival (the ambiguity indicator's case).
     """
     empty = np.zeros((0, 2, 2))
     if K is None:
@@ -118,10 +123,24 @@ def localise(image, K: ArrayLike, view_model: ViewModel, *, preprocessing: Prepr
     for k in range(first_hypothesis, min(len(hyps), first_hypothesis + max(1, int(n_verify)))):
         p = refine_pose(view_model.model, lines, K, hyps[k].T_camera_object, extra_views=others)
         tried.append((k, p))
-    verified = [(k, p) for k, p in tried
-                if p.success and p.matched_fraction >= min_matched_fraction and p.rms_px <= max_rms_px
+    def passes(p: PoseResult) -> bool:
+        return (p.success and p.matched_fraction >= min_matched_fraction and p.rms_px <= max_rms_px
                 and p.explained_fraction >= min_explained_fraction
-                and all(f >= min_matched_fraction for f in p.extra_matched_fractions)]
+                and all(f >= min_matched_fraction for f in p.extra_matched_fractions))
+
+    verified = [(k, p) for k, p in tried if passes(p)]
+    # the face flips of the best candidate are verified against the same edges (a wedge seen
+    # along its slope's normal fits the image nearly as well turned by 180 deg about it)
+    flips = face_flips(view_model.model) if check_flips else np.zeros((0, 4, 4))
+    if len(flips):
+        pool = verified or [kp for kp in tried if kp[1].success]
+        if pool:
+            k0, p0 = max(pool, key=lambda kp: (round(_score(kp[1]), 2), -kp[1].rms_px))
+            for F in flips:
+                q = refine_pose(view_model.model, lines, K, p0.T_camera_object @ F, extra_views=others)
+                tried.append((k0, q))
+                if passes(q):
+                    verified.append((k0, q))
     if not verified:
         k, p = max(tried, key=lambda kp: (kp[1].matched_fraction, -kp[1].rms_px))
         return Localisation(LocalisationStatus.NOT_VERIFIED,

@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 __all__ = ["PolyhedralModel", "prism", "box", "plate", "wedge", "l_block", "hex_prism", "WORKPIECES",
-           "face_normal"]
+           "face_normal", "face_flips"]
 
 
 def face_normal(loop: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -163,3 +163,45 @@ def hex_prism(radius: float = 0.04, height: float = 0.06) -> PolyhedralModel:
 
 #: the CAD-like workpieces of the toolbox, by name
 WORKPIECES = {"box": box, "wedge": wedge, "l_block": l_block, "hex_prism": hex_prism, "plate": plate}
+
+
+def _maps_onto(P: NDArray[np.float64], Q: NDArray[np.float64], tol: float) -> bool:
+    """Whether every point of P has a point of Q within ``tol`` (same number of points)."""
+    return len(P) == len(Q) and bool(np.all(np.linalg.norm(P[:, None] - Q[None], axis=2).min(axis=1) <= tol))
+
+
+def face_flips(model: PolyhedralModel, tol: float = 1e-6) -> NDArray[np.float64]:
+    """Half turns about face normals that map a face onto itself but not the solid.
+
+    For a centrally symmetric face f (a rectangle: its vertices reflected through their
+    centroid c are its vertices again) the half turn about its normal n through c,
+
+        F(x) = R_n(pi) (x - c) + c,
+
+    leaves the face where it is, so a pose ``T`` and ``T F`` project that face onto the
+    same image lines. When f fills most of the view (a wedge seen along the normal of its
+    slope) the two poses explain nearly the same edges: the 180 deg ambiguity that
+    verification must decide. Half turns that map the whole solid onto itself (a box, a
+    hexagonal prism) are symmetric equivalents, not rivals, and are left out.
+
+    Returns
+    -------
+    ndarray of shape (n_flips, 4, 4)
+        Object-frame transforms F (a pose's partner is ``T @ F``), one per distinct flip.
+    """
+    V = model.vertices
+    out: list[NDArray[np.float64]] = []
+    for f, n in zip(model.faces, model.normals):
+        P = V[list(f)]
+        c = P.mean(axis=0)
+        if not _maps_onto(2 * c - P, P, tol):
+            continue
+        R = 2.0 * np.outer(n, n) - np.eye(3)                 # R_n(pi) = 2 n n' - I
+        F = np.eye(4)
+        F[:3, :3], F[:3, 3] = R, c - R @ c
+        if _maps_onto(V @ R.T + F[:3, 3], V, 1e-6 * max(model.radius, 1.0)):
+            continue                                           # a symmetry of the solid
+        if any(np.allclose(F, G, atol=1e-9) for G in out):
+            continue
+        out.append(F)
+    return np.array(out).reshape(-1, 4, 4)
