@@ -54,7 +54,7 @@ from probrob.tracking.observations import CameraMotion
 
 __all__ = ["histogram_entropy", "translation_entropy", "BeliefEntropy", "belief_entropy",
            "ObservationModel", "Hypotheses", "sample_hypotheses", "predicted_similarities",
-           "posterior_entropies", "ExpectedEntropy", "expected_entropy", "ViewCandidate",
+           "posterior_entropies", "marginal_support", "ExpectedEntropy", "expected_entropy", "ViewCandidate",
            "ViewScore", "NBVDecision", "NextBestView", "clone_filter",
            "embedding_noise_from_codes"]
 
@@ -283,7 +283,8 @@ def predicted_similarities(belief: RBPFBelief, codebook: Codebook, view_pose: Ar
 
 
 def posterior_entropies(belief: RBPFBelief, q: ArrayLike, g: ArrayLike, sigma: float, *,
-                        resolution_m: float = TRANSLATION_RESOLUTION_M
+                        resolution_m: float = TRANSLATION_RESOLUTION_M,
+                        support: ArrayLike | None = None
                         ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Orientation and translation entropy of the belief after the filter's update with each
     hypothetical observation ``s_{s,m,j} = g_{s,m} q_{s,j}`` (batched over s):
@@ -294,6 +295,11 @@ def posterior_entropies(belief: RBPFBelief, q: ArrayLike, g: ArrayLike, sigma: f
 
     A hypothesis whose ``g`` row is all zero (the object not in front of the camera) leaves
     the belief as it is.
+
+    ``support`` (bin indices) restricts the sums over j to those bins (``s_max`` stays the
+    maximum over every bin): with the bins that hold all but a fraction ``eps`` of the
+    marginal, the weights and the posterior change by at most about ``eps`` in mass, at a
+    fraction of the cost (a peaked belief's 99.9 % lie in a few hundred of 24,624 bins).
 
     Returns
     -------
@@ -307,6 +313,13 @@ def posterior_entropies(belief: RBPFBelief, q: ArrayLike, g: ArrayLike, sigma: f
     if q.shape != (S, N) or g.shape != (S, M):
         raise ValueError(f"q, g: expected shapes ({S}, {N}) and ({S}, {M}), got {q.shape}, "
                          f"{g.shape}")
+    top_all = g.max(axis=1) * q.max(axis=1)                              # max_mj g q (g >= 0)
+    if support is not None:
+        J = np.asarray(support)
+        if J.ndim != 1 or J.dtype.kind not in "iu" or J.size == 0 or J.min() < 0 or J.max() >= N:
+            raise ValueError(f"support: expected bin indices in [0, {N}), got {support!r:.60}")
+        h, q = h[:, J], q[:, J]
+        N = J.size
     h_rot, h_tr = np.empty(S), np.empty(S)
     prior = BeliefEntropy(histogram_entropy(belief.marginal_histogram()),
                           translation_entropy(belief.translations, belief.weights,
@@ -316,7 +329,7 @@ def posterior_entropies(belief: RBPFBelief, q: ArrayLike, g: ArrayLike, sigma: f
     for a in range(0, S, chunk):
         b = min(S, a + chunk)
         sim = g[a:b, :, None] * q[a:b, None, :]                          # s_smj (C, M, N)
-        top = sim.reshape(b - a, -1).max(axis=1)
+        top = top_all[a:b]
         good = top > 0
         top_safe = np.where(good, top, 1.0).astype(np.float32)
         sim /= top_safe[:, None, None]
@@ -354,10 +367,26 @@ class ExpectedEntropy:
         return BeliefEntropy(float(np.mean(self.orientation)), float(np.mean(self.translation)))
 
 
+def marginal_support(belief: RBPFBelief, mass: float) -> NDArray[np.intp] | None:
+    """The fewest bins holding ``mass`` of the marginal histogram (``None`` if ``mass >= 1``)."""
+    if not (0 < mass <= 1):
+        raise ValueError(f"mass: expected a fraction in (0, 1], got {mass!r}")
+    if mass >= 1:
+        return None
+    p = belief.marginal_histogram()
+    order = np.argsort(-p, kind="stable")
+    n = int(np.searchsorted(np.cumsum(p[order]), mass)) + 1
+    return np.sort(order[:min(n, p.size)])
+
+
 def expected_entropy(belief: RBPFBelief, codebook: Codebook, view_pose: ArrayLike,
                      model: ObservationModel, *, n_hypotheses: int = 32, rng: Any = 0,
-                     resolution_m: float = TRANSLATION_RESOLUTION_M) -> ExpectedEntropy:
-    """``E[H(b | z(v))]`` over ``n_hypotheses`` draws from ``belief`` (module docstring)."""
+                     resolution_m: float = TRANSLATION_RESOLUTION_M,
+                     support_mass: float = 1.0) -> ExpectedEntropy:
+    """``E[H(b | z(v))]`` over ``n_hypotheses`` draws from ``belief`` (module docstring);
+    ``support_mass < 1`` sums over the bins holding that much of the marginal only
+    (:func:`marginal_support`; the orientation entropies are then those of the posterior
+    restricted to these bins)."""
     if not isinstance(belief, RBPFBelief):
         raise ValueError(f"belief: expected an RBPFBelief, got {type(belief).__name__}")
     codebook.check_matches(grid=belief.grid)
@@ -365,7 +394,8 @@ def expected_entropy(belief: RBPFBelief, codebook: Codebook, view_pose: ArrayLik
     hyp = sample_hypotheses(belief, n_hypotheses, g_rng)
     q, g = predicted_similarities(belief, codebook, view_pose, hyp, model, g_rng)
     h_rot, h_tr = posterior_entropies(belief, q, g, model.likelihood_sigma,
-                                      resolution_m=resolution_m)
+                                      resolution_m=resolution_m,
+                                      support=marginal_support(belief, support_mass))
     return ExpectedEntropy(h_rot, h_tr)
 
 
@@ -429,17 +459,20 @@ class NextBestView:
     predict : bool
         Predict a copy of the filter through each move first (the motion noise and the
         histogram blur the real step adds), else score the view on the current belief.
+    support_mass : float
+        Sum over the bins holding this much of the (predicted) marginal only (1: all bins).
     """
 
     def __init__(self, n_hypotheses: int = 32, *, embedding_noise_std: float = 0.06,
                  crop_offset_scale: float = 0.3,
                  translation_resolution_m: float = TRANSLATION_RESOLUTION_M,
-                 predict: bool = True):
+                 predict: bool = True, support_mass: float = 0.999):
         self.n_hypotheses = n_hypotheses
         self.embedding_noise_std = embedding_noise_std
         self.crop_offset_scale = crop_offset_scale
         self.translation_resolution_m = translation_resolution_m
         self.predict = predict
+        self.support_mass = support_mass
 
     def _candidates(self, candidates: Sequence[ViewCandidate]) -> list[ViewCandidate]:
         out = list(candidates)
@@ -479,7 +512,7 @@ class NextBestView:
             else:
                 b, view = belief, pose
             e = expected_entropy(b, rbpf.codebook, view, model, n_hypotheses=self.n_hypotheses,
-                                 rng=seed, resolution_m=res)
+                                 rng=seed, resolution_m=res, support_mass=self.support_mass)
             scores.append(ViewScore(c.name, e.mean, belief_entropy(b, resolution_m=res), e))
         best = int(np.argmin([s.expected.total for s in scores]))
         return NBVDecision(best, tuple(scores), before)

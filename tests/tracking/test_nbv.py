@@ -15,6 +15,7 @@ from probrob.tracking import (Codebook, MultiViewRBPF, PCAEncoder, RBPFBelief, R
 from probrob.tracking import kernels as K
 from probrob.tracking.nbv import (NextBestView, ObservationModel, ViewCandidate,
                                   belief_entropy, embedding_noise_from_codes, expected_entropy,
+                                  marginal_support,
                                   histogram_entropy, posterior_entropies, predicted_similarities,
                                   sample_hypotheses, translation_entropy)
 from probrob.tracking.rotations import rotate_crop
@@ -129,6 +130,29 @@ def test_batched_posterior_entropies_match_the_per_hypothesis_loop(rng):
     np.testing.assert_allclose(got[1], want[1], atol=1e-6)
     assert got[0][4] == pytest.approx(histogram_entropy(belief.marginal_histogram()))
     assert np.ptp(got[0]) > 0.1                      # the hypotheses differ
+
+
+def test_support_of_the_marginal_changes_the_expected_entropy_little(rng):
+    M, N = 12, GRID.n_rotations
+    t = rng.normal(size=(M, 3)) * 0.01 + [0, 0, 0.5]
+    h = np.full((M, N), 1e-3 / N)
+    equator = int(GRID.index(3, 0, 0))               # away from the poles' aliased bins
+    for m in range(M):                               # each particle: a few peaked bins
+        h[m, equator + rng.choice(40, 5, replace=False)] += rng.random(5)
+    h /= h.sum(axis=1, keepdims=True)
+    belief = _belief(t, h, rng.normal(size=M) * 0.5)
+    J = marginal_support(belief, 0.999)
+    assert 5 <= J.size < N // 4
+    assert belief.marginal_histogram()[J].sum() >= 0.999
+    cb, model = _random_codebook(rng), ObservationModel()
+    full = expected_entropy(belief, cb, np.eye(4), model, n_hypotheses=12, rng=4)
+    part = expected_entropy(belief, cb, np.eye(4), model, n_hypotheses=12, rng=4,
+                            support_mass=0.999)
+    np.testing.assert_allclose(part.orientation, full.orientation, atol=0.03)
+    np.testing.assert_allclose(part.translation, full.translation, atol=0.01)
+    assert marginal_support(belief, 1.0) is None
+    with pytest.raises(ValueError, match="support"):
+        posterior_entropies(belief, np.zeros((1, N)), np.zeros((1, M)), 0.05, support=[N])
 
 
 def test_sample_hypotheses_follow_the_belief(rng):
