@@ -122,10 +122,26 @@ class RBPFBelief:
         return np.exp(self.log_weights)
 
     def marginal_histogram(self) -> NDArray[np.float64]:
-        """R_{i,j,k,t} = sum_m w_m P_m(R_{i,j,k}), shape (n_rotations,), sums to one."""
+        """R_{i,j,k,t} = sum_m w_m P_m(R_{i,j,k}), shape (n_rotations,), sums to one.
+
+        Computed once per belief (a read-only array; the filter hands over the one its
+        update computed)."""
+        cached = self.__dict__.get("_marginal")
+        if cached is not None:
+            return cached
         p = self.weights.astype(np.float32) @ self.histograms
         p = p.astype(np.float64)
-        return p / p.sum()
+        p /= p.sum()
+        self._set_marginal(p)
+        return p
+
+    def _set_marginal(self, marginal: NDArray[np.float64]) -> None:
+        """Store R_{i,j,k,t} (the caller's, computed from these weights and histograms)."""
+        m = np.asarray(marginal, dtype=np.float64)
+        if m.shape != (self.grid.n_rotations,):
+            raise ValueError(f"marginal: expected shape ({self.grid.n_rotations},), got {m.shape}")
+        m.setflags(write=False)
+        self.__dict__["_marginal"] = m                # frozen: bypass __setattr__, not a field
 
     def orientation(self) -> Rotation:
         """The fused orientation estimate, else the best bin of the marginal histogram."""

@@ -25,6 +25,8 @@ from scipy import ndimage
 
 from probrob.core.resampling import systematic_resample
 from probrob.core.se3 import check_rigid
+from probrob.tracking.histograms import (BlurMethod, blur_histogram_into,  # noqa: F401
+                                         fused_bayes_rows)
 from probrob.tracking.expectations import (FusedOrientation, FusionCase,  # noqa: F401
                                            OrientationExpectation, TranslationExpectation,
                                            orientation_expectation, temporal_fusion,
@@ -33,7 +35,7 @@ from probrob.tracking.expectations import (FusedOrientation, FusionCase,  # noqa
 __all__ = [
     "normalize_rows", "cosine_similarity", "log_rotation_likelihood", "rotation_likelihood",
     "fuse_log_likelihoods", "observation_likelihood", "update_histograms", "bayes_rows", "gaussian_kernel",
-    "blur_histograms", "resample_by_marginals", "TranslationExpectation",
+    "blur_histograms", "BlurMethod", "fused_bayes_rows", "resample_by_marginals", "TranslationExpectation",
     "translation_expectation", "OrientationExpectation", "orientation_expectation",
     "FusionCase", "FusedOrientation", "temporal_fusion", "propagate_robot_camera",
     "propagate_external_camera", "sample_mixture",
@@ -236,16 +238,18 @@ def gaussian_kernel(sigma_bins: float, radius: int | None = None) -> NDArray[np.
 
 def blur_histograms(histograms: ArrayLike, kernel: ArrayLike, grid_shape: tuple[int, int, int],
                     *, out: NDArray[np.float32] | None = None,
-                    scratch: NDArray[np.float32] | None = None) -> NDArray[np.float32]:
+                    scratch: NDArray[np.float32] | None = None, floor: float = 0.0,
+                    method: BlurMethod = BlurMethod.SHIFTED) -> NDArray[np.float32]:
     """Orientation motion noise: the histograms convolved with ``kernel`` along the three grid
     axes (PoseRBPF's 3-D Gaussian "rot_filter"), separable:
 
-        h' = h *_e k *_a k *_i k
+        h' = (1 - floor) (h *_e k *_a k *_i k) / sum(.) + floor / n_rotations
 
     wrapping around in azimuth and in-plane angle (periodic) and repeating the edge bin in
     elevation (the poles; PoseRBPF's replication padding). The direct loop it replaces,
     ``h'[e,a,i] = sum_{p,q,r} k_p k_q k_r h[clip(e+p), (a+q) % A, (i+r) % I]``, stands in
-    the tests. Rows are renormalised (the clipped elevation edge keeps mass exactly).
+    the tests. Rows are renormalised (the repeated elevation edge does not keep mass), then
+    ``floor`` of the mass is spread uniformly.
 
     Parameters
     ----------
@@ -254,9 +258,16 @@ def blur_histograms(histograms: ArrayLike, kernel: ArrayLike, grid_shape: tuple[
         Odd length, non-negative, normalised (e.g. :func:`gaussian_kernel`).
     grid_shape : (n_elevation, n_azimuth, n_inplane)
     out, scratch : ndarray of float32, shape (M, n_rotations), optional
-        Buffers for the result and the intermediate pass (reused between steps, they save
-        the page faults of fresh 77 MB arrays on the full grid); ``out`` may not overlap
-        ``histograms``.
+        Buffers for the result and (``NDIMAGE``) the intermediate pass (reused between
+        steps, they save the page faults of fresh 77 MB arrays on the full grid); ``out``
+        may not overlap ``histograms``.
+    floor : float
+        Fraction in [0, 1) of each row's mass spread uniformly after the blur.
+    method : BlurMethod
+        ``SHIFTED`` (default): one histogram at a time, shifted sums of contiguous views in
+        cache (:func:`~probrob.tracking.histograms.blur_histogram_into`); ``NDIMAGE``: three
+        ``scipy.ndimage.correlate1d`` passes over every row at once. They agree to float32
+        rounding (relative 1e-6).
 
     Returns
     -------
@@ -264,22 +275,33 @@ def blur_histograms(histograms: ArrayLike, kernel: ArrayLike, grid_shape: tuple[
         ``out`` if given.
     """
     k = np.asarray(kernel, dtype=np.float32).reshape(-1)
-    if k.size % 2 != 1 or np.any(k < 0):
+    if k.size % 2 != 1 or np.any(k < 0) or not np.all(np.isfinite(k)) or not k.sum() > 0:
         raise ValueError(f"kernel: expected an odd-length non-negative kernel, got {kernel!r}")
-    h = np.asarray(histograms, dtype=np.float32)
+    h = np.ascontiguousarray(histograms, dtype=np.float32)
     n_e, n_a, n_i = grid_shape
     if h.ndim != 2 or h.shape[1] != n_e * n_a * n_i:
         raise ValueError(f"histograms: expected shape (M, {n_e * n_a * n_i}), got {h.shape}")
     if k.size // 2 >= min(n_a, n_i):
         raise ValueError(f"kernel: radius {k.size // 2} must be smaller than the grid axes")
+    if not 0.0 <= floor < 1.0:
+        raise ValueError(f"floor: expected a fraction in [0, 1), got {floor!r}")
+    method = BlurMethod(method)
+    result = np.empty(h.shape, np.float32) if out is None else out
+    if method is BlurMethod.SHIFTED:
+        work = np.empty((2, h.shape[1]), np.float32)
+        for m in range(h.shape[0]):
+            blur_histogram_into(h[m], result[m], k, grid_shape, work, floor=floor)
+        return result
     shape4 = (h.shape[0], n_e, n_a, n_i)
-    a = (np.empty(h.shape, np.float32) if out is None else out).reshape(shape4)
+    a = result.reshape(shape4)
     b = (np.empty(h.shape, np.float32) if scratch is None else scratch).reshape(shape4)
     ndimage.correlate1d(h.reshape(shape4), k, axis=1, mode="nearest", output=a)  # poles
     ndimage.correlate1d(a, k, axis=2, mode="wrap", output=b)                     # azimuth
     ndimage.correlate1d(b, k, axis=3, mode="wrap", output=a)                     # in-plane
-    result = a.reshape(h.shape)
     result /= result.sum(axis=1, keepdims=True)
+    if floor:
+        result *= np.float32(1.0 - floor)                                        # (1 - eps) h
+        result += np.float32(floor / h.shape[1])                                 # + eps / N
     return result
 
 

@@ -13,6 +13,7 @@ The single-view PoseRBPF baseline is the same filter with ``cameras=("robot",)``
 from __future__ import annotations
 
 import os
+import time
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Sequence
 
@@ -159,9 +160,13 @@ class MultiViewRBPF(Estimator):
         mu, S, w, names = check_prior(prior)
         grid = self.codebook.grid
         self._kernel = K.gaussian_kernel(self.rotation_noise_bins)
+        if self._kernel.size // 2 >= min(grid.n_azimuth, grid.n_inplane):
+            raise ValueError(f"rotation_noise_bins: {self.rotation_noise_bins!r} gives a blur "
+                             f"radius of {self._kernel.size // 2} bins, expected fewer than "
+                             f"the grid's {min(grid.n_azimuth, grid.n_inplane)}")
         self._lookup_cache: dict[tuple, np.ndarray] = {}
-        self._book_cache: dict[int, tuple] = {}
-        self._scratch: dict[str, np.ndarray] = {}
+        self._scratch: dict[str, Any] = {}
+        self.timings_: dict[str, float] = {}
         M = int(self.n_particles)
         t, origin = K.sample_mixture(mu, S, w, M, rng)        # T_0 ~ sum_i phi_i N(mu_i, S_i)
         h = np.full((M, grid.n_rotations), 1.0 / grid.n_rotations, dtype=np.float32)
@@ -199,20 +204,22 @@ class MultiViewRBPF(Estimator):
 
     def _codebook_rows(self, A: np.ndarray, F_R: np.ndarray) -> np.ndarray:
         """Codebook rows seen by a camera whose reference-grid bin j shows R^c_o = A R_j F_R
-        (cached for the last two quantised (A, F_R))."""
+        (the last two gathers are kept in reused work arrays, keyed by their lookup)."""
         src = self._bin_lookup(A.T, F_R.T)
         if src is None:
             return self.codebook.embeddings
-        key = id(src)
-        book = self._book_cache.get(key)
-        if book is None or book[0] is not src:
-            if len(self._book_cache) >= 2:
-                self._book_cache.pop(next(iter(self._book_cache)))
-            book = (src, self.codebook.embeddings[src])
-            self._book_cache[key] = book
-        return book[1]
+        books = self._scratch.setdefault("books", [])          # [[src, rows], ...], oldest first
+        for entry in books:
+            if entry[0] is src:
+                return entry[1]
+        emb = self.codebook.embeddings
+        buf = books.pop(0)[1] if len(books) >= 2 else np.empty_like(emb)
+        np.take(emb, src, axis=0, out=buf)                      # c[nearest(A R_j F_R)]
+        books.append([src, buf])
+        return buf
 
     def _predict(self, control: Any) -> RBPFBelief:
+        t_start = time.perf_counter()
         A, B, external = check_control(control)
         b: RBPFBelief = self.belief_
         rng = self.rng_
@@ -228,33 +235,56 @@ class MultiViewRBPF(Estimator):
                 sel = origins == b.origin_names.index(name)
                 moved[sel] = K.propagate_external_camera(T[sel], T_prev, T_now, None, B)
         t = moved[:, :3, 3] + rng.normal(0.0, self.translation_noise_m, (b.n, 3))
-        # orientation histograms: transport by R' = R_A R R_B, blur (unique rows only)
-        unique, inverse = np.unique(idx, return_inverse=True)
+        t_resampled = time.perf_counter()
         grid = self.codebook.grid
-        U, N = unique.size, grid.n_rotations
-        h = np.take(b.histograms, unique, axis=0, out=self._buffer("unique", U), mode="clip")
         # histogram transport by R' = R_A R R_B: bin k now stands for F_L R_k F_R, with
         # F_L = R_A F_L and F_R = F_R R_B (exact; a nearest-bin gather would round every
         # small step away). The lookups of the update fold the frames in.
         F_L = Rotation.from_matrix(A[:3, :3] @ b.frame_left).as_matrix()
         F_R = Rotation.from_matrix(b.frame_right @ B[:3, :3]).as_matrix()
-        eps = np.float32(self.histogram_floor)
-        blurred, scratch = self._buffer("blurred", U), self._buffer("scratch", U)
-
-        def blur(rows: slice) -> None:                          # rows in parallel (GIL-free)
-            out = K.blur_histograms(h[rows], self._kernel, grid.shape, out=blurred[rows],
-                                    scratch=scratch[rows])
-            out *= 1 - eps                                      # (1 - eps) h + eps / N
-            out += eps / N
-
-        _parallel_rows(U, blur)
-        h = blurred
+        h = self._blur_offspring(b.histograms, idx)
         rotation = None
         if b.rotation is not None:
             rotation = Rotation.from_matrix(A[:3, :3] @ R_prev @ B[:3, :3]).as_quat()
-        info = {**b.info, "n_resampled_unique": int(unique.size)}
-        return RBPFBelief(t, np.zeros(b.n), _readonly(np.take(h, inverse.reshape(-1), axis=0)),
-                          origins, grid, b.origin_names, rotation, b.observed, info, F_L, F_R)
+        info = {**b.info, "n_resampled_unique": int(np.unique(idx).size)}
+        belief = RBPFBelief(t, np.zeros(b.n), _readonly(h), origins, grid, b.origin_names,
+                            rotation, b.observed, info, F_L, F_R)
+        self.timings_ = {"resample_ms": 1e3 * (t_resampled - t_start),
+                         "blur_ms": 1e3 * (time.perf_counter() - t_resampled)}
+        return belief
+
+    def _blur_offspring(self, histograms: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        """Row m of the result is parent ``idx[m]``'s histogram blurred (orientation motion
+        noise) with the uniform floor: each parent is blurred once, into its first
+        offspring's row, and copied to its other offspring (they share the parent's
+        histogram), parents split over threads. A fresh (M, n_rotations) float32 array."""
+        grid = self.codebook.grid
+        M, N = idx.size, grid.n_rotations
+        order = np.argsort(idx, kind="stable")                # identity for systematic
+        sorted_idx = idx[order]
+        parents, starts, counts = np.unique(sorted_idx, return_index=True, return_counts=True)
+        direct = bool(np.all(order == np.arange(M)))
+        out = np.empty((M, N), dtype=np.float32)
+        work = self._scratch.get("blur_work")
+        if work is None or work.shape != (N_THREADS, 2, N):
+            work = self._scratch["blur_work"] = np.empty((N_THREADS, 2, N), np.float32)
+        eps = float(self.histogram_floor)
+        slots = iter(range(N_THREADS))
+
+        def blur(groups: slice) -> None:                       # groups in parallel (GIL-free)
+            w = work[next(slots)]
+            for g in range(groups.start, groups.stop):
+                first = order[starts[g]]
+                K.blur_histogram_into(histograms[parents[g]], out[first], self._kernel,
+                                      grid.shape, w, floor=eps)
+                if counts[g] > 1:                               # offspring share the parent's
+                    if direct:
+                        out[starts[g] + 1:starts[g] + counts[g]] = out[first]
+                    else:
+                        out[order[starts[g] + 1:starts[g] + counts[g]]] = out[first]
+
+        _parallel_rows(parents.size, blur)
+        return out
 
     def _buffer(self, name: str, rows: int) -> np.ndarray:
         """A reused float32 work array of shape (rows, n_rotations) (never part of a belief)."""
@@ -275,25 +305,37 @@ class MultiViewRBPF(Estimator):
         return [c for c in checked if bool(c[0].sees_object)]
 
     def _camera_similarity(self, b: RBPFBelief, image, K_cam, T_cr_c,
-                           out: np.ndarray | None = None) -> np.ndarray:
+                           out: np.ndarray | None = None,
+                           timings: dict | None = None) -> np.ndarray:
         """Cosine similarities s_mj of camera c's crops with the codebook rows that camera c
         sees for every reference-grid bin j, (M, N) float32."""
+        t0 = time.perf_counter()
         T_c_cr = np.linalg.inv(T_cr_c)
         p = b.translations @ T_c_cr[:3, :3].T + T_c_cr[:3, 3]     # particles in camera c
         centers, sides = crop_boxes(K_cam, p, self.crop_size_m)
         crops = crop_at(image, centers, sides, self.encoder.crop_shape[:2])
         codes = self.encoder.encode(crops)                        # f(Z_t(T_m))
+        t1 = time.perf_counter()
         # codebook rows seen by camera c: R^c_o = R_ray' R^c_cr R^cr_o(j) (allocentric)
         # bin j stands for F_L R_j F_R (pending motion), so A = R_ray' R^c_cr F_L
         A = ray_rotation(b.weights @ p).T @ T_c_cr[:3, :3] @ b.frame_left
         book = self._codebook_rows(A, b.frame_right)              # c[nearest(A R_j F_R)]
-        return K.cosine_similarity(codes, book, codebook_normalized=True, out=out)
+        t2 = time.perf_counter()
+        s = K.cosine_similarity(codes, book, codebook_normalized=True, out=out)
+        if timings is not None:
+            t3 = time.perf_counter()
+            for key, dt in (("crop_encode_ms", t1 - t0), ("lookup_ms", t2 - t1),
+                            ("scoring_ms", t3 - t2)):
+                timings[key] = timings.get(key, 0.0) + 1e3 * dt
+        return s
 
     def _update(self, observation: Any) -> RBPFBelief:
         views = self._views_to_use(observation)                   # validates everything
         b: RBPFBelief = self.belief_
         names = tuple(v.name for v, *_ in views)
+        timings: dict[str, float] = {}
         if not views:                                             # nobody sees the object
+            self.timings_ = {**getattr(self, "timings_", {}), "observed": 0.0}
             return RBPFBelief(b.translations, b.log_weights, b.histograms, b.origins, b.grid,
                               b.origin_names, b.rotation, False,
                               {"observed": False, "cameras_used": ()}, b.frame_left,
@@ -301,24 +343,34 @@ class MultiViewRBPF(Estimator):
         # camera 0's similarities become the posterior (a fresh array, kept by the belief);
         # the others go to reused work arrays
         sims = [self._camera_similarity(b, img, Kc, T,
-                                        None if i == 0 else self._buffer(f"sim{i}", b.n))
+                                        None if i == 0 else self._buffer(f"sim{i}", b.n),
+                                        timings)
                 for i, (_, img, Kc, T) in enumerate(views)]
-        s_max = [float(s.max()) for s in sims]
+        t0 = time.perf_counter()
+        row_max = [np.empty(b.n, np.float32) for _ in sims]
+
+        def best(rows: slice) -> None:                            # max_j s_mj, rows in parallel
+            for s, r in zip(sims, row_max):
+                s[rows].max(axis=1, out=r[rows])
+
+        _parallel_rows(b.n, best)
+        s_max = [float(r.max()) for r in row_max]                 # s_max of the frame
+        if not all(top > 0 for top in s_max):                     # (NaN fails too)
+            raise ValueError(f"observation: all-zero likelihood: the best cosine similarity "
+                             f"of a camera's crops with the codebook is {min(s_max):g} "
+                             "(expected > 0); check the codebook, the crops and the encoder")
+        timings["scoring_ms"] += 1e3 * (time.perf_counter() - t0)
+        t0 = time.perf_counter()
         log_eta = np.empty(b.n)
 
         def bayes(rows: slice) -> None:                           # rows in parallel (GIL-free)
-            log_lik = None
-            for s, top in zip(sims, s_max):                       # K.fuse_log_likelihoods,
-                term = K.log_rotation_likelihood(s[rows], self.likelihood_sigma, top,
-                                                 inplace=True)    # accumulated in place
-                log_lik = term if log_lik is None else np.add(log_lik, term, out=log_lik)
-            # prod_c P(cZ | T, R), scaled per particle by its best bin so that float32 does not
-            # underflow when the cameras' best bins disagree; the scale goes back into log eta
-            row_max = log_lik.max(axis=1, keepdims=True)
-            lik = np.exp(np.subtract(log_lik, row_max, out=log_lik), out=log_lik)
-            eta_rows = K.bayes_rows(b.histograms[rows], lik)      # lik <- posterior rows
-            with np.errstate(divide="ignore"):
-                log_eta[rows] = row_max[:, 0].astype(np.float64) + np.log(eta_rows)
+            # prod_c P(cZ | T, R) (K.log_rotation_likelihood per camera, summed), scaled per
+            # particle by its best bin so that float32 does not underflow when the cameras'
+            # best bins disagree (the scale goes back into log eta), then Bayes' rule
+            # (K.bayes_rows): one particle at a time, in cache
+            log_eta[rows] = K.fused_bayes_rows(b.histograms[rows], [s[rows] for s in sims],
+                                               self.likelihood_sigma, s_max,
+                                               row_max=[r[rows] for r in row_max])
 
         _parallel_rows(b.n, bayes)
         post = sims[0]
@@ -328,10 +380,11 @@ class MultiViewRBPF(Estimator):
                              "codebook, the camera poses and likelihood_sigma")
         log_w = b.log_weights + log_eta                           # w_m ~ eta_m
         log_w, _ = normalize_log_weights(log_w)
+        t1 = time.perf_counter()
         marginal = (np.exp(log_w).astype(np.float32) @ post).astype(np.float64)  # R_ijk,t
+        marginal /= marginal.sum()
         mats = _BinMatrices(b)
-        expectation = K.orientation_expectation(marginal / marginal.sum(), mats,
-                                                self.n_best_orientations,
+        expectation = K.orientation_expectation(marginal, mats, self.n_best_orientations,
                                                 alpha=self.normality_alpha,
                                                 cell_rad=b.grid.step_rad)
         previous = None if b.rotation is None else Rotation.from_quat(np.array(b.rotation))
@@ -343,9 +396,14 @@ class MultiViewRBPF(Estimator):
                 "orientation_p_value": expectation.p_value,
                 "fusion_case": fused.case.name,
                 "consistent_fraction": fused.consistent_fraction}
-        return RBPFBelief(b.translations, log_w, _readonly(post), b.origins, b.grid,
-                          b.origin_names, fused.rotation.as_quat(), True, info, b.frame_left,
-                          b.frame_right)
+        belief = RBPFBelief(b.translations, log_w, _readonly(post), b.origins, b.grid,
+                            b.origin_names, fused.rotation.as_quat(), True, info, b.frame_left,
+                            b.frame_right)
+        belief._set_marginal(marginal)                            # estimate() reuses it
+        t2 = time.perf_counter()
+        timings.update({"update_ms": 1e3 * (t1 - t0), "expectation_ms": 1e3 * (t2 - t1)})
+        self.timings_ = {**getattr(self, "timings_", {}), **timings}
+        return belief
 
     # -- estimate ----------------------------------------------------------------------------
     def estimate(self) -> Estimate:

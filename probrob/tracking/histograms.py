@@ -1,0 +1,203 @@
+"""Fast kernels on the orientation histograms (M, n_rotations): the motion blur and the fused
+likelihood + Bayes update, one histogram at a time so that every pass runs in cache.
+
+On the full 5 degree grid one histogram is 191,808 float32 (767 kB): the three blur passes
+and the five-odd passes of the update touch it while it sits in the core's L2 cache, instead
+of streaming M x 191,808 arrays (77 MB each) through memory once per numpy operation.
+Both kernels compute what :func:`~probrob.tracking.kernels.blur_histograms` (``method=
+BlurMethod.NDIMAGE``) and :func:`~probrob.tracking.kernels.log_rotation_likelihood` +
+:func:`~probrob.tracking.kernels.update_histograms` compute, up to float32 rounding; the
+tests hold them against those and against ``scipy.ndimage`` and per-particle loops.
+Re-exported by :mod:`~probrob.tracking.kernels`.
+"""
+
+from __future__ import annotations
+
+import enum
+from typing import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["BlurMethod", "blur_histogram_into", "fused_bayes_rows"]
+
+
+class BlurMethod(enum.Enum):
+    """How :func:`~probrob.tracking.kernels.blur_histograms` convolves."""
+
+    SHIFTED = "shifted sums of contiguous views, one histogram at a time (in cache)"
+    NDIMAGE = "three scipy.ndimage.correlate1d passes over every row at once"
+
+
+def _edges(n: int, r: int) -> NDArray[np.intp]:
+    """Positions j along an axis of length n whose window j - r .. j + r leaves the axis."""
+    return np.unique(np.r_[0:min(r, n), max(n - r, 0):n]).astype(np.intp)
+
+
+def _axis_pass(x: NDArray[np.float32], y: NDArray[np.float32], t: NDArray[np.float32],
+               k: NDArray[np.float32], wrap: bool) -> None:
+    """y = x correlated with k along axis 1 of the 3-D arrays (B, n, C), in place into y.
+
+        y[:, j] = sum_q k_q x[:, j + q - r]     (j + q - r wrapped mod n, or clipped to [0, n))
+
+    Interior positions are shifted sums of contiguous views (``t`` is work space of x's
+    shape); the up to 2 r edge positions are recomputed with their wrapped / clipped
+    neighbours. The loop it replaces: ``scipy.ndimage.correlate1d(x, k, axis=1,
+    mode="wrap" | "nearest")``.
+    """
+    n, r = x.shape[1], k.size // 2
+    np.multiply(x, k[r], out=y)                                  # k_0 x_j
+    for p in range(1, r + 1):
+        if 2 * p >= n:
+            break
+        lo, hi, tt = x[:, :n - 2 * p], x[:, 2 * p:], t[:, p:n - p]
+        if k[r - p] == k[r + p]:                                 # k_p (x_{j-p} + x_{j+p})
+            np.add(lo, hi, out=tt)
+            tt *= k[r + p]
+            y[:, p:n - p] += tt
+        else:
+            np.multiply(lo, k[r - p], out=tt)
+            y[:, p:n - p] += tt
+            np.multiply(hi, k[r + p], out=tt)
+            y[:, p:n - p] += tt
+    e = _edges(n, r)
+    acc = x[:, e] * k[r]
+    for p in range(1, r + 1):
+        lo, hi = e - p, e + p
+        lo, hi = (lo % n, hi % n) if wrap else (np.clip(lo, 0, n - 1), np.clip(hi, 0, n - 1))
+        acc += x[:, lo] * k[r - p]
+        acc += x[:, hi] * k[r + p]
+    y[:, e] = acc
+
+
+def blur_histogram_into(h: NDArray[np.float32], out: NDArray[np.float32],
+                        kernel: NDArray[np.float32], grid_shape: tuple[int, int, int],
+                        work: NDArray[np.float32], *, floor: float = 0.0) -> None:
+    """One histogram (n_rotations,) blurred along in-plane (wrap), azimuth (wrap) and
+    elevation (edge repeated) into ``out``, renormalised, with the uniform floor:
+
+        h' = (1 - floor) (h *_i k *_a k *_e k) / sum(.) + floor / n_rotations
+
+    ``h``, ``out`` contiguous float32 (n_rotations,), ``out`` not overlapping ``h``;
+    ``work`` float32 (2, n_rotations). The in-plane pass runs on the flat array (neighbours
+    in memory) and fixes the bins next to each viewpoint's first and last in-plane bin.
+    (Splitting a histogram into cache-sized blocks was measured slower: the Python
+    overhead of the extra calls outweighs the cache misses.)
+    """
+    n_e, n_a, n_i = grid_shape
+    u, t = work[0], work[1]
+    _inplane_pass(h, out, t, kernel, n_i)                                     # in-plane
+    _axis_pass(out.reshape(n_e, n_a, n_i), u.reshape(n_e, n_a, n_i),
+               t.reshape(n_e, n_a, n_i), kernel, True)                       # azimuth
+    _axis_pass(u.reshape(1, n_e, n_a * n_i), out.reshape(1, n_e, n_a * n_i),
+               t.reshape(1, n_e, n_a * n_i), kernel, False)                  # elevation
+    total = float(out.sum())                                                 # pairwise, float32
+    out *= np.float32((1.0 - floor) / total)                                 # / sum, (1 - eps)
+    if floor:
+        out += np.float32(floor / out.size)                                  # + eps / N
+
+
+def _inplane_pass(x: NDArray[np.float32], y: NDArray[np.float32], t: NDArray[np.float32],
+                  k: NDArray[np.float32], n_i: int) -> None:
+    """:func:`_axis_pass` along the last (contiguous) axis of length ``n_i``, wrapped: shifted
+    sums over the flat array, then the 2 r in-plane bins at each row's ends recomputed."""
+    n, r = x.size, k.size // 2
+    np.multiply(x, k[r], out=y)
+    for p in range(1, r + 1):
+        lo, hi, tt = x[:n - 2 * p], x[2 * p:], t[p:n - p]
+        if k[r - p] == k[r + p]:
+            np.add(lo, hi, out=tt)
+            tt *= k[r + p]
+            y[p:n - p] += tt
+        else:
+            np.multiply(lo, k[r - p], out=tt)
+            y[p:n - p] += tt
+            np.multiply(hi, k[r + p], out=tt)
+            y[p:n - p] += tt
+    x2, y2 = x.reshape(-1, n_i), y.reshape(-1, n_i)
+    e = _edges(n_i, r)
+    acc = x2[:, e] * k[r]
+    for p in range(1, r + 1):
+        acc += x2[:, (e - p) % n_i] * k[r - p]
+        acc += x2[:, (e + p) % n_i] * k[r + p]
+    y2[:, e] = acc
+
+
+def fused_bayes_rows(prior: NDArray[np.float32], similarities: Sequence[NDArray[np.float32]],
+                     sigma: float, s_max: Sequence[float], *,
+                     row_max: Sequence[NDArray[np.float32]] | None = None,
+                     out: NDArray[np.float32] | None = None) -> NDArray[np.float64]:
+    """Likelihood of every camera, their product, and the Bayes update, row by row in cache:
+
+        log L_mj  = sum_c -(s^c_mj / s^c_max - 1)^2 / (2 sigma^2)     (PoseRBPF's Phi, fused)
+        l_mj      = exp(log L_mj - max_j log L_mj)                     (no float32 underflow)
+        P_m(R^j)  = l_mj P_m^-(R^j) / eta'_m,   eta'_m = sum_j l_mj P_m^-(R^j)
+        log eta_m = max_j log L_mj + log eta'_m                        (log P(Z | T_m))
+
+    The same numbers as :func:`~probrob.tracking.kernels.log_rotation_likelihood` per
+    camera, :func:`~probrob.tracking.kernels.fuse_log_likelihoods` and
+    :func:`~probrob.tracking.kernels.bayes_rows` (float32 rounding aside), without the
+    (M, n_rotations) temporaries. With one camera and ``row_max`` (its rows' best
+    similarity) the best log-likelihood of each row is computed from it, saving a pass.
+
+    Parameters
+    ----------
+    prior : ndarray of float32, shape (M, n_rotations)
+        P_m^-(R), rows summing to one.
+    similarities : sequence of ndarray of float32, shape (M, n_rotations)
+        s^c per camera; ``similarities[0]`` is overwritten (it becomes the posterior unless
+        ``out`` is given), the others are read only.
+    sigma : float
+        Width of Phi (> 0).
+    s_max : sequence of float
+        s^c_max per camera (the frame's best similarity, > 0).
+    row_max : sequence of ndarray of shape (M,), optional
+        max_j s^c_mj per camera (used when there is one camera).
+    out : ndarray of float32, shape (M, n_rotations), optional
+        Where the posterior goes (default ``similarities[0]``).
+
+    Returns
+    -------
+    ndarray of float64, shape (M,)
+        log eta_m; ``-inf`` where a row's likelihood is zero under its prior (the row is then
+        kept as the prior), NaN where the similarities were not finite.
+    """
+    if not (np.isfinite(sigma) and sigma > 0):
+        raise ValueError(f"sigma: expected a positive finite kernel width, got {sigma!r}")
+    if len(s_max) != len(similarities) or not all(top > 0 for top in s_max):
+        raise ValueError(f"s_max: expected one positive best similarity per camera, got "
+                         f"{list(s_max)!r} (a crop orthogonal to the whole codebook: an "
+                         "all-zero likelihood)")
+    s0 = similarities[0]
+    post = s0 if out is None else out
+    M = s0.shape[0]
+    scale = [np.float32(-0.5 / (sigma * top) ** 2) for top in s_max]
+    tops = [np.float32(top) for top in s_max]
+    log_eta = np.empty(M)
+    one = len(similarities) == 1 and row_max is not None
+    if one:                                                   # max_j of log L from max_j s
+        best = np.subtract(np.asarray(row_max[0], dtype=np.float32), tops[0])
+        np.square(best, out=best)
+        best *= scale[0]
+    extra = None
+    for m in range(M):
+        L = np.subtract(s0[m], tops[0], out=post[m])          # s - s_max
+        np.square(L, out=L)                                   # (s / s_max - 1)^2 s_max^2
+        L *= scale[0]                                         # log Phi
+        for c in range(1, len(similarities)):                # + log Phi of camera c
+            extra = np.subtract(similarities[c][m], tops[c], out=extra)
+            np.square(extra, out=extra)
+            extra *= scale[c]
+            L += extra
+        top = best[m] if one else L.max()
+        L -= top                                              # log L - max log L
+        np.exp(L, out=L)                                      # l_mj
+        L *= prior[m]                                         # l P^-
+        eta = L.sum(dtype=np.float64)                         # eta'_m
+        if eta > 0:
+            L /= np.float32(eta)
+        else:
+            L[:] = prior[m] / prior[m].sum(dtype=np.float64)  # keep the prior
+        with np.errstate(divide="ignore", invalid="ignore"):
+            log_eta[m] = np.float64(top) + np.log(eta)
+    return log_eta

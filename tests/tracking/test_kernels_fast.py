@@ -1,0 +1,104 @@
+"""The in-cache histogram kernels against scipy.ndimage and per-particle loops."""
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from probrob.tracking import kernels as K
+from probrob.tracking.histograms import BlurMethod, fused_bayes_rows
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(11)
+
+
+def _scipy_blur(h, k, shape):
+    """Direct scipy.ndimage per axis: nearest (poles) in elevation, wrap in azimuth/in-plane."""
+    x = h.reshape((-1,) + tuple(shape)).astype(np.float64)
+    x = ndimage.correlate1d(x, k.astype(np.float64), axis=1, mode="nearest")
+    x = ndimage.correlate1d(x, k.astype(np.float64), axis=2, mode="wrap")
+    x = ndimage.correlate1d(x, k.astype(np.float64), axis=3, mode="wrap")
+    x = x.reshape(h.shape)
+    return x / x.sum(axis=1, keepdims=True)
+
+
+@pytest.mark.parametrize("shape", [(5, 6, 4), (13, 24, 24), (3, 8, 10), (1, 5, 7)])
+@pytest.mark.parametrize("kernel", [K.gaussian_kernel(0.7), K.gaussian_kernel(1.3),
+                                    np.array([0.2, 0.5, 0.3], np.float32)])
+def test_shifted_blur_equals_scipy_ndimage(rng, shape, kernel):
+    if kernel.size // 2 >= min(shape[1:]):
+        pytest.skip("kernel wider than the grid")
+    h = rng.dirichlet(np.ones(np.prod(shape)), size=3).astype(np.float32)
+    want = _scipy_blur(h, kernel, shape)
+    fast = K.blur_histograms(h, kernel, shape)
+    slow = K.blur_histograms(h, kernel, shape, method=BlurMethod.NDIMAGE)
+    np.testing.assert_allclose(fast, want, rtol=2e-5, atol=1e-9)
+    np.testing.assert_allclose(slow, want, rtol=2e-5, atol=1e-9)
+
+
+def test_shifted_blur_with_floor_on_a_peaked_histogram(rng):
+    shape = (7, 12, 12)
+    N = int(np.prod(shape))
+    h = np.zeros((2, N), np.float32)
+    h[0, [0, 5, N - 1]] = [0.5, 0.3, 0.2]                   # poles and a wrapped corner
+    h[1] = rng.dirichlet(np.full(N, 0.05))
+    k = K.gaussian_kernel(0.7)
+    got = K.blur_histograms(h, k, shape, floor=1e-3)
+    want = (1 - 1e-3) * _scipy_blur(h, k, shape) + 1e-3 / N
+    np.testing.assert_allclose(got, want, rtol=2e-5, atol=1e-10)
+    np.testing.assert_allclose(got.sum(axis=1), 1.0, rtol=1e-5)
+    with pytest.raises(ValueError, match="floor"):
+        K.blur_histograms(h, k, shape, floor=1.0)
+
+
+def _loop_update(prior, sims, sigma, tops):
+    """The filter's old path, one particle at a time: Phi per camera, product, Bayes."""
+    post, log_eta = np.empty_like(prior), np.empty(prior.shape[0])
+    for m in range(prior.shape[0]):
+        log_lik = sum(K.log_rotation_likelihood(s[m:m + 1], sigma, top)
+                      for s, top in zip(sims, tops))
+        top = log_lik.max()
+        p, eta = K.update_histograms(prior[m:m + 1], np.exp(log_lik - top))
+        post[m], log_eta[m] = p[0], top + np.log(eta[0])
+    return post, log_eta
+
+
+@pytest.mark.parametrize("n_cameras", [1, 2, 3])
+def test_fused_update_equals_per_particle_loop(rng, n_cameras):
+    M, N = 6, 400
+    prior = rng.dirichlet(np.ones(N), size=M).astype(np.float32)
+    sims = [rng.uniform(-0.3, 0.95, (M, N)).astype(np.float32) for _ in range(n_cameras)]
+    tops = [float(s.max()) for s in sims]
+    want_post, want_eta = _loop_update(prior, sims, 0.05, tops)
+    work = [s.copy() for s in sims]
+    log_eta = fused_bayes_rows(prior, work, 0.05, tops,
+                               row_max=[s.max(axis=1) for s in sims])
+    np.testing.assert_allclose(work[0], want_post, rtol=1e-5, atol=1e-12)
+    np.testing.assert_allclose(log_eta, want_eta, rtol=1e-6, atol=1e-6)
+    for s, w in zip(sims[1:], work[1:]):                    # other cameras are read only
+        np.testing.assert_array_equal(s, w)
+
+
+def test_fused_update_single_camera_row_max_shortcut_is_exact(rng):
+    M, N = 5, 300
+    prior = rng.dirichlet(np.ones(N), size=M).astype(np.float32)
+    s = rng.uniform(0.0, 0.9, (M, N)).astype(np.float32)
+    a, b = s.copy(), s.copy()
+    eta_a = fused_bayes_rows(prior, [a], 0.05, [float(s.max())], row_max=[s.max(axis=1)])
+    eta_b = fused_bayes_rows(prior, [b], 0.05, [float(s.max())])
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(eta_a, eta_b)
+
+
+def test_fused_update_keeps_a_dead_row_as_its_prior(rng):
+    M, N = 3, 50
+    prior = rng.dirichlet(np.ones(N), size=M).astype(np.float32)
+    prior[1, :25] = 0
+    prior[1] /= prior[1].sum()
+    s = rng.uniform(0.0, 0.9, (M, N)).astype(np.float32)
+    s[1, 25:] = -1e4                                       # exp underflows where prior > 0
+    out = np.empty_like(prior)
+    log_eta = fused_bayes_rows(prior, [s], 0.05, [0.9], out=out)
+    assert log_eta[1] == -np.inf and np.all(np.isfinite(log_eta[[0, 2]]))
+    np.testing.assert_allclose(out[1], prior[1], rtol=1e-6)
