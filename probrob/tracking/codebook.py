@@ -206,7 +206,8 @@ class RetrievalScores:
         ``f(Z_clean) . f(Z_augmented)``, the embedding's robustness to the augmentation.
     rank : ndarray of int, shape (n,)
         Rank of the true rotation's row among all codebook rows by similarity to the
-        augmented crop's code (0: the best row).
+        augmented crop's code (0: the best row; rows within 1e-6 of the truth's similarity,
+        such as the identical crops of a pole view, tie with it).
     top1_error_deg : ndarray of shape (n,)
         Geodesic angle between the best row's rotation and the true one (a symmetric object
         can score a large angle on a correct look-alike).
@@ -270,7 +271,7 @@ def retrieval_scores(codebook: Codebook, encoder: CropEncoder, clean: ArrayLike,
     cosine = np.sum(f_clean * f_aug, axis=1, dtype=np.float64)          # f(Z) . f(Z~)
     sims = f_aug @ codebook.embeddings.T                                  # (n, n_rotations)
     true = sims[np.arange(idx.size), idx]
-    rank = np.sum(sims > true[:, None], axis=1)                          # rows better than truth
+    rank = np.sum(sims > true[:, None] + 1e-6, axis=1)                   # rows better than truth
     best = np.argmax(sims, axis=1)
     err = (codebook.grid.rotations(best).inv() * codebook.grid.rotations(idx)).magnitude()
     return RetrievalScores(cosine, rank.astype(np.intp), np.degrees(err),
