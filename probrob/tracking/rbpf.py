@@ -12,6 +12,7 @@ The single-view PoseRBPF baseline is the same filter with ``cameras=("robot",)``
 
 from __future__ import annotations
 
+import enum
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -30,7 +31,7 @@ from probrob.tracking.crops import crop_at, crop_boxes, ray_rotation
 from probrob.tracking.observations import (TranslationPrior, check_control, check_observation,
                                            check_prior, check_view)
 
-__all__ = ["MultiViewRBPF"]
+__all__ = ["MultiViewRBPF", "KernelPath"]
 
 #: Threads for the row-parallel parts (histogram blur, likelihood and Bayes update); numpy's
 #: ufuncs and scipy.ndimage release the GIL, so rows run truly in parallel.
@@ -61,6 +62,16 @@ def _parallel_rows(n: int, fn) -> None:
         _POOL = ThreadPoolExecutor(max_workers=N_THREADS, thread_name_prefix="probrob-rbpf")
     for future in [_POOL.submit(fn, part) for part in parts]:
         future.result()
+
+
+class KernelPath(enum.Enum):
+    """How the filter runs its histogram kernels (the same equations either way; the tests
+    hold the two paths to float32 rounding on seeded episodes)."""
+
+    IN_CACHE = ("one histogram at a time: shifted-sum blur of each resampled parent once "
+                "(K.blur_histogram_into), fused likelihood + Bayes rows (K.fused_bayes_rows)")
+    WHOLE_ARRAY = ("every row at once: scipy.ndimage blur (BlurMethod.NDIMAGE), "
+                   "K.log_rotation_likelihood per camera, K.bayes_rows: the readable reference")
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -106,6 +117,15 @@ class MultiViewRBPF(Estimator):
         Level of the Henze-Zirkler tests.
     default_prior_std_m : float
         With ``reset(prior=None)``: one Gaussian of this spread 1 m ahead of the robot camera.
+    kernel_path : KernelPath
+        ``IN_CACHE`` (default, fast) or ``WHOLE_ARRAY`` (the reference it is tested against).
+
+    Attributes
+    ----------
+    timings_ : dict of str to float
+        Milliseconds spent in the last predict and update by stage (``resample_ms``,
+        ``blur_ms``, ``crop_encode_ms``, ``lookup_ms``, ``scoring_ms``, ``update_ms``,
+        ``expectation_ms``), for ``probrob bench tracking``.
     """
 
     state_dim = 6
@@ -116,7 +136,8 @@ class MultiViewRBPF(Estimator):
                  translation_noise_m: float = 0.005, rotation_noise_bins: float = 0.7,
                  histogram_floor: float = 1e-3, n_best_orientations: int = 20,
                  a_prev: float = 0.5, p_thres: float = 0.5, r_thresh_deg: float = 15.0,
-                 normality_alpha: float = 0.05, default_prior_std_m: float = 0.1):
+                 normality_alpha: float = 0.05, default_prior_std_m: float = 0.1,
+                 kernel_path: KernelPath = KernelPath.IN_CACHE):
         self.codebook = codebook
         self.encoder = encoder
         self.cameras = cameras
@@ -132,6 +153,7 @@ class MultiViewRBPF(Estimator):
         self.r_thresh_deg = r_thresh_deg
         self.normality_alpha = normality_alpha
         self.default_prior_std_m = default_prior_std_m
+        self.kernel_path = kernel_path
 
     # -- reset -------------------------------------------------------------------------------
     def _check_params(self) -> None:
@@ -148,6 +170,8 @@ class MultiViewRBPF(Estimator):
         if not (0 <= self.histogram_floor < 1 and self.translation_noise_m >= 0):
             raise ValueError("histogram_floor / translation_noise_m: expected 0 <= floor < 1 "
                              "and a non-negative noise")
+        if not isinstance(self.kernel_path, KernelPath):
+            raise ValueError(f"kernel_path: expected a KernelPath, got {self.kernel_path!r}")
         if self.cameras is not None and (isinstance(self.cameras, str) or not self.cameras):
             raise ValueError(f"cameras: expected None or a non-empty sequence of names, got "
                              f"{self.cameras!r}")
@@ -214,7 +238,8 @@ class MultiViewRBPF(Estimator):
                 return entry[1]
         emb = self.codebook.embeddings
         buf = books.pop(0)[1] if len(books) >= 2 else np.empty_like(emb)
-        np.take(emb, src, axis=0, out=buf)                      # c[nearest(A R_j F_R)]
+        np.take(emb, src, axis=0, out=buf, mode="clip")         # c[nearest(A R_j F_R)]
+        # (mode "clip": numpy buffers a take into ``out`` under the default "raise")
         books.append([src, buf])
         return buf
 
@@ -242,7 +267,8 @@ class MultiViewRBPF(Estimator):
         # small step away). The lookups of the update fold the frames in.
         F_L = Rotation.from_matrix(A[:3, :3] @ b.frame_left).as_matrix()
         F_R = Rotation.from_matrix(b.frame_right @ B[:3, :3]).as_matrix()
-        h = self._blur_offspring(b.histograms, idx)
+        h = (self._blur_offspring(b.histograms, idx) if self.kernel_path is KernelPath.IN_CACHE
+             else self._blur_offspring_whole(b.histograms, idx))
         rotation = None
         if b.rotation is not None:
             rotation = Rotation.from_matrix(A[:3, :3] @ R_prev @ B[:3, :3]).as_quat()
@@ -285,6 +311,23 @@ class MultiViewRBPF(Estimator):
 
         _parallel_rows(parents.size, blur)
         return out
+
+    def _blur_offspring_whole(self, histograms: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        """:meth:`_blur_offspring` with whole-array kernels: the unique parents gathered,
+        blurred by ``scipy.ndimage`` (rows split over threads), and taken by offspring."""
+        grid = self.codebook.grid
+        unique, inverse = np.unique(idx, return_inverse=True)
+        U, N = unique.size, grid.n_rotations
+        h = np.take(histograms, unique, axis=0, out=self._buffer("unique", U), mode="clip")
+        blurred, scratch = self._buffer("blurred", U), self._buffer("scratch", U)
+
+        def blur(rows: slice) -> None:                          # rows in parallel (GIL-free)
+            K.blur_histograms(h[rows], self._kernel, grid.shape, out=blurred[rows],
+                              scratch=scratch[rows], floor=float(self.histogram_floor),
+                              method=K.BlurMethod.NDIMAGE)
+
+        _parallel_rows(U, blur)
+        return np.take(blurred, inverse.reshape(-1), axis=0)
 
     def _buffer(self, name: str, rows: int) -> np.ndarray:
         """A reused float32 work array of shape (rows, n_rotations) (never part of a belief)."""
@@ -354,6 +397,9 @@ class MultiViewRBPF(Estimator):
                 s[rows].max(axis=1, out=r[rows])
 
         _parallel_rows(b.n, best)
+        if not all(np.all(np.isfinite(r)) for r in row_max):
+            raise ValueError("observation: NaN or inf cosine similarities (the crops' "
+                             "embeddings or the codebook are not finite)")
         s_max = [float(r.max()) for r in row_max]                 # s_max of the frame
         if not all(top > 0 for top in s_max):                     # (NaN fails too)
             raise ValueError(f"observation: all-zero likelihood: the best cosine similarity "
@@ -372,7 +418,19 @@ class MultiViewRBPF(Estimator):
                                                self.likelihood_sigma, s_max,
                                                row_max=[r[rows] for r in row_max])
 
-        _parallel_rows(b.n, bayes)
+        def bayes_whole(rows: slice) -> None:                     # the same, whole rows
+            log_lik = None
+            for s, top in zip(sims, s_max):                       # K.fuse_log_likelihoods,
+                term = K.log_rotation_likelihood(s[rows], self.likelihood_sigma, top,
+                                                 inplace=True)    # accumulated in place
+                log_lik = term if log_lik is None else np.add(log_lik, term, out=log_lik)
+            top = log_lik.max(axis=1, keepdims=True)
+            lik = np.exp(np.subtract(log_lik, top, out=log_lik), out=log_lik)
+            eta_rows = K.bayes_rows(b.histograms[rows], lik)      # lik <- posterior rows
+            with np.errstate(divide="ignore"):
+                log_eta[rows] = top[:, 0].astype(np.float64) + np.log(eta_rows)
+
+        _parallel_rows(b.n, bayes if self.kernel_path is KernelPath.IN_CACHE else bayes_whole)
         post = sims[0]
         if np.any(np.isnan(log_eta)) or not np.any(np.isfinite(log_eta)):
             raise ValueError("observation: all-zero likelihood under every particle's "
