@@ -3,7 +3,10 @@
 * :func:`errors_over_time` -- translation (mm) and orientation (deg) error per step, one
   row per object, one line per estimator (mean over that object's runs, thin lines: runs);
 * :func:`add_bars` -- final ADD and ADD-S per object and estimator (bars: mean over runs,
-  whiskers: std).
+  whiskers: std);
+* :func:`uncertainty_over_time` -- the filter's translation (mm) and orientation (deg)
+  spread and the log-likelihood of the true orientation per step (mean over all runs per
+  estimator; documents without these traces draw nothing).
 
 matplotlib is imported inside the functions.
 """
@@ -15,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["errors_over_time", "add_bars", "tracking_figures"]
+__all__ = ["errors_over_time", "add_bars", "uncertainty_over_time", "tracking_figures"]
 
 
 def _check(doc: dict) -> list[str]:
@@ -110,8 +113,49 @@ def add_bars(doc: dict, path: str | os.PathLike | None = None) -> Any:
     return fig
 
 
+_UNCERTAINTY = (("t_spread_mm_", "translation spread (mm)"),
+                ("r_spread_deg_", "orientation spread (deg)"),
+                ("loglik_", "log R_t(true bin) + log N"))
+
+
+def uncertainty_over_time(doc: dict, path: str | os.PathLike | None = None) -> Any:
+    """Three panels over the steps: translation spread, orientation spread and the
+    orientation log-likelihood of the truth (0: uniform), one line per estimator (mean over
+    its runs, band: 25-75 %).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from matplotlib.figure import Figure
+
+    ests = _check(doc)
+    fig = Figure(figsize=(11.0, 3.2), layout="constrained")
+    axes = fig.subplots(1, 3, squeeze=False)[0]
+    for c, (prefix, label) in enumerate(_UNCERTAINTY):
+        ax = axes[c]
+        for j, e in enumerate(ests):
+            m = doc["estimators"][e]["metrics"]
+            keys = sorted(k for k in m if k.startswith(prefix) and k[len(prefix):].isdigit())
+            if not keys:
+                continue
+            runs = np.array([m[k]["runs"] for k in keys], dtype=float)      # (steps, runs)
+            steps = np.arange(len(keys))
+            ax.plot(steps, runs.mean(axis=1), color=f"C{j}", lw=2, label=e)
+            ax.fill_between(steps, *np.percentile(runs, [25, 75], axis=1), color=f"C{j}",
+                            alpha=0.15)
+        ax.set_title(label, fontsize=9)
+        ax.set_xlabel("step")
+        ax.grid(alpha=0.3)
+    if axes[0].lines:
+        axes[0].legend(fontsize=7)
+    _save(fig, path)
+    return fig
+
+
 def tracking_figures(doc: dict, out_dir: Any) -> list:
-    """The spec's figures: ``tracking_table.md``, ``tracking_errors.png``, ``tracking_add.png``."""
+    """The spec's figures: ``tracking_table.md``, ``tracking_errors.png``, ``tracking_add.png``,
+    ``tracking_uncertainty.png``."""
     from pathlib import Path
 
     from probrob.experiments.tracking import tracking_table
@@ -122,4 +166,6 @@ def tracking_figures(doc: dict, out_dir: Any) -> list:
     errors, bars = out / "tracking_errors.png", out / "tracking_add.png"
     errors_over_time(doc, errors)
     add_bars(doc, bars)
-    return [table, errors, bars]
+    spread = out / "tracking_uncertainty.png"
+    uncertainty_over_time(doc, spread)
+    return [table, errors, bars, spread]

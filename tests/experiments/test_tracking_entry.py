@@ -61,7 +61,7 @@ def test_figures_are_drawn_from_the_document(doc, tmp_path):
     doc = json.loads(json.dumps(doc))
     paths = tracking_figures(doc, tmp_path)
     assert [p.name for p in paths] == ["tracking_table.md", "tracking_errors.png",
-                                       "tracking_add.png"]
+                                       "tracking_add.png", "tracking_uncertainty.png"]
     assert all(p.stat().st_size > 1000 for p in paths[1:])
     assert "| duck |" in paths[0].read_text() or "| cube |" in paths[0].read_text()
 
