@@ -1,0 +1,296 @@
+"""``probrob compare recovery_nbv``: next-best-view against a fixed camera move and no move.
+
+Issue 6, "Beyond the paper": the controlled camera move as next-best-view selection on the
+RBPF tracker's belief. Each run:
+
+1. one object of ``worlds/tracking_table.toml`` (run ``i`` tracks ``objects[i % 8]``, so 16
+   runs see every object twice; symmetric ones are where a good view matters) and an
+   approach of :class:`~probrob.sim.tracking.TrackingScenario`, tracked by the single-view
+   RBPF (the robot camera, the one the robot can move; :class:`TrackingRBPF`);
+2. at the end of the approach the planner (:class:`~probrob.tracking.nbv.NextBestView`,
+   its noise model calibrated on the object's codebook renders) scores the candidate moves
+   of :func:`~probrob.sim.tracking_nbv.orbit_candidates` about the *estimated* object;
+3. three strategies branch from the same filter (copies, same generator state): ``nbv``
+   (the lowest expected entropy), ``fixed`` (an orbit of 30 degrees,
+   :data:`~probrob.sim.tracking_nbv.FIXED_MOVE`) and ``none`` (stay and look again); each
+   executes its move (:func:`~probrob.sim.tracking_nbv.execute_move`, same noise seed)
+   and runs one filter step on the new view.
+
+Metrics per strategy and run (entropies in nats, see :mod:`probrob.tracking.nbv`):
+``entropy_{before,after}_nats`` (total), ``orientation_entropy_{before,after}_nats``,
+``translation_entropy_{before,after}_nats``, ``expected_reduction_nats`` (the planner's
+``H(b) - E[H | v]`` for the strategy's move), ``realised_reduction_nats``,
+``translation_error_{before,after}_mm``, ``orientation_error_{before,after}_deg``,
+``adds_after_mm``, ``true_bin_in_top_l`` (1 if the true orientation's bin is among the L
+heaviest of the marginal after the move, L = the filter's ``n_best_orientations``),
+``object_index``, ``move_index``, ``move_azimuth_deg``, ``move_elevation_deg``,
+``move_distance_scale``, ``object_seen_after``.
+
+Timing per strategy: ``step_ms_median`` (the filter step after the move) and, for ``nbv``,
+``plan_ms_median`` (scoring every candidate).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from probrob.experiments.registry import ScenarioSpec, register_scenario
+from probrob.experiments.runner import scenario_seed, summarise_runs, versions
+from probrob.experiments.tracking import TrackingRBPF, add_metrics, pose_errors
+
+__all__ = ["STRATEGIES", "SETTINGS", "compare_nbv", "run_nbv_episode", "nbv_table",
+           "RECOVERY_NBV"]
+
+STRATEGIES = ("nbv", "fixed", "none")
+FAST_OBJECTS = ("duck", "cube")
+#: Scenario, filter and planner settings of the full and the fast comparison.
+SETTINGS = {
+    False: {"n_steps": 4, "step_deg": 10.0, "n_particles": 100, "n_hypotheses": 32,
+            "azimuths_deg": (-60.0, -30.0, 0.0, 30.0, 60.0), "elevations_deg": (0.0, 25.0),
+            "distance_scales": (1.0, 0.75)},
+    True: {"n_steps": 2, "step_deg": 15.0, "n_particles": 20, "n_hypotheses": 8,
+           "azimuths_deg": (-30.0, 0.0, 30.0), "elevations_deg": (0.0, 25.0),
+           "distance_scales": (1.0,)},
+}
+
+
+def _child(ss: np.random.SeedSequence, *key: int) -> np.random.SeedSequence:
+    return np.random.SeedSequence(ss.entropy, spawn_key=(*ss.spawn_key, *key))
+
+
+def _pool(world: str | None, fast: bool, objects: tuple) -> tuple[str, tuple]:
+    name, _, listed = (world or "tracking_table").partition(":")
+    pool = tuple(o.strip() for o in listed.split(",") if o.strip())
+    return name, pool or (FAST_OBJECTS if fast else objects)
+
+
+#: (world file, its mtime, object, grid) -> (codebook, encoder), per process: the scenario's
+#: codebook() refits the PCA encoder on every call (seconds), though the codebook is cached.
+_MODELS: dict[tuple, tuple] = {}
+
+
+def _models(sc: Any) -> tuple:
+    path = Path(sc.world_path)
+    key = (str(path), path.stat().st_mtime_ns, sc.object_name, sc.grid.key)
+    if key not in _MODELS:
+        if len(_MODELS) >= 8:
+            _MODELS.pop(next(iter(_MODELS)))
+        _MODELS[key] = sc.codebook()
+    return _MODELS[key]
+
+
+def _world_objects(world_name: str) -> tuple:
+    from probrob.sim.paths import resolve_world_path
+    from probrob.sim.tracking import read_tracking_config
+    from probrob.sim.worldfile import read_world_file
+
+    return read_tracking_config(read_world_file(resolve_world_path(world_name))).objects
+
+
+def _entropy_keys(prefix: str, H: Any) -> dict[str, float]:
+    return {f"entropy_{prefix}_nats": H.total, f"orientation_entropy_{prefix}_nats": H.orientation,
+            f"translation_entropy_{prefix}_nats": H.translation}
+
+
+def _top_l(belief: Any, rotvec: np.ndarray, L: int) -> float:
+    p = belief.marginal_histogram()
+    k = belief.bin_of(Rotation.from_rotvec(rotvec))
+    return float(np.sum(p > p[k]) < L)                  # fewer than L bins heavier than truth
+
+
+def run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | None, fast: bool,
+                    strategies: tuple = STRATEGIES) -> dict[str, Any]:
+    """One run of the comparison (module docstring); returns per-strategy metrics and times."""
+    from probrob.sim.tracking import TrackingScenario
+    from probrob.sim.tracking_nbv import (FIXED_MOVE, calibrate_observation_model,
+                                          execute_move, find_move, object_estimate_world,
+                                          orbit_candidates)
+    from probrob.tracking import RotationGrid
+    from probrob.tracking.nbv import NextBestView, belief_entropy, clone_filter
+
+    s = SETTINGS[bool(fast)]
+    world_name, _ = _pool(world, fast, ())
+    objects = _world_objects(world_name)
+    _, pool = _pool(world, fast, objects)
+    obj = pool[run % len(pool)]
+    sc = TrackingScenario(world_name, obj, n_steps=s["n_steps"], grid=RotationGrid(s["step_deg"]),
+                          cameras=None)
+    try:
+        robot = sc.config.robot_camera
+        sc.cameras = (robot,)                           # only the camera the robot moves renders
+        obs, info = sc.reset(seed=scenario_seed(run_seed))
+        codebook, encoder = _models(sc)
+        rbpf = TrackingRBPF(codebook, encoder, cameras=(robot,), n_particles=s["n_particles"],
+                            crop_size_m=sc.config.crop_size_m)
+        rbpf.reset(sc.prior, rng=_child(run_seed, 1))
+        rbpf.update(obs)
+        for _ in range(sc.n_steps):
+            control, obs, info = sc.step()
+            rbpf.step(control, obs)
+        before = belief_entropy(rbpf.belief_)
+        est0 = rbpf.estimate().state[:6]
+        t0, r0 = pose_errors(est0[None], info["truth"][None])
+        cal = calibrate_observation_model(sc, encoder, rng=_child(run_seed, 2))
+        T_w_cr = info["T_world_camera_odometry"]
+        candidates = orbit_candidates(
+            T_w_cr, object_estimate_world(T_w_cr, rbpf.belief_.translation_mean()),
+            azimuths_deg=s["azimuths_deg"], elevations_deg=s["elevations_deg"],
+            distance_scales=s["distance_scales"])
+        planner = NextBestView(s["n_hypotheses"], embedding_noise_std=cal["embedding_noise_std"],
+                               crop_offset_scale=cal["crop_offset_scale"])
+        start = time.perf_counter()
+        decision = planner.score(rbpf, candidates, rng=_child(run_seed, 3))
+        plan_ms = 1e3 * (time.perf_counter() - start)
+        choice = {"nbv": decision.best, "fixed": find_move(candidates, FIXED_MOVE), "none": 0}
+        points = sc.model_points()
+        out: dict[str, Any] = {"run": run, "object": obj, "object_index": objects.index(obj),
+                               "calibration": cal, "candidates": [c.name for c in candidates],
+                               "strategies": {}}
+        for name in strategies:
+            k = choice[name]
+            f = clone_filter(rbpf)
+            move = execute_move(sc, info, candidates[k], seed=_child(run_seed, 4))
+            start = time.perf_counter()
+            f.step(move.control, move.observation)
+            step_ms = 1e3 * (time.perf_counter() - start)
+            after = belief_entropy(f.belief_)
+            state = f.estimate().state[:6]
+            t1, r1 = pose_errors(state[None], move.truth[None])
+            m = {"object_index": float(out["object_index"]), **_entropy_keys("before", before),
+                 **_entropy_keys("after", after),
+                 "expected_reduction_nats": decision.expected_reduction(k),
+                 "realised_reduction_nats": before.total - after.total,
+                 "translation_error_before_mm": float(t0[0]),
+                 "orientation_error_before_deg": float(r0[0]),
+                 "translation_error_after_mm": float(t1[0]),
+                 "orientation_error_after_deg": float(r1[0]),
+                 "adds_after_mm": add_metrics(state, move.truth, points)[1],
+                 "true_bin_in_top_l": _top_l(f.belief_, move.truth[3:6], f.n_best_orientations),
+                 "object_seen_after": float(move.object_pixels[robot] >= sc.config.min_object_pixels),
+                 "move_index": float(k),
+                 **{f"move_{key}": float(v) for key, v in (candidates[k].params or {}).items()}}
+            m = {key: float(v) for key, v in m.items()}
+            out["strategies"][name] = {"metrics": m, "step_ms": step_ms,
+                                       "plan_ms": plan_ms if name == "nbv" else 0.0}
+        return out
+    finally:
+        sc.close()
+
+
+def compare_nbv(spec: ScenarioSpec, *, runs: int, seed: int, jobs: int, world: str | None,
+                fast: bool, estimators: Mapping[str, Any] | None = None,
+                progress: bool = False) -> dict[str, Any]:
+    """The ``run`` hook of ``recovery_nbv``: ``runs`` episodes, every strategy on each.
+
+    Returns
+    -------
+    dict
+        A results document: ``scenario``, ``world``, ``seed``, ``runs``, ``n_steps``,
+        ``fast``, ``versions``, ``run_seeds``, ``scenario_info`` (objects, candidates,
+        calibrations) and ``estimators`` (per strategy ``metrics`` of
+        :func:`~probrob.experiments.runner.summarise_runs` and ``timing``).
+    """
+    from joblib import delayed
+
+    from probrob.experiments.runner import _execute
+
+    names = tuple(estimators) if estimators else STRATEGIES
+    unknown = [n for n in names if n not in STRATEGIES]
+    if unknown:
+        raise ValueError(f"estimators: unknown strategies {unknown}; known: {list(STRATEGIES)}")
+    run_seeds = np.random.SeedSequence(int(seed)).spawn(int(runs))
+    tasks = [delayed(run_nbv_episode)(i, ss, world, bool(fast), names)
+             for i, ss in enumerate(run_seeds)]
+    results = _execute(tasks, int(jobs), progress, f"{spec.name}: {runs} runs")
+    from probrob.sim.paths import resolve_world_path
+
+    world_name = (world or spec.default_world).partition(":")[0]
+    path = resolve_world_path(world_name)
+    objects = list(_world_objects(world_name))
+    doc: dict[str, Any] = {
+        "scenario": spec.name, "world": str(path), "seed": int(seed), "runs": int(runs),
+        "n_steps": SETTINGS[bool(fast)]["n_steps"] + 1, "fast": bool(fast),
+        "versions": versions(), "run_seeds": [scenario_seed(ss) for ss in run_seeds],
+        "scenario_info": {"objects": objects,
+                          "run_objects": [r["object"] for r in results],
+                          "candidates": results[0]["candidates"],
+                          "calibration": [r["calibration"] for r in results],
+                          "settings": {k: (list(v) if isinstance(v, tuple) else v)
+                                       for k, v in SETTINGS[bool(fast)].items()}},
+        "estimators": {}}
+    for name in names:
+        per_run = [r["strategies"][name] for r in results]
+        keys = list(dict.fromkeys(k for p in per_run for k in p["metrics"]))
+        doc["estimators"][name] = {
+            "metrics": {k: summarise_runs([p["metrics"].get(k, math.nan) for p in per_run])
+                        for k in keys},
+            "timing": {"step_ms_median": float(np.median([p["step_ms"] for p in per_run])),
+                       "plan_ms_median": float(np.median([p["plan_ms"] for p in per_run]))}}
+    return doc
+
+
+# -- table ---------------------------------------------------------------------------------
+_COLUMNS = (("entropy_before_nats", "H before"), ("entropy_after_nats", "H after"),
+            ("orientation_entropy_after_nats", "H_R after"),
+            ("translation_entropy_after_nats", "H_T after"),
+            ("expected_reduction_nats", "expected dH"), ("realised_reduction_nats", "realised dH"),
+            ("translation_error_after_mm", "t err (mm)"),
+            ("orientation_error_after_deg", "R err (deg)"), ("adds_after_mm", "ADD-S (mm)"),
+            ("true_bin_in_top_l", "true bin in top-L"))
+
+
+def nbv_table(doc: dict, *, digits: int = 3) -> str:
+    """Markdown: per strategy the run means (all runs, then per object) of the main metrics,
+    and how often nbv's realised reduction beats the fixed move's and no move's."""
+    def fmt(v: float) -> str:
+        return "n/a" if v is None or not math.isfinite(v) else f"{v:.{digits}g}"
+
+    ests = list(doc["estimators"])
+    names = (doc.get("scenario_info") or {}).get("objects") or []
+    rows = ["| object | strategy | runs | " + " | ".join(c for _, c in _COLUMNS) + " |",
+            "|---|---|---:|" + "---:|" * len(_COLUMNS)]
+    first = doc["estimators"][ests[0]]["metrics"]["object_index"]["runs"]
+    groups = {"all": list(range(len(first)))}
+    for i, o in enumerate(first):
+        groups.setdefault(names[int(o)] if int(o) < len(names) else str(int(o)), []).append(i)
+    for obj in ["all"] + sorted(k for k in groups if k != "all"):
+        idx = groups[obj]
+        for est in ests:
+            m = doc["estimators"][est]["metrics"]
+            vals = [fmt(float(np.mean([m[k]["runs"][i] for i in idx]))) if k in m else "n/a"
+                    for k, _ in _COLUMNS]
+            rows.append(f"| {obj} | {est} | {len(idx)} | " + " | ".join(vals) + " |")
+    if "nbv" in ests:
+        nbv = doc["estimators"]["nbv"]["metrics"]["realised_reduction_nats"]["runs"]
+        for other in (e for e in ests if e != "nbv"):
+            o = doc["estimators"][other]["metrics"]["realised_reduction_nats"]["runs"]
+            wins = sum(a > b for a, b in zip(nbv, o))
+            rows.append("")
+            rows.append(f"nbv's realised reduction exceeds {other}'s in {wins} of {len(nbv)} runs.")
+    return "\n".join(rows) + "\n"
+
+
+def _not_by_runner(*args: Any) -> Any:
+    raise ValueError("recovery_nbv: runs through its run hook (compare_nbv), not the episode runner")
+
+
+RECOVERY_NBV = register_scenario(ScenarioSpec(
+    name="recovery_nbv",
+    description="Next-best-view camera move from the RBPF belief's expected entropy, against "
+                "a fixed move and no move (issue 6, beyond the paper)",
+    make_scenario=_not_by_runner,
+    estimators={name: name for name in STRATEGIES},
+    default_estimators=STRATEGIES,
+    metrics=_not_by_runner,
+    default_world="tracking_table",
+    default_runs=16,
+    table="probrob.experiments.nbv:nbv_table",
+    figures="probrob.viz.nbv:nbv_figures",
+    run="probrob.experiments.nbv:compare_nbv",
+))
