@@ -10,16 +10,20 @@ RBPF tracker's belief. Each run:
 2. at the end of the approach the planner (:class:`~probrob.tracking.nbv.NextBestView`,
    its noise model calibrated on the object's codebook renders) scores the candidate moves
    of :func:`~probrob.sim.tracking_nbv.orbit_candidates` about the *estimated* object;
-3. three strategies branch from the same filter (copies, same generator state): ``nbv``
+3. the strategies branch from the same filter (copies, same generator state): ``nbv``
    (the lowest expected entropy), ``fixed`` (an orbit of 30 degrees,
-   :data:`~probrob.sim.tracking_nbv.FIXED_MOVE`) and ``none`` (stay and look again); each
-   executes its move (:func:`~probrob.sim.tracking_nbv.execute_move`, same noise seed)
-   and runs one filter step on the new view.
+   :data:`~probrob.sim.tracking_nbv.FIXED_MOVE`), ``none`` (stay and look again) and two
+   more baselines, ``closer`` (straight towards the object to 3/4 of the distance,
+   :data:`~probrob.sim.tracking_nbv.CLOSER_MOVE`: is nbv more than "go closer"?) and
+   ``random`` (a seeded random candidate move); each executes its move
+   (:func:`~probrob.sim.tracking_nbv.execute_move`, same noise seed) and runs one filter
+   step on the new view.
 
 Metrics per strategy and run (entropies in nats, see :mod:`probrob.tracking.nbv`):
 ``entropy_{before,after}_nats`` (total), ``orientation_entropy_{before,after}_nats``,
 ``translation_entropy_{before,after}_nats``, ``expected_reduction_nats`` (the planner's
-``H(b) - E[H | v]`` for the strategy's move), ``realised_reduction_nats``,
+``H(b) - E[H | v]`` for the strategy's move), ``expected_{orientation,translation}_entropy_after_nats``
+(its two parts), ``realised_reduction_nats``,
 ``translation_error_{before,after}_mm``, ``orientation_error_{before,after}_deg``,
 ``adds_after_mm``, ``true_bin_in_top_l`` (1 if the true orientation's bin is among the L
 heaviest of the marginal after the move, L = the filter's ``n_best_orientations``),
@@ -47,7 +51,7 @@ from probrob.experiments.tracking import TrackingRBPF, add_metrics, pose_errors
 __all__ = ["STRATEGIES", "SETTINGS", "compare_nbv", "run_nbv_episode", "nbv_table",
            "RECOVERY_NBV"]
 
-STRATEGIES = ("nbv", "fixed", "none")
+STRATEGIES = ("nbv", "fixed", "none", "closer", "random")
 FAST_OBJECTS = ("duck", "cube")
 #: Scenario, filter and planner settings of the full and the fast comparison.
 SETTINGS = {
@@ -56,7 +60,7 @@ SETTINGS = {
             "distance_scales": (1.0, 0.75)},
     True: {"n_steps": 2, "step_deg": 15.0, "n_particles": 20, "n_hypotheses": 8,
            "azimuths_deg": (-30.0, 0.0, 30.0), "elevations_deg": (0.0, 25.0),
-           "distance_scales": (1.0,)},
+           "distance_scales": (1.0, 0.75)},
 }
 
 
@@ -108,7 +112,7 @@ def run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | Non
                     strategies: tuple = STRATEGIES) -> dict[str, Any]:
     """One run of the comparison (module docstring); returns per-strategy metrics and times."""
     from probrob.sim.tracking import TrackingScenario
-    from probrob.sim.tracking_nbv import (FIXED_MOVE, calibrate_observation_model,
+    from probrob.sim.tracking_nbv import (CLOSER_MOVE, FIXED_MOVE, calibrate_observation_model,
                                           execute_move, find_move, object_estimate_world,
                                           orbit_candidates)
     from probrob.tracking import RotationGrid
@@ -147,7 +151,10 @@ def run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | Non
         start = time.perf_counter()
         decision = planner.score(rbpf, candidates, rng=_child(run_seed, 3))
         plan_ms = 1e3 * (time.perf_counter() - start)
-        choice = {"nbv": decision.best, "fixed": find_move(candidates, FIXED_MOVE), "none": 0}
+        choice = {"nbv": decision.best, "fixed": find_move(candidates, FIXED_MOVE), "none": 0,
+                  "closer": find_move(candidates, CLOSER_MOVE),
+                  "random": int(np.random.default_rng(_child(run_seed, 5)).integers(
+                      1, len(candidates)))}
         points = sc.model_points()
         out: dict[str, Any] = {"run": run, "object": obj, "object_index": objects.index(obj),
                                "calibration": cal, "candidates": [c.name for c in candidates],
@@ -165,6 +172,8 @@ def run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | Non
             m = {"object_index": float(out["object_index"]), **_entropy_keys("before", before),
                  **_entropy_keys("after", after),
                  "expected_reduction_nats": decision.expected_reduction(k),
+                 "expected_orientation_entropy_after_nats": decision.scores[k].expected.orientation,
+                 "expected_translation_entropy_after_nats": decision.scores[k].expected.translation,
                  "realised_reduction_nats": before.total - after.total,
                  "translation_error_before_mm": float(t0[0]),
                  "orientation_error_before_deg": float(r0[0]),

@@ -44,9 +44,9 @@ from typing import Any, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
 
 from probrob.core.seeding import as_generator
-from probrob.core.weights import normalize_log_weights
 from probrob.tracking.belief import RBPFBelief
 from probrob.tracking.codebook import Codebook
 from probrob.tracking.crops import ray_rotation
@@ -55,7 +55,7 @@ from probrob.tracking.observations import CameraMotion
 __all__ = ["histogram_entropy", "translation_entropy", "BeliefEntropy", "belief_entropy",
            "ObservationModel", "Hypotheses", "sample_hypotheses", "predicted_similarities",
            "posterior_entropies", "marginal_support", "ExpectedEntropy", "expected_entropy", "ViewCandidate",
-           "ViewScore", "NBVDecision", "NextBestView", "clone_filter",
+           "ViewScore", "NBVDecision", "NextBestView", "clone_filter", "change_frame",
            "embedding_noise_from_codes"]
 
 TRANSLATION_RESOLUTION_M = 1e-3
@@ -433,6 +433,23 @@ class NBVDecision:
         return self.before.total - self.scores[index].expected.total
 
 
+def change_frame(belief: RBPFBelief, T_new_old: ArrayLike) -> RBPFBelief:
+    """The belief seen from a camera moved by ``T_new_old`` (``T^{new}_{old}``): the robot
+    camera's motion model without its noise, ``T^{new}_o = T^{new}_{old} T^{old}_o``:
+
+        t_m' = R t_m + p,   F_L' = R F_L,   E(R)' = R E(R)
+
+    (bins keep their mass; their frame turns, as the filter's predict does it)."""
+    T = np.asarray(T_new_old, dtype=np.float64)
+    R, p = T[:3, :3], T[:3, 3]
+    F_L = Rotation.from_matrix(R @ belief.frame_left).as_matrix()
+    rotation = None if belief.rotation is None else \
+        Rotation.from_matrix(R @ Rotation.from_quat(np.array(belief.rotation)).as_matrix()).as_quat()
+    return RBPFBelief(belief.translations @ R.T + p, belief.log_weights, belief.histograms,
+                      belief.origins, belief.grid, belief.origin_names, rotation,
+                      belief.observed, belief.info, F_L, belief.frame_right)
+
+
 def clone_filter(rbpf: Any) -> Any:
     """A deep copy of a reset filter that shares its (read-only) codebook and encoder and
     leaves its work buffers behind: a hypothetical predict or update on the copy changes
@@ -457,8 +474,10 @@ class NextBestView:
     translation_resolution_m : float
         delta of the translation entropy.
     predict : bool
-        Predict a copy of the filter through each move first (the motion noise and the
-        histogram blur the real step adds), else score the view on the current belief.
+        Predict a copy of the filter first (the resampling, motion noise and histogram blur
+        the real step adds; once, with no motion, then :func:`change_frame` into each
+        candidate's frame: the same as predicting through each move, since the noise is
+        isotropic), else score the views on the current belief.
     support_mass : float
         Sum over the bins holding this much of the (predicted) marginal only (1: all bins).
     """
@@ -503,12 +522,13 @@ class NextBestView:
         res = self.translation_resolution_m
         before = belief_entropy(belief, resolution_m=res)
         scores = []
+        if self.predict:
+            f = clone_filter(rbpf)
+            predicted = f.predict(CameraMotion(np.eye(4))).belief_      # resample, noise, blur
         for c in cands:
             pose = np.asarray(c.pose, dtype=np.float64)
             if self.predict:
-                f = clone_filter(rbpf)
-                f.predict(CameraMotion(np.linalg.inv(pose)))            # T^v_cr
-                b, view = f.belief_, np.eye(4)
+                b, view = change_frame(predicted, np.linalg.inv(pose)), np.eye(4)   # T^v_cr
             else:
                 b, view = belief, pose
             e = expected_entropy(b, rbpf.codebook, view, model, n_hypotheses=self.n_hypotheses,

@@ -13,7 +13,7 @@ from probrob.experiments import compare
 from probrob.experiments.nbv import RECOVERY_NBV, STRATEGIES, nbv_table
 from probrob.experiments.runner import CUSTOM_DOC_KEYS
 from probrob.experiments.tables import results_table
-from probrob.sim.tracking_nbv import FIXED_MOVE
+from probrob.sim.tracking_nbv import CLOSER_MOVE, FIXED_MOVE
 
 
 @pytest.fixture(scope="module")
@@ -52,10 +52,17 @@ def test_strategies_share_the_belief_before_and_nbv_expects_the_most(doc):
                                    _runs(doc, est, "orientation_entropy_after_nats")
                                    + _runs(doc, est, "translation_entropy_after_nats"), atol=1e-9)
     best = _runs(doc, "nbv", "expected_reduction_nats")
-    for est in ("fixed", "none"):
+    for est in STRATEGIES[1:]:
         assert np.all(best >= _runs(doc, est, "expected_reduction_nats") - 1e-12)
+        np.testing.assert_allclose(_runs(doc, est, "entropy_before_nats")
+                                   - _runs(doc, est, "expected_orientation_entropy_after_nats")
+                                   - _runs(doc, est, "expected_translation_entropy_after_nats"),
+                                   _runs(doc, est, "expected_reduction_nats"), atol=1e-9)
     np.testing.assert_array_equal(_runs(doc, "none", "move_index"), 0)
-    np.testing.assert_array_equal(_runs(doc, "fixed", "move_azimuth_deg"), FIXED_MOVE["azimuth_deg"])
+    assert np.all(_runs(doc, "random", "move_index") >= 1)
+    for est, move in (("fixed", FIXED_MOVE), ("closer", CLOSER_MOVE)):
+        for key, value in move.items():
+            np.testing.assert_array_equal(_runs(doc, est, f"move_{key}"), value)
     assert set(_runs(doc, "nbv", "true_bin_in_top_l")) <= {0.0, 1.0}
 
 

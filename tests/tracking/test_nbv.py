@@ -10,10 +10,10 @@ from scipy.spatial.transform import Rotation
 from scipy.stats import entropy as scipy_entropy
 from scipy.stats import multivariate_normal
 
-from probrob.tracking import (Codebook, MultiViewRBPF, PCAEncoder, RBPFBelief, RotationGrid,
+from probrob.tracking import (CameraMotion, Codebook, MultiViewRBPF, PCAEncoder, RBPFBelief, RotationGrid,
                               TranslationPrior, build_codebook)
 from probrob.tracking import kernels as K
-from probrob.tracking.nbv import (NextBestView, ObservationModel, ViewCandidate,
+from probrob.tracking.nbv import (NextBestView, change_frame, clone_filter, ObservationModel, ViewCandidate,
                                   belief_entropy, embedding_noise_from_codes, expected_entropy,
                                   marginal_support,
                                   histogram_entropy, posterior_entropies, predicted_similarities,
@@ -282,6 +282,22 @@ def test_scoring_leaves_the_filter_unchanged_and_is_deterministic(tracked):
     assert d1.before == belief_entropy(b)
     for s in d1.scores:                               # an update never adds entropy on average
         assert s.expected.orientation <= s.predicted.orientation + 1e-6
+
+
+def test_change_frame_equals_predicting_through_the_move(tracked):
+    """Without translation noise, predicting a copy through a move is the same as predicting
+    it in place and changing the frame (the planner's shortcut)."""
+    move = _orbit(35.0, tracked.belief_.translation_mean())
+    a, b = clone_filter(tracked), clone_filter(tracked)
+    a.translation_noise_m = b.translation_noise_m = 0.0
+    through = a.predict(CameraMotion(np.linalg.inv(move))).belief_
+    shortcut = change_frame(b.predict(CameraMotion(np.eye(4))).belief_, np.linalg.inv(move))
+    np.testing.assert_allclose(shortcut.translations, through.translations, atol=1e-12)
+    np.testing.assert_allclose(shortcut.frame_left, through.frame_left, atol=1e-12)
+    np.testing.assert_allclose(shortcut.frame_right, through.frame_right, atol=1e-12)
+    np.testing.assert_array_equal(shortcut.histograms, through.histograms)
+    np.testing.assert_allclose(shortcut.orientation().as_matrix(),
+                               through.orientation().as_matrix(), atol=1e-9)
 
 
 def test_planner_rejects_bad_candidates(tracked):
