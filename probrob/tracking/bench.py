@@ -1,49 +1,64 @@
-"""Benchmarks of the multi-view RBPF, for ``probrob bench tracking`` (registered by the
-integrator from :data:`BENCHMARKS`, each ``fn(quick) -> BenchmarkResult``).
+"""Benchmarks of the multi-view RBPF, for ``probrob bench tracking`` (registered from
+:data:`BENCHMARKS`, each ``fn(quick) -> BenchmarkResult``).
 
-* ``rbpf_step_single_view`` -- one filter step (predict + update + estimate) with M = 100
-  particles on the full 191,808-rotation codebook (5 degree grid, d = 64), robot camera only,
-  against the machine's own float32 matrix product for the same scoring (100 x 64 by
-  64 x 191,808) measured interleaved in the same run. Target of the issue: >= 10 steps/s.
-* ``rbpf_step_multi_view`` -- the same with the robot and one external camera (two
-  scorings in the baseline).
-* ``histogram_blur`` -- the separable orientation blur of 100 histograms (three
-  ``scipy.ndimage.correlate1d`` passes) against the same blur as one non-separable 3-D
-  ``scipy.ndimage.correlate`` with the outer-product kernel.
-* ``codebook_build`` -- building the full codebook (191,808 rotated crops encoded) from the
-  2,664 viewpoint crops, against encoding the same number of crops without the rotation.
-  Target: <= 60 s per object. ``quick`` uses the 15 degree grid.
+One filter step (predict + update + estimate) with M = 100 particles on the full
+191,808-rotation codebook (5 degree grid, d = 64 PCA embedding, 32 x 32 crops), beside the
+machine's own float32 matrix product for the same scoring (100 x 64 by 64 x 191,808 per
+camera), measured interleaved in the same run. Target of the issue: >= 10 steps/s.
 
-The codebook of the step benchmarks is built from numpy renders of
-:func:`~probrob.tracking.synthetic.molecule` (``quick``: random unit embeddings with the same
-encoder, which costs the same per step). Neither prints nor asserts on time.
+* ``rbpf_step_single_view`` / ``rbpf_step_multi_view`` -- the step (robot camera only /
+  robot + one external camera) against the scoring matmul (x1 / x2); the description gives
+  steps/s, the matmul's GFLOP/s, the load average and the breakdown.
+* ``rbpf_stage_<stage>`` -- the breakdown of the single-view step (median over the timed
+  steps, from :attr:`MultiViewRBPF.timings_`): ``resample``, ``blur`` (orientation motion
+  noise), ``crop_encode``, ``lookup`` (codebook rows each camera sees), ``scoring`` (matmul
+  and best similarities), ``update`` (likelihood + Bayes + normalise), ``expectation``
+  (marginal, orientation expectation, temporal fusion), ``estimate`` (``estimate()``),
+  each against the whole step (ratio = step / stage).
+* ``rbpf_step_vs_reference`` -- the step on the default in-cache kernel path against the
+  whole-array reference path (:class:`~probrob.tracking.rbpf.KernelPath`), same state.
+* ``histogram_blur`` -- the in-cache shifted-sum blur of 100 histograms against the three
+  ``scipy.ndimage.correlate1d`` passes (:class:`~probrob.tracking.kernels.BlurMethod`).
+* ``codebook_build`` -- rendering the 2,664 viewpoint crops of the test object and encoding
+  all 191,808 rotated crops (target <= 60 s per object), against encoding the same number of
+  crops without the rotation; ``codebook_memory`` -- MB of one object's codebook (float32
+  n_rotations x d) against one (M, n_rotations) float32 histogram array.
+
+``quick`` (for CI, seconds): the 15 degree grid (7,488 rotations) and 20 particles, so the
+numbers are not the target's. Neither prints nor asserts on time.
 """
 
 from __future__ import annotations
 
+import os
+import time
 from functools import lru_cache
 
 import numpy as np
-from scipy import ndimage
+from scipy.spatial.transform import Rotation
 
 from probrob.core.benchmarking import BenchmarkResult, time_call, time_pair
+from probrob.core.se3 import make_transform
 from probrob.tracking import kernels as K
 from probrob.tracking.codebook import Codebook, build_codebook
 from probrob.tracking.encoder import PCAEncoder
-from probrob.core.se3 import make_transform
 from probrob.tracking.observations import CameraMotion, TranslationPrior
-from scipy.spatial.transform import Rotation
-from probrob.tracking.rbpf import MultiViewRBPF
+from probrob.tracking.rbpf import KernelPath, MultiViewRBPF
 from probrob.tracking.rotations import COARSE_GRID, FULL_GRID, RotationGrid, rotate_crop
 from probrob.tracking.synthetic import approach_sequence, codebook_crops, molecule
 
-__all__ = ["BENCHMARKS", "bench_step_single_view", "bench_step_multi_view",
-           "bench_histogram_blur", "bench_codebook_build", "codebook_memory_mb"]
+__all__ = ["BENCHMARKS", "STAGES", "bench_step_single_view", "bench_step_multi_view",
+           "bench_step_vs_reference", "bench_histogram_blur", "bench_codebook_build",
+           "bench_codebook_memory", "codebook_memory_mb", "measure_step"]
 
 N_PARTICLES = 100
+QUICK_PARTICLES = 20
 EMBEDDING_DIM = 64
 CROP = (32, 32)
 CROP_SIZE_M = 0.25
+#: The stages of :attr:`MultiViewRBPF.timings_` (plus ``estimate``), in step order.
+STAGES = ("resample", "blur", "crop_encode", "lookup", "scoring", "update", "expectation",
+          "estimate")
 
 
 @lru_cache(maxsize=1)
@@ -55,15 +70,16 @@ def _encoder() -> PCAEncoder:
     return PCAEncoder(EMBEDDING_DIM).fit(train, rng=0)
 
 
+def _grid(quick: bool) -> RotationGrid:
+    return COARSE_GRID if quick else FULL_GRID
+
+
 @lru_cache(maxsize=2)
-def _full_codebook(quick: bool) -> Codebook:
-    encoder = _encoder()
-    if quick:
-        rng = np.random.default_rng(0)
-        emb = rng.normal(size=(FULL_GRID.n_rotations, EMBEDDING_DIM)).astype(np.float32)
-        return Codebook(K.normalize_rows(emb), FULL_GRID, "molecule", encoder.fingerprint)
-    crops = codebook_crops(molecule(), FULL_GRID, CROP, crop_size_m=CROP_SIZE_M)
-    return build_codebook(crops, FULL_GRID, encoder, "molecule")
+def _codebook(quick: bool) -> Codebook:
+    """The test object's codebook on the benchmark grid (the full grid: about 6-10 s)."""
+    grid = _grid(quick)
+    crops = codebook_crops(molecule(), grid, CROP, crop_size_m=CROP_SIZE_M)
+    return build_codebook(crops, grid, _encoder(), "molecule")
 
 
 def codebook_memory_mb(grid: RotationGrid = FULL_GRID, embedding_dim: int = EMBEDDING_DIM) -> float:
@@ -71,82 +87,145 @@ def codebook_memory_mb(grid: RotationGrid = FULL_GRID, embedding_dim: int = EMBE
     return grid.n_rotations * embedding_dim * 4 / 1e6
 
 
-def _filter_at_step(quick: bool, cameras) -> tuple[MultiViewRBPF, object, object]:
+def _filters(quick: bool, cameras, paths=(KernelPath.IN_CACHE,)):
+    """Filters on the benchmark codebook, two steps into a synthetic approach, and the
+    control and observation of the timed step."""
     seq = approach_sequence(molecule(), 3, rng=0)
     prior = TranslationPrior.from_detections([seq.truths[0][:3, 3]], [0.01], ("robot",))
-    f = MultiViewRBPF(_full_codebook(quick), _encoder(), cameras=cameras,
-                      n_particles=N_PARTICLES, crop_size_m=CROP_SIZE_M)
-    f.reset(prior, rng=0)
-    for k in range(2):
-        f.step(seq.controls[k], seq.observations[k])
-    return f, seq.controls[2], seq.observations[2]
+    out = []
+    for path in paths:
+        f = MultiViewRBPF(_codebook(quick), _encoder(), cameras=cameras, crop_size_m=CROP_SIZE_M,
+                          n_particles=QUICK_PARTICLES if quick else N_PARTICLES,
+                          kernel_path=path)
+        f.reset(prior, rng=0)
+        for k in range(2):
+            f.step(seq.controls[k], seq.observations[k])
+        out.append(f)
+    return out, seq.controls[2], seq.observations[2]
 
 
-def _step_bench(quick: bool, cameras, n_views: int, label: str) -> BenchmarkResult:
-    f, control, observation = _filter_at_step(quick, cameras)
-    book = f.codebook.embeddings
-    codes = K.normalize_rows(np.random.default_rng(1).normal(size=(N_PARTICLES, EMBEDDING_DIM)))
-    out = np.empty((N_PARTICLES, book.shape[0]), dtype=np.float32)
-
-    def scoring():
-        for _ in range(n_views):
-            np.matmul(codes, book.T, out=out)
-
-    # distinct small camera motions, so that no lookup of the histogram transport is cached
+def _stepper(f: MultiViewRBPF, control, observation, record: list | None = None):
+    """``f.step`` with distinct small camera rotations (so that no lookup is cached, as on a
+    moving robot); appends the stage times to ``record``."""
     rng = np.random.default_rng(3)
     controls = [CameraMotion(control.robot_motion @ make_transform(
         Rotation.from_rotvec(rng.normal(0, 0.03, 3)))) for _ in range(64)]
     counter = iter(range(10**9))
 
     def step():
-        f.step(controls[next(counter) % len(controls)], observation)
+        f.predict(controls[next(counter) % len(controls)]).update(observation)
+        t0 = time.perf_counter()
+        f.estimate()
+        if record is not None:
+            record.append({**f.timings_, "estimate_ms": 1e3 * (time.perf_counter() - t0)})
 
-    step_ms, matmul_ms = time_pair(step, scoring, quick=quick, repeat=3 if quick else 5)
+    return step
+
+
+@lru_cache(maxsize=4)
+def measure_step(quick: bool = False, multi_view: bool = False) -> dict:
+    """Time one filter step against the scoring matmul (interleaved, best of the repeats).
+
+    Returns
+    -------
+    dict
+        ``step_ms``, ``matmul_ms`` (best), ``step_median_ms``, ``stages_ms`` (median per
+        stage of :data:`STAGES`), ``n_particles``, ``n_rotations``, ``n_views``,
+        ``load_average`` (1 minute, at the end).
+    """
+    cameras = None if multi_view else ("robot",)
+    (f,), control, observation = _filters(quick, cameras)
+    n_views = 2 if multi_view else 1
+    book = f.codebook.embeddings
+    codes = K.normalize_rows(np.random.default_rng(1).normal(size=(f.n_particles, book.shape[1])))
+    out = np.empty((f.n_particles, book.shape[0]), dtype=np.float32)
+
+    def scoring():
+        for _ in range(n_views):
+            np.matmul(codes, book.T, out=out)
+
+    record: list = []
+    step = _stepper(f, control, observation, record)
+    step_ms, matmul_ms = time_pair(step, scoring, quick=quick, repeat=3 if quick else 7)
+    stages = {s: float(np.median([r.get(f"{s}_ms", 0.0) for r in record])) for s in STAGES}
+    totals = [sum(r.values()) for r in record]
+    return {"step_ms": step_ms, "matmul_ms": matmul_ms, "step_median_ms": float(np.median(totals)),
+            "stages_ms": stages, "n_particles": f.n_particles, "n_rotations": book.shape[0],
+            "embedding_dim": book.shape[1], "n_views": n_views,
+            "load_average": os.getloadavg()[0]}
+
+
+def _step_result(quick: bool, multi_view: bool) -> BenchmarkResult:
+    m = measure_step(quick, multi_view)
+    M, N, d, c = m["n_particles"], m["n_rotations"], m["embedding_dim"], m["n_views"]
+    gflops = 2.0 * M * d * N * c / (m["matmul_ms"] * 1e6)
+    stages = ", ".join(f"{s} {v:.1f}" for s, v in m["stages_ms"].items())
+    label = "robot + 1 external camera" if multi_view else "robot camera only"
     return BenchmarkResult(
-        step_ms, "ms", f"float32 matmul {N_PARTICLES} x {EMBEDDING_DIM} by {EMBEDDING_DIM} x "
-        f"{book.shape[0]} (x{n_views}, the scoring alone)", matmul_ms,
-        f"one MultiViewRBPF step ({label}), M = {N_PARTICLES}, {FULL_GRID.n_rotations} "
-        f"rotations, d = {EMBEDDING_DIM}; {1e3 / step_ms:.1f} steps/s (target >= 10)")
+        m["step_ms"], "ms", f"float32 matmul {M} x {d} by {d} x {N} (x{c}, the scoring alone)",
+        m["matmul_ms"],
+        f"one MultiViewRBPF step ({label}), M = {M}, {N} rotations, d = {d}: "
+        f"{1e3 / m['step_ms']:.1f} steps/s best, {1e3 / m['step_median_ms']:.1f} median "
+        f"(target >= 10 on the full grid); matmul {1e3 / m['matmul_ms']:.1f}/s = "
+        f"{gflops:.1f} GFLOP/s; breakdown (median ms): {stages}; load average "
+        f"{m['load_average']:.2f}")
 
 
 def bench_step_single_view(quick: bool = False) -> BenchmarkResult:
-    return _step_bench(quick, ("robot",), 1, "robot camera only")
+    return _step_result(quick, False)
 
 
 def bench_step_multi_view(quick: bool = False) -> BenchmarkResult:
-    return _step_bench(quick, None, 2, "robot + 1 external camera")
+    return _step_result(quick, True)
 
 
-def _direct_blur(h: np.ndarray, k: np.ndarray, shape) -> np.ndarray:
-    """The same blur as one non-separable 3-D correlation (``scipy.ndimage.correlate``)."""
-    k3 = k[:, None, None] * k[None, :, None] * k[None, None, :]
-    x = h.reshape((-1,) + tuple(shape))
-    out = np.empty_like(x)
-    for m in range(x.shape[0]):                     # 'nearest' in elevation, 'wrap' elsewhere
-        pad = np.pad(x[m], ((0, 0), (k.size // 2,) * 2, (k.size // 2,) * 2), mode="wrap")
-        out[m] = ndimage.correlate(pad, k3, mode="nearest")[:, k.size // 2:-(k.size // 2),
-                                                             k.size // 2:-(k.size // 2)]
-    out = out.reshape(h.shape)
-    return out / out.sum(axis=1, keepdims=True)
+def _stage_bench(stage: str):
+    def bench(quick: bool = False) -> BenchmarkResult:
+        m = measure_step(quick, False)
+        return BenchmarkResult(m["stages_ms"][stage], "ms", "the whole single-view step (median)",
+                               m["step_median_ms"],
+                               f"stage {stage!r} of one single-view step (median ms), "
+                               f"M = {m['n_particles']}, {m['n_rotations']} rotations")
+    bench.__name__ = f"bench_stage_{stage}"
+    return bench
+
+
+def bench_step_vs_reference(quick: bool = False) -> BenchmarkResult:
+    """The in-cache kernel path against the whole-array reference, same state and steps."""
+    (fast, ref), control, observation = _filters(quick, ("robot",),
+                                                 (KernelPath.IN_CACHE, KernelPath.WHOLE_ARRAY))
+    ours, theirs = time_pair(_stepper(fast, control, observation),
+                             _stepper(ref, control, observation), quick=quick,
+                             repeat=3 if quick else 5)
+    return BenchmarkResult(ours, "ms", "KernelPath.WHOLE_ARRAY (ndimage blur, whole-row "
+                           "likelihood and Bayes update)", theirs,
+                           f"one single-view step, KernelPath.IN_CACHE, M = {fast.n_particles}, "
+                           f"{fast.codebook.n_rotations} rotations")
 
 
 def bench_histogram_blur(quick: bool = False) -> BenchmarkResult:
-    grid = FULL_GRID
+    grid = _grid(quick)
     h = np.random.default_rng(2).dirichlet(np.ones(16), size=(N_PARTICLES,))
     h = np.tile(h.astype(np.float32), (1, grid.n_rotations // 16))
     h /= h.sum(axis=1, keepdims=True)
     k = K.gaussian_kernel(0.7)
-    ours, theirs = time_pair(lambda: K.blur_histograms(h, k, grid.shape),
-                             lambda: _direct_blur(h, k, grid.shape), quick=quick, repeat=3)
-    return BenchmarkResult(ours, "ms", "one non-separable 3-D scipy.ndimage.correlate", theirs,
-                           f"separable blur of {N_PARTICLES} histograms over {grid.n_rotations} "
-                           f"rotations, kernel of {k.size} taps")
+    out, scratch = np.empty_like(h), np.empty_like(h)
+    ours, theirs = time_pair(
+        lambda: K.blur_histograms(h, k, grid.shape, out=out, floor=1e-3),
+        lambda: K.blur_histograms(h, k, grid.shape, out=out, scratch=scratch, floor=1e-3,
+                                  method=K.BlurMethod.NDIMAGE), quick=quick, repeat=3)
+    return BenchmarkResult(ours, "ms", "BlurMethod.NDIMAGE (three scipy.ndimage.correlate1d "
+                           "passes over all rows)", theirs,
+                           f"BlurMethod.SHIFTED blur of {N_PARTICLES} histograms over "
+                           f"{grid.n_rotations} rotations, kernel of {k.size} taps, one thread")
 
 
 def bench_codebook_build(quick: bool = False) -> BenchmarkResult:
-    grid = COARSE_GRID if quick else FULL_GRID
+    grid = _grid(quick)
     encoder = _encoder()
+    t0 = time.perf_counter()
     crops = codebook_crops(molecule(), grid, CROP, crop_size_m=CROP_SIZE_M)
+    render_ms = 1e3 * (time.perf_counter() - t0)
     flat = np.repeat(crops, grid.n_inplane, axis=0)
 
     def encode_only():
@@ -156,15 +235,28 @@ def bench_codebook_build(quick: bool = False) -> BenchmarkResult:
     build_ms = time_call(lambda: build_codebook(crops, grid, encoder, "molecule"), quick=True,
                          repeat=1)
     encode_ms = time_call(encode_only, quick=True, repeat=1)
-    return BenchmarkResult(build_ms, "ms", "encoding the same number of crops, no rotation",
-                           encode_ms, f"codebook of {grid.n_rotations} rotations from "
-                           f"{grid.n_views} viewpoint crops ({grid.key}, d = {EMBEDDING_DIM}, "
-                           f"{codebook_memory_mb(grid):.1f} MB; target <= 60 s for the 5 deg grid)")
+    return BenchmarkResult(render_ms + build_ms, "ms",
+                           "encoding the same number of crops, no rotation", encode_ms,
+                           f"codebook of {grid.n_rotations} rotations ({grid.key}, d = "
+                           f"{EMBEDDING_DIM}): rendering {grid.n_views} viewpoint crops "
+                           f"{render_ms / 1e3:.1f} s + rotating and encoding {build_ms / 1e3:.1f} s; "
+                           f"{codebook_memory_mb(grid):.1f} MB (target <= 60 s on the 5 deg grid)")
+
+
+def bench_codebook_memory(quick: bool = False) -> BenchmarkResult:
+    grid = _grid(quick)
+    return BenchmarkResult(codebook_memory_mb(grid), "MB",
+                           f"one ({N_PARTICLES}, n_rotations) float32 histogram array",
+                           N_PARTICLES * grid.n_rotations * 4 / 1e6,
+                           f"one object's codebook, float32 {grid.n_rotations} x {EMBEDDING_DIM}")
 
 
 BENCHMARKS = {
     "rbpf_step_single_view": bench_step_single_view,
     "rbpf_step_multi_view": bench_step_multi_view,
+    **{f"rbpf_stage_{s}": _stage_bench(s) for s in STAGES},
+    "rbpf_step_vs_reference": bench_step_vs_reference,
     "histogram_blur": bench_histogram_blur,
     "codebook_build": bench_codebook_build,
+    "codebook_memory": bench_codebook_memory,
 }

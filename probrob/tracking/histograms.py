@@ -34,6 +34,38 @@ def _edges(n: int, r: int) -> NDArray[np.intp]:
     return np.unique(np.r_[0:min(r, n), max(n - r, 0):n]).astype(np.intp)
 
 
+def _shifted_sums(x, y, t, k, n, cut) -> None:
+    """The interior of a correlation along one axis as shifted sums of views,
+    ``y_j = k_0 x_j + sum_p (k_{-p} x_{j-p} + k_p x_{j+p})`` for ``r <= j < n - r`` (``cut(a,
+    lo, hi)`` is the view of positions lo..hi-1 along the axis). With ``k_0 = 1`` (the
+    kernel scaled, the scale removed by the renormalisation) the first pair's sum also
+    writes ``y``, saving a pass."""
+    r = k.size // 2
+    unit = r >= 1 and k[r] == 1 and n > 2
+    if not unit:
+        np.multiply(x, k[r], out=y)                                  # k_0 x_j
+    for p in range(1, r + 1):
+        if 2 * p >= n:
+            break
+        lo, hi, tt, yy = cut(x, 0, n - 2 * p), cut(x, 2 * p, n), cut(t, p, n - p), cut(y, p, n - p)
+        first = unit and p == 1
+        if k[r - p] == k[r + p]:                                     # k_p (x_{j-p} + x_{j+p})
+            np.add(lo, hi, out=tt)
+            tt *= k[r + p]
+        else:
+            np.multiply(lo, k[r - p], out=tt)
+            if first:
+                np.add(cut(x, 1, n - 1), tt, out=yy)
+                first = False
+            else:
+                yy += tt
+            np.multiply(hi, k[r + p], out=tt)
+        if first:
+            np.add(cut(x, 1, n - 1), tt, out=yy)                     # x_j + k_1 (..)
+        else:
+            yy += tt
+
+
 def _axis_pass(x: NDArray[np.float32], y: NDArray[np.float32], t: NDArray[np.float32],
                k: NDArray[np.float32], wrap: bool) -> None:
     """y = x correlated with k along axis 1 of the 3-D arrays (B, n, C), in place into y.
@@ -46,20 +78,7 @@ def _axis_pass(x: NDArray[np.float32], y: NDArray[np.float32], t: NDArray[np.flo
     mode="wrap" | "nearest")``.
     """
     n, r = x.shape[1], k.size // 2
-    np.multiply(x, k[r], out=y)                                  # k_0 x_j
-    for p in range(1, r + 1):
-        if 2 * p >= n:
-            break
-        lo, hi, tt = x[:, :n - 2 * p], x[:, 2 * p:], t[:, p:n - p]
-        if k[r - p] == k[r + p]:                                 # k_p (x_{j-p} + x_{j+p})
-            np.add(lo, hi, out=tt)
-            tt *= k[r + p]
-            y[:, p:n - p] += tt
-        else:
-            np.multiply(lo, k[r - p], out=tt)
-            y[:, p:n - p] += tt
-            np.multiply(hi, k[r + p], out=tt)
-            y[:, p:n - p] += tt
+    _shifted_sums(x, y, t, k, n, lambda a, lo, hi: a[:, lo:hi])
     e = _edges(n, r)
     acc = x[:, e] * k[r]
     for p in range(1, r + 1):
@@ -86,6 +105,9 @@ def blur_histogram_into(h: NDArray[np.float32], out: NDArray[np.float32],
     """
     n_e, n_a, n_i = grid_shape
     u, t = work[0], work[1]
+    r = kernel.size // 2
+    if kernel[r] > 0:                                  # k / k_0: one pass fewer per axis
+        kernel = (kernel / kernel[r]).astype(np.float32)
     _inplane_pass(h, out, t, kernel, n_i)                                     # in-plane
     _axis_pass(out.reshape(n_e, n_a, n_i), u.reshape(n_e, n_a, n_i),
                t.reshape(n_e, n_a, n_i), kernel, True)                       # azimuth
@@ -102,18 +124,7 @@ def _inplane_pass(x: NDArray[np.float32], y: NDArray[np.float32], t: NDArray[np.
     """:func:`_axis_pass` along the last (contiguous) axis of length ``n_i``, wrapped: shifted
     sums over the flat array, then the 2 r in-plane bins at each row's ends recomputed."""
     n, r = x.size, k.size // 2
-    np.multiply(x, k[r], out=y)
-    for p in range(1, r + 1):
-        lo, hi, tt = x[:n - 2 * p], x[2 * p:], t[p:n - p]
-        if k[r - p] == k[r + p]:
-            np.add(lo, hi, out=tt)
-            tt *= k[r + p]
-            y[p:n - p] += tt
-        else:
-            np.multiply(lo, k[r - p], out=tt)
-            y[p:n - p] += tt
-            np.multiply(hi, k[r + p], out=tt)
-            y[p:n - p] += tt
+    _shifted_sums(x, y, t, k, n, lambda a, lo, hi: a[lo:hi])
     x2, y2 = x.reshape(-1, n_i), y.reshape(-1, n_i)
     e = _edges(n_i, r)
     acc = x2[:, e] * k[r]

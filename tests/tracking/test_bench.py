@@ -1,23 +1,36 @@
 """The tracking benchmarks are registered and return BenchmarkResults (no timed assertions)."""
 
+import numpy as np
 import pytest
 
 from probrob.core.benchmarking import BenchmarkResult
-from probrob.tracking.bench import BENCHMARKS, bench_codebook_build, codebook_memory_mb
-from probrob.tracking.rotations import FULL_GRID
+from probrob.tracking.bench import (BENCHMARKS, STAGES, bench_codebook_build,
+                                    bench_codebook_memory, codebook_memory_mb, measure_step)
+from probrob.tracking.rotations import COARSE_GRID, FULL_GRID
 
 
 def test_benchmarks_are_listed():
-    assert set(BENCHMARKS) == {"rbpf_step_single_view", "rbpf_step_multi_view",
-                               "histogram_blur", "codebook_build"}
+    assert {"rbpf_step_single_view", "rbpf_step_multi_view", "rbpf_step_vs_reference",
+            "histogram_blur", "codebook_build", "codebook_memory"} <= set(BENCHMARKS)
+    assert {f"rbpf_stage_{s}" for s in STAGES} <= set(BENCHMARKS)
     assert all(callable(fn) for fn in BENCHMARKS.values())
 
 
 def test_codebook_memory():
     assert codebook_memory_mb(FULL_GRID, 64) == pytest.approx(191_808 * 64 * 4 / 1e6)
+    r = bench_codebook_memory(quick=True)
+    assert r.unit == "MB" and r.value == pytest.approx(codebook_memory_mb(COARSE_GRID, 64))
 
 
 def test_quick_codebook_build_returns_a_result():
     r = bench_codebook_build(quick=True)
     assert isinstance(r, BenchmarkResult) and r.unit == "ms"
     assert r.value > 0 and r.baseline_value > 0 and "7488 rotations" in r.description
+
+
+def test_quick_step_measurement_has_every_stage():
+    m = measure_step(quick=True, multi_view=True)
+    assert m["n_views"] == 2 and m["n_rotations"] == COARSE_GRID.n_rotations
+    assert set(m["stages_ms"]) == set(STAGES)
+    assert all(v >= 0 for v in m["stages_ms"].values()) and m["stages_ms"]["blur"] > 0
+    assert m["step_ms"] > 0 and m["matmul_ms"] > 0 and np.isfinite(m["load_average"])
