@@ -121,3 +121,34 @@ def test_bad_settings_and_unfitted_use(view_crops):
     dae = DenoisingAutoencoder((16, 4, 16), n_augmented=1, max_iter=2).fit(view_crops, rng=0)
     with pytest.raises(ValueError, match="crops"):
         dae.encode(np.zeros((2, 10, 10)))
+
+
+def test_dae_denoises_and_its_code_is_steadier_than_pca_under_augmentation(view_crops):
+    """Measured (this setting, seeds 5 and 6): cosine(f(clean), f(augmented)) 0.29-0.32 for
+    the DAE against 0.04-0.06 for PCA; the rank of the true row is *not* better here
+    (median 160-180 vs 40-46 of 1008 rows), so only the steadier code and the de-noising
+    are asserted."""
+    from probrob.tracking.codebook import augmented_queries, build_codebook, retrieval_scores
+    from probrob.tracking.rotations import rotate_crop
+
+    g = np.random.default_rng(0)
+    pick = g.integers(0, len(view_crops), 200)
+    angles = GRID.crop_angle_deg(g.integers(0, GRID.n_inplane, 200))
+    clean = np.concatenate([view_crops, np.stack([rotate_crop(view_crops[k], a)
+                                                  for k, a in zip(pick, angles)])])
+    aug = CropAugmenter(noise_std=0.05, occlusion_prob=0.5, clutter_prob=0.5)
+    pca = PCAEncoder(12).fit(np.concatenate([clean, aug(clean, 1)]), rng=0)
+    dae = DenoisingAutoencoder((48, 12, 48), aug, n_augmented=2, max_iter=10,
+                               activation="tanh", center=True, tol=0.0).fit(clean, rng=0)
+    cosines = {}
+    for name, enc in (("pca", pca), ("dae", dae)):
+        book = build_codebook(view_crops, GRID, enc, "molecule")
+        c, a, i = augmented_queries(view_crops, GRID, aug, 200, rng=5)
+        cosines[name] = retrieval_scores(book, enc, c, a, i).summary()["cosine_mean"]
+    assert cosines["dae"] > cosines["pca"] + 0.15, cosines
+    # de-noising: the reconstruction of an augmented crop is nearer the clean crop than the
+    # augmented crop itself is
+    c, a, _ = augmented_queries(view_crops, GRID, aug, 100, rng=6)
+    err_in = np.linalg.norm((a - c).reshape(100, -1), axis=1)
+    err_out = np.linalg.norm((dae.reconstruct(a) - c).reshape(100, -1), axis=1)
+    assert np.median(err_out) < 0.8 * np.median(err_in)
