@@ -1,9 +1,11 @@
 """Multi-view object pose tracking scenario (Naik et al., ICRA 2022; issue 4) and codebooks.
 
 The world ``worlds/tracking_table.toml``: eight ``pybullet_data`` objects on a table, a
-mobile robot whose base camera approaches one of them, two stationary external cameras with
+mobile robot whose camera approaches one of them, two stationary external cameras with
 known poses. Each step the robot drives closer (along a straight line towards the object,
-direction drawn from the seed), every camera renders, and the scenario hands over::
+direction drawn from the seed) while its arm lifts or lowers, swings and points the camera
+(``arm_*`` keys of ``[tracking]``, see :class:`TrackingScenario`), every camera renders,
+and the scenario hands over::
 
     scenario = TrackingScenario("tracking_table", object="duck", n_steps=12)
     observation, info = scenario.reset(seed=3)      # MultiViewObservation of step 0
@@ -26,10 +28,13 @@ from the world file, in a private pybullet client) from every viewpoint of a
 :class:`~probrob.tracking.RotationGrid` at ``codebook_distance_m`` on the optical axis,
 crops ``crop_size_m`` about the object origin's projection (as the filter crops about a
 particle) to ``crop_pixels``; in-plane rotations are crop rotations
-(:func:`~probrob.tracking.build_codebook`). :func:`object_codebook` fits a
-:class:`~probrob.tracking.PCAEncoder` on augmented renders and caches renders and codebook
-under ``default_cache_dir() / "tracking"`` keyed by object, grid, encoder and a fingerprint
-of the world and model files.
+(:func:`~probrob.tracking.build_codebook`). :func:`object_codebook` fits the encoder --
+a :class:`~probrob.tracking.PCAEncoder` on augmented renders (``encoder="pca"``, the
+default) or a :class:`~probrob.tracking.DenoisingAutoencoder` trained from augmented to
+clean renders (``encoder="dae"``, PoseRBPF's choice, :data:`DAE_OPTIONS`) -- and caches
+renders, DAE weights and codebook (``.npz``, no pickles) under
+``default_cache_dir() / "tracking"`` keyed by object, grid, encoder settings / fingerprint
+and a fingerprint of the world and model files, so PCA and DAE codebooks coexist.
 """
 
 from __future__ import annotations
@@ -56,8 +61,8 @@ from probrob.sim.transforms import pose_matrix
 from probrob.sim.world import World
 from probrob.sim.worldfile import read_world_file
 from probrob.tracking import (COARSE_GRID, CameraMotion, CameraView, Codebook, CropAugmenter,
-                              DenoisingAutoencoder, MultiViewObservation, PCAEncoder, RotationGrid, TranslationPrior,
-                              build_codebook, codebook_path)
+                              DenoisingAutoencoder, MultiViewObservation, PCAEncoder,
+                              RotationGrid, TranslationPrior, build_codebook, codebook_path)
 from probrob.tracking.crops import crop_at
 
 __all__ = ["TrackingConfig", "TrackingScenario", "read_tracking_config", "render_view_crops",

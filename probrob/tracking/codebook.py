@@ -234,7 +234,8 @@ class RetrievalScores:
 
 
 def augmented_queries(view_crops: ArrayLike, grid: RotationGrid, augmenter: Any, n: int,
-                      rng: Any) -> tuple[NDArray[np.float32], NDArray[np.float32], NDArray[np.intp]]:
+                      rng: Any
+                      ) -> tuple[NDArray[np.float32], NDArray[np.float32], NDArray[np.intp]]:
     """``n`` random grid rotations as (clean crop, augmented crop, rotation index).
 
     The clean crop of rotation ``k = v * n_inplane + i`` is ``rotate_crop(view_crops[v],

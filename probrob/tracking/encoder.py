@@ -282,7 +282,8 @@ class DenoisingAutoencoder:
         sizes = self._sizes()
         aug = hashlib.sha1(repr(self.augmenter).encode()).hexdigest()[:8]
         return (f"dae{'x'.join(map(str, sizes))}-{self.activation}-c{int(bool(self.center))}"
-                f"-a{float(self.alpha):g}-lr{float(self.learning_rate_init):g}-tol{float(self.tol):g}"
+                f"-a{float(self.alpha):g}-lr{float(self.learning_rate_init):g}"
+                f"-tol{float(self.tol):g}"
                 f"-n{int(self.n_augmented)}-it{int(self.max_iter)}-aug{aug}")
 
     def fit(self, crops: ArrayLike, rng: RNGLike = 0) -> "DenoisingAutoencoder":
