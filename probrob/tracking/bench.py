@@ -17,7 +17,7 @@ camera), measured interleaved in the same run. Target of the issue: >= 10 steps/
   each against the whole step (ratio = step / stage).
 * ``rbpf_step_vs_reference`` -- the step on the default in-cache kernel path against the
   whole-array reference path (:class:`~probrob.tracking.rbpf.KernelPath`), same state.
-* ``histogram_blur`` -- the in-cache shifted-sum blur of 100 histograms against the three
+* ``histogram_blur`` -- the in-cache OpenCV blur of 100 histograms against the three
   ``scipy.ndimage.correlate1d`` passes (:class:`~probrob.tracking.kernels.BlurMethod`).
 * ``codebook_build`` -- rendering the 2,664 viewpoint crops of the test object and encoding
   all 191,808 rotated crops (target <= 60 s per object), against encoding the same number of
@@ -216,7 +216,7 @@ def bench_histogram_blur(quick: bool = False) -> BenchmarkResult:
                                   method=K.BlurMethod.NDIMAGE), quick=quick, repeat=3)
     return BenchmarkResult(ours, "ms", "BlurMethod.NDIMAGE (three scipy.ndimage.correlate1d "
                            "passes over all rows)", theirs,
-                           f"BlurMethod.SHIFTED blur of {N_PARTICLES} histograms over "
+                           f"BlurMethod.OPENCV (default) blur of {N_PARTICLES} histograms over "
                            f"{grid.n_rotations} rotations, kernel of {k.size} taps, one thread")
 
 

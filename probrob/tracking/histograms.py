@@ -16,16 +16,19 @@ from __future__ import annotations
 import enum
 from typing import Sequence
 
+import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["BlurMethod", "blur_histogram_into", "fused_bayes_rows"]
+__all__ = ["BlurMethod", "blur_work", "blur_histogram_into", "fused_bayes_rows"]
 
 
 class BlurMethod(enum.Enum):
     """How :func:`~probrob.tracking.kernels.blur_histograms` convolves."""
 
-    SHIFTED = "shifted sums of contiguous views, one histogram at a time (in cache)"
+    OPENCV = ("cv2.sepFilter2D, one histogram at a time (in cache): elevation with the edge "
+              "repeated, then in-plane and azimuth on wrap-padded planes")
+    SHIFTED = "numpy shifted sums of contiguous views, one histogram at a time (in cache)"
     NDIMAGE = "three scipy.ndimage.correlate1d passes over every row at once"
 
 
@@ -89,22 +92,36 @@ def _axis_pass(x: NDArray[np.float32], y: NDArray[np.float32], t: NDArray[np.flo
     y[:, e] = acc
 
 
+def blur_work(grid_shape: tuple[int, int, int], radius: int) -> NDArray[np.float32]:
+    """Work space of :func:`blur_histogram_into` for one histogram: float32 (3, n_padded),
+    ``n_padded = n_elevation (n_azimuth + 2 r) (n_inplane + 2 r)``."""
+    n_e, n_a, n_i = grid_shape
+    return np.empty((3, n_e * (n_a + 2 * radius) * (n_i + 2 * radius)), np.float32)
+
+
 def blur_histogram_into(h: NDArray[np.float32], out: NDArray[np.float32],
                         kernel: NDArray[np.float32], grid_shape: tuple[int, int, int],
-                        work: NDArray[np.float32], *, floor: float = 0.0) -> None:
+                        work: NDArray[np.float32], *, floor: float = 0.0,
+                        method: BlurMethod = BlurMethod.OPENCV) -> None:
     """One histogram (n_rotations,) blurred along in-plane (wrap), azimuth (wrap) and
     elevation (edge repeated) into ``out``, renormalised, with the uniform floor:
 
-        h' = (1 - floor) (h *_i k *_a k *_e k) / sum(.) + floor / n_rotations
+        h' = (1 - floor) (h *_e k *_a k *_i k) / sum(.) + floor / n_rotations
 
     ``h``, ``out`` contiguous float32 (n_rotations,), ``out`` not overlapping ``h``;
-    ``work`` float32 (2, n_rotations). The in-plane pass runs on the flat array (neighbours
-    in memory) and fixes the bins next to each viewpoint's first and last in-plane bin.
-    (Splitting a histogram into cache-sized blocks was measured slower: the Python
-    overhead of the extra calls outweighs the cache misses.)
+    ``work`` from :func:`blur_work`. ``OPENCV``: the elevation pass is one vertical
+    ``cv2.sepFilter2D`` of the (n_elevation, n_azimuth n_inplane) image (edge repeated);
+    its planes are padded by r bins of wrap-around in azimuth and in-plane and stacked into
+    one tall image, filtered by one ``cv2.sepFilter2D`` with the scale and the floor folded
+    into the kernel and ``delta`` (the rows and columns it gets wrong are padding), and the
+    interior copied out. ``SHIFTED``: numpy shifted sums; the in-plane pass runs on the flat
+    array and fixes the bins next to each viewpoint's first and last in-plane bin.
     """
+    if method is BlurMethod.OPENCV:
+        _blur_opencv(h, out, kernel, grid_shape, work, floor)
+        return
     n_e, n_a, n_i = grid_shape
-    u, t = work[0], work[1]
+    u, t = work[0, :h.size], work[1, :h.size]
     r = kernel.size // 2
     if kernel[r] > 0:                                  # k / k_0: one pass fewer per axis
         kernel = (kernel / kernel[r]).astype(np.float32)
@@ -117,6 +134,33 @@ def blur_histogram_into(h: NDArray[np.float32], out: NDArray[np.float32],
     out *= np.float32((1.0 - floor) / total)                                 # / sum, (1 - eps)
     if floor:
         out += np.float32(floor / out.size)                                  # + eps / N
+
+
+def _blur_opencv(h, out, kernel, grid_shape, work, floor) -> None:
+    n_e, n_a, n_i = grid_shape
+    r = kernel.size // 2
+    k = np.ascontiguousarray(kernel, dtype=np.float32)
+    pa, pi = n_a + 2 * r, n_i + 2 * r
+    u = work[0, :h.size].reshape(n_e, n_a * n_i)
+    cv2.sepFilter2D(h.reshape(n_e, n_a * n_i), cv2.CV_32F, _ONE, k, dst=u,
+                    borderType=cv2.BORDER_REPLICATE)                       # h *_e k (poles)
+    total = float(u.sum()) * float(k.sum()) ** 2                           # wrap keeps mass
+    u3 = u.reshape(n_e, n_a, n_i)
+    P = work[1, :n_e * pa * pi].reshape(n_e, pa, pi)
+    P[:, r:r + n_a, r:r + n_i] = u3                                        # wrap padding
+    if r:
+        P[:, r:r + n_a, :r] = u3[:, :, n_i - r:]
+        P[:, r:r + n_a, r + n_i:] = u3[:, :, :r]
+        P[:, :r] = P[:, n_a:n_a + r]
+        P[:, r + n_a:] = P[:, r:2 * r]
+    Q = work[2, :n_e * pa * pi].reshape(n_e, pa, pi)
+    cv2.sepFilter2D(P.reshape(n_e * pa, pi), cv2.CV_32F, k * np.float32((1.0 - floor) / total),
+                    k, dst=Q.reshape(n_e * pa, pi), delta=floor / h.size,
+                    borderType=cv2.BORDER_REPLICATE)    # *_i k *_a k, / sum (1 - eps) + eps/N
+    out.reshape(n_e, n_a, n_i)[...] = Q[:, r:r + n_a, r:r + n_i]
+
+
+_ONE = np.ones(1, np.float32)
 
 
 def _inplane_pass(x: NDArray[np.float32], y: NDArray[np.float32], t: NDArray[np.float32],

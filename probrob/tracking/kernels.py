@@ -26,7 +26,7 @@ from scipy import ndimage
 from probrob.core.resampling import systematic_resample
 from probrob.core.se3 import check_rigid
 from probrob.tracking.histograms import (BlurMethod, blur_histogram_into,  # noqa: F401
-                                         fused_bayes_rows)
+                                         blur_work, fused_bayes_rows)
 from probrob.tracking.expectations import (FusedOrientation, FusionCase,  # noqa: F401
                                            OrientationExpectation, TranslationExpectation,
                                            orientation_expectation, temporal_fusion,
@@ -239,7 +239,7 @@ def gaussian_kernel(sigma_bins: float, radius: int | None = None) -> NDArray[np.
 def blur_histograms(histograms: ArrayLike, kernel: ArrayLike, grid_shape: tuple[int, int, int],
                     *, out: NDArray[np.float32] | None = None,
                     scratch: NDArray[np.float32] | None = None, floor: float = 0.0,
-                    method: BlurMethod = BlurMethod.SHIFTED) -> NDArray[np.float32]:
+                    method: BlurMethod = BlurMethod.OPENCV) -> NDArray[np.float32]:
     """Orientation motion noise: the histograms convolved with ``kernel`` along the three grid
     axes (PoseRBPF's 3-D Gaussian "rot_filter"), separable:
 
@@ -264,8 +264,8 @@ def blur_histograms(histograms: ArrayLike, kernel: ArrayLike, grid_shape: tuple[
     floor : float
         Fraction in [0, 1) of each row's mass spread uniformly after the blur.
     method : BlurMethod
-        ``SHIFTED`` (default): one histogram at a time, shifted sums of contiguous views in
-        cache (:func:`~probrob.tracking.histograms.blur_histogram_into`); ``NDIMAGE``: three
+        ``OPENCV`` (default) or ``SHIFTED`` (numpy): one histogram at a time, in cache
+        (:func:`~probrob.tracking.histograms.blur_histogram_into`); ``NDIMAGE``: three
         ``scipy.ndimage.correlate1d`` passes over every row at once. They agree to float32
         rounding (relative 1e-6).
 
@@ -287,10 +287,11 @@ def blur_histograms(histograms: ArrayLike, kernel: ArrayLike, grid_shape: tuple[
         raise ValueError(f"floor: expected a fraction in [0, 1), got {floor!r}")
     method = BlurMethod(method)
     result = np.empty(h.shape, np.float32) if out is None else out
-    if method is BlurMethod.SHIFTED:
-        work = np.empty((2, h.shape[1]), np.float32)
+    if method is not BlurMethod.NDIMAGE:
+        work = blur_work(grid_shape, k.size // 2)
         for m in range(h.shape[0]):
-            blur_histogram_into(h[m], result[m], k, grid_shape, work, floor=floor)
+            blur_histogram_into(h[m], result[m], k, grid_shape, work, floor=floor,
+                                method=method)
         return result
     shape4 = (h.shape[0], n_e, n_a, n_i)
     a = result.reshape(shape4)

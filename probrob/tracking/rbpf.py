@@ -292,8 +292,9 @@ class MultiViewRBPF(Estimator):
         direct = bool(np.all(order == np.arange(M)))
         out = np.empty((M, N), dtype=np.float32)
         work = self._scratch.get("blur_work")
-        if work is None or work.shape != (N_THREADS, 2, N):
-            work = self._scratch["blur_work"] = np.empty((N_THREADS, 2, N), np.float32)
+        if work is None or work.shape[0] != N_THREADS:
+            work = self._scratch["blur_work"] = np.stack(
+                [K.blur_work(grid.shape, self._kernel.size // 2) for _ in range(N_THREADS)])
         eps = float(self.histogram_floor)
         slots = iter(range(N_THREADS))
 

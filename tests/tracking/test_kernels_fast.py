@@ -31,10 +31,9 @@ def test_shifted_blur_equals_scipy_ndimage(rng, shape, kernel):
         pytest.skip("kernel wider than the grid")
     h = rng.dirichlet(np.ones(np.prod(shape)), size=3).astype(np.float32)
     want = _scipy_blur(h, kernel, shape)
-    fast = K.blur_histograms(h, kernel, shape)
-    slow = K.blur_histograms(h, kernel, shape, method=BlurMethod.NDIMAGE)
-    np.testing.assert_allclose(fast, want, rtol=2e-5, atol=1e-9)
-    np.testing.assert_allclose(slow, want, rtol=2e-5, atol=1e-9)
+    for method in BlurMethod:
+        got = K.blur_histograms(h, kernel, shape, method=method)
+        np.testing.assert_allclose(got, want, rtol=2e-5, atol=1e-9, err_msg=method.name)
 
 
 def test_shifted_blur_with_floor_on_a_peaked_histogram(rng):
@@ -44,10 +43,11 @@ def test_shifted_blur_with_floor_on_a_peaked_histogram(rng):
     h[0, [0, 5, N - 1]] = [0.5, 0.3, 0.2]                   # poles and a wrapped corner
     h[1] = rng.dirichlet(np.full(N, 0.05))
     k = K.gaussian_kernel(0.7)
-    got = K.blur_histograms(h, k, shape, floor=1e-3)
     want = (1 - 1e-3) * _scipy_blur(h, k, shape) + 1e-3 / N
-    np.testing.assert_allclose(got, want, rtol=2e-5, atol=1e-10)
-    np.testing.assert_allclose(got.sum(axis=1), 1.0, rtol=1e-5)
+    for method in BlurMethod:
+        got = K.blur_histograms(h, k, shape, floor=1e-3, method=method)
+        np.testing.assert_allclose(got, want, rtol=2e-5, atol=1e-10, err_msg=method.name)
+        np.testing.assert_allclose(got.sum(axis=1), 1.0, rtol=1e-5)
     with pytest.raises(ValueError, match="floor"):
         K.blur_histograms(h, k, shape, floor=1.0)
 
