@@ -178,6 +178,18 @@ def _inplane_pass(x: NDArray[np.float32], y: NDArray[np.float32], t: NDArray[np.
     y2[:, e] = acc
 
 
+#: Log-likelihoods more than 60 below their row's best are raised to -60 (e^-60 = 8.7e-27)
+#: in :func:`fused_bayes_rows`: the products with a floored prior (>= 5e-9 on the full grid)
+#: then stay out of float32's denormal range, whose arithmetic is 10-100 times slower on x86
+#: (a histogram with 2 % denormal bins blurs 2x slower). A bin gains at most
+#: 8.7e-27 P^-(R^j) / eta'_m >= 0, below 2e-18 of the row's mass with the default floor.
+LOG_LIK_FLOOR = np.float32(-60.0)
+#: eta'_m at or below twice the raised floor's share (prior rows sum to one): the prior and
+#: the observation disagree by more than 60 nats everywhere, the row counts as dead
+#: (likelihood zero, the prior kept, log eta = -inf), as it would if exp had underflowed.
+_DEAD_ETA = 2.0 * float(np.exp(np.float64(LOG_LIK_FLOOR)))
+
+
 def fused_bayes_rows(prior: NDArray[np.float32], similarities: Sequence[NDArray[np.float32]],
                      sigma: float, s_max: Sequence[float], *,
                      row_max: Sequence[NDArray[np.float32]] | None = None,
@@ -185,13 +197,14 @@ def fused_bayes_rows(prior: NDArray[np.float32], similarities: Sequence[NDArray[
     """Likelihood of every camera, their product, and the Bayes update, row by row in cache:
 
         log L_mj  = sum_c -(s^c_mj / s^c_max - 1)^2 / (2 sigma^2)     (PoseRBPF's Phi, fused)
-        l_mj      = exp(log L_mj - max_j log L_mj)                     (no float32 underflow)
+        l_mj      = exp(max(log L_mj - max_j log L_mj, -60))           (no float32 underflow)
         P_m(R^j)  = l_mj P_m^-(R^j) / eta'_m,   eta'_m = sum_j l_mj P_m^-(R^j)
         log eta_m = max_j log L_mj + log eta'_m                        (log P(Z | T_m))
 
     The same numbers as :func:`~probrob.tracking.kernels.log_rotation_likelihood` per
     camera, :func:`~probrob.tracking.kernels.fuse_log_likelihoods` and
-    :func:`~probrob.tracking.kernels.bayes_rows` (float32 rounding aside), without the
+    :func:`~probrob.tracking.kernels.bayes_rows` (float32 rounding and
+    :data:`LOG_LIK_FLOOR` aside), without the
     (M, n_rotations) temporaries. With one camera and ``row_max`` (its rows' best
     similarity) the best log-likelihood of each row is computed from it, saving a pass.
 
@@ -214,8 +227,9 @@ def fused_bayes_rows(prior: NDArray[np.float32], similarities: Sequence[NDArray[
     Returns
     -------
     ndarray of float64, shape (M,)
-        log eta_m; ``-inf`` where a row's likelihood is zero under its prior (the row is then
-        kept as the prior), NaN where the similarities were not finite.
+        log eta_m; ``-inf`` where a row's likelihood is zero under its prior, that is
+        below e^-60 of its best wherever the prior has mass (the row is then kept as the
+        prior), NaN where the similarities were not finite.
     """
     if not (np.isfinite(sigma) and sigma > 0):
         raise ValueError(f"sigma: expected a positive finite kernel width, got {sigma!r}")
@@ -246,13 +260,14 @@ def fused_bayes_rows(prior: NDArray[np.float32], similarities: Sequence[NDArray[
             L += extra
         top = best[m] if one else L.max()
         L -= top                                              # log L - max log L
+        np.maximum(L, LOG_LIK_FLOOR, out=L)                   # no denormals (see above)
         np.exp(L, out=L)                                      # l_mj
         L *= prior[m]                                         # l P^-
         eta = L.sum(dtype=np.float64)                         # eta'_m
-        if eta > 0:
+        if eta > _DEAD_ETA:
             L /= np.float32(eta)
-        else:
-            L[:] = prior[m] / prior[m].sum(dtype=np.float64)  # keep the prior
-        with np.errstate(divide="ignore", invalid="ignore"):
             log_eta[m] = np.float64(top) + np.log(eta)
+        else:                                                 # only the raised floor left:
+            L[:] = prior[m] / prior[m].sum(dtype=np.float64)  # keep the prior
+            log_eta[m] = -np.inf if eta >= 0 else np.nan      # (NaN stays NaN)
     return log_eta
