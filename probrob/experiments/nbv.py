@@ -140,7 +140,7 @@ def run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | Non
         before = belief_entropy(rbpf.belief_)
         est0 = rbpf.estimate().state[:6]
         t0, r0 = pose_errors(est0[None], info["truth"][None])
-        cal = calibrate_observation_model(sc, encoder, rng=_child(run_seed, 2))
+        cal = calibrate_observation_model(sc, encoder, codebook=codebook, rng=_child(run_seed, 2))
         T_w_cr = info["T_world_camera_odometry"]
         candidates = orbit_candidates(
             T_w_cr, object_estimate_world(T_w_cr, rbpf.belief_.translation_mean()),

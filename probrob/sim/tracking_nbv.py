@@ -203,16 +203,18 @@ def execute_move(scenario: TrackingScenario, info: dict, candidate: ViewCandidat
 
 
 def calibrate_observation_model(scenario: TrackingScenario, encoder: Any, *,
-                                shift_fraction: float = 0.1, n_crops: int = 200,
-                                step_deg: float = 30.0, rng: Any = 0) -> dict:
+                                codebook: Any = None, shift_fraction: float = 0.1,
+                                n_crops: int = 200, step_deg: float = 30.0, rng: Any = 0) -> dict:
     """sigma and rho of :class:`~probrob.tracking.nbv.ObservationModel` for the scenario's
     object, from its renders on a coarse grid (``step_deg``), not from any episode:
 
     * sigma: :func:`~probrob.tracking.nbv.embedding_noise_from_codes` of augmented crops
       (pixel noise, light gain and bias, small occluders) against their clean crops' codes;
-    * rho: crops shifted by ``shift_fraction`` of their side in a random direction keep the
-      cosine similarity ``cos`` to the clean code; ``cos = exp(-d^2 / (2 rho^2))`` gives
-      ``rho = d / sqrt(-2 log(median cos))``.
+    * rho: crops shifted by ``shift_fraction`` of their side in a random direction keep a
+      fraction ``cos`` of their similarity, ``cos = exp(-d / rho)`` gives
+      ``rho = d / -log(median cos)``. With ``codebook`` the similarity is the best
+      over the codebook (``max_j c_j . f``, as the filter's likelihood sees it: a shifted
+      crop still resembles a neighbouring orientation), else the cosine to the clean code.
 
     Returns
     -------
@@ -240,8 +242,14 @@ def calibrate_observation_model(scenario: TrackingScenario, encoder: Any, *,
                         for x, a in zip(pick, angle)])
     f1 = encoder.encode(shifted).astype(np.float64)
     f0 = clean.astype(np.float64)
-    cos = np.sum(f0 * f1, axis=1) / (np.linalg.norm(f0, axis=1) * np.linalg.norm(f1, axis=1))
+    f0 /= np.linalg.norm(f0, axis=1, keepdims=True)
+    f1 /= np.linalg.norm(f1, axis=1, keepdims=True)
+    if codebook is None:
+        cos = np.sum(f0 * f1, axis=1)
+    else:
+        book = np.asarray(codebook.embeddings, dtype=np.float64)
+        cos = (f1 @ book.T).max(axis=1) / (f0 @ book.T).max(axis=1)   # best match kept
     med = float(np.clip(np.median(cos), 1e-3, 1 - 1e-6))
-    rho = shift_fraction / np.sqrt(-2.0 * np.log(med))
+    rho = shift_fraction / -np.log(med)
     return {"embedding_noise_std": float(sigma), "crop_offset_scale": float(rho),
             "shift_cosine_median": med}

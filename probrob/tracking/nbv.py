@@ -24,9 +24,13 @@ The predicted observation is not rendered: it is the codebook embedding of the r
 rotation the hypothesis shows camera v (``c[nearest(R_ray' R^v_cr R_s)]``, the allocentric
 correction of the filter), with the encoder's noise model ``f_s = normalize(c + sigma eps)``,
 ``eps ~ N(0, I_d)``; a particle ``m`` whose crop box in view v is off the hypothesis's by
-``d_sm`` crop sides (and scale) sees the similarity damped by ``exp(-d_sm^2 / (2 rho^2))``:
+``d_sm`` crop sides (and scale) sees the similarity damped by ``exp(-d_sm / rho)``:
 
-    s_{s,m,j} = exp(-d_sm^2 / (2 rho^2)) * f_s . c_v[j]
+    s_{s,m,j} = exp(-d_sm / rho) * f_s . c_v[j]
+
+(an exponential, not a Gaussian: the best codebook similarity of shifted renders falls
+like ``exp(-d / rho)`` with about the same rho for shifts of 2, 5 and 10 % of the crop,
+where a Gaussian's width would double over that range).
 
 Why not render: the planner scores tens of candidates times tens of hypotheses per
 decision (a render and an encoding per pair would dominate), it stays pure (it runs on a
@@ -53,7 +57,7 @@ from probrob.tracking.crops import ray_rotation
 from probrob.tracking.observations import CameraMotion
 
 __all__ = ["histogram_entropy", "translation_entropy", "BeliefEntropy", "belief_entropy",
-           "ObservationModel", "Hypotheses", "sample_hypotheses", "predicted_similarities",
+           "ObservationModel", "Hypotheses", "sample_hypotheses", "translation_bandwidth", "predicted_similarities",
            "posterior_entropies", "marginal_support", "ExpectedEntropy", "expected_entropy", "ViewCandidate",
            "ViewScore", "NBVDecision", "NextBestView", "clone_filter", "change_frame",
            "embedding_noise_from_codes"]
@@ -166,13 +170,13 @@ class ObservationModel:
         :func:`embedding_noise_from_codes` estimates it).
     crop_offset_scale : float
         rho: crop misalignment, in crop sides, at which a particle's similarity drops to
-        ``exp(-1/2)`` of the aligned one.
+        ``exp(-1)`` of the aligned one.
     """
 
     likelihood_sigma: float = 0.05
     crop_size_m: float = 0.3
     embedding_noise_std: float = 0.06
-    crop_offset_scale: float = 0.3
+    crop_offset_scale: float = 0.25
 
     def __post_init__(self) -> None:
         for name in ("likelihood_sigma", "crop_size_m", "crop_offset_scale"):
@@ -222,8 +226,21 @@ class Hypotheses:
     rotations: NDArray[np.float64]
 
 
-def sample_hypotheses(belief: RBPFBelief, n: int, rng: Any) -> Hypotheses:
-    """``m_s ~ w`` then ``k_s ~ P_{m_s}`` (inverse CDF), ``s = 1..n``."""
+def translation_bandwidth(belief: RBPFBelief) -> NDArray[np.float64]:
+    """Per-axis kernel width (3,) of the translation particles, Scott's rule (d = 3):
+    ``h = sd * ESS^(-1/7)``, at least 0.1 mm (as :meth:`RBPFBelief.log_prob` smooths)."""
+    w = belief.weights
+    ess = 1.0 / np.sum(w ** 2)
+    sd = np.sqrt(np.maximum(np.diag(belief.translation_cov()), 0.0))
+    return np.maximum(sd * ess ** (-1.0 / 7.0), 1e-4)
+
+
+def sample_hypotheses(belief: RBPFBelief, n: int, rng: Any, *, smooth: bool = True
+                      ) -> Hypotheses:
+    """``m_s ~ w`` then ``k_s ~ P_{m_s}`` (inverse CDF), ``s = 1..n``; with ``smooth`` the
+    translation is drawn from the particles' kernel density, ``T_s = T_{m_s} + h * eps``
+    (:func:`translation_bandwidth`): the truth is not one of the particles, and a
+    hypothesis placed exactly on one would favour it (and its copies) unduly."""
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ValueError(f"n: expected an int >= 1, got {n!r}")
     g = as_generator(rng)
@@ -233,8 +250,10 @@ def sample_hypotheses(belief: RBPFBelief, n: int, rng: Any) -> Hypotheses:
     u = g.random(int(n)) * cdf[:, -1]
     k = np.minimum([np.searchsorted(cdf[s], u[s], side="right") for s in range(int(n))],
                    belief.grid.n_rotations - 1).astype(np.intp)     # k_s ~ P_{m_s}
-    return Hypotheses(m.astype(np.intp), k, belief.translations[m].copy(),
-                      belief.bin_matrices(k))
+    t = belief.translations[m].copy()
+    if smooth:
+        t += translation_bandwidth(belief) * g.standard_normal(t.shape)  # T_s ~ KDE
+    return Hypotheses(m.astype(np.intp), k, t, belief.bin_matrices(k))
 
 
 def predicted_similarities(belief: RBPFBelief, codebook: Codebook, view_pose: ArrayLike,
@@ -244,7 +263,7 @@ def predicted_similarities(belief: RBPFBelief, codebook: Codebook, view_pose: Ar
 
         q_{s,j} = f_s . c[nearest(A R_j F_R)],  A = R_ray(mean)' R^v_cr F_L   (filter rows)
         f_s = normalize(c[nearest(R_ray(T_s)' R^v_cr R_s)] + sigma eps_s)   (predicted code)
-        g_{s,m} = exp(-d_sm^2 / (2 rho^2)),  d_sm^2 = |uv_m - uv_s|^2 + log^2(z_m / z_s)
+        g_{s,m} = exp(-d_sm / rho),  d_sm^2 = |uv_m - uv_s|^2 + log^2(z_m / z_s)
 
     with ``uv`` the crop centre in crop sides (``x / z`` over ``crop_size_m / z_s``); a
     particle or hypothesis behind the camera gets ``g = 0``.
@@ -278,7 +297,7 @@ def predicted_similarities(belief: RBPFBelief, codebook: Codebook, view_pose: Ar
     side = model.crop_size_m / zs_safe                               # crop side, normalised
     d2 = (np.sum((uv_m[None] - uv_s[:, None]) ** 2, axis=2) / side[:, None] ** 2
           + np.log(zm_safe[None, :] / zs_safe[:, None]) ** 2)
-    g = np.where(ok, np.exp(-0.5 * d2 / model.crop_offset_scale ** 2), 0.0)
+    g = np.where(ok, np.exp(-np.sqrt(d2) / model.crop_offset_scale), 0.0)
     return q.astype(np.float32), g.astype(np.float32)
 
 
@@ -483,7 +502,7 @@ class NextBestView:
     """
 
     def __init__(self, n_hypotheses: int = 32, *, embedding_noise_std: float = 0.06,
-                 crop_offset_scale: float = 0.3,
+                 crop_offset_scale: float = 0.25,
                  translation_resolution_m: float = TRANSLATION_RESOLUTION_M,
                  predict: bool = True, support_mass: float = 0.999):
         self.n_hypotheses = n_hypotheses

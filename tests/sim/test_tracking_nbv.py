@@ -118,6 +118,12 @@ def test_execute_move_rejects_bad_input(episode):
         execute_move(sc, {}, ViewCandidate("stay", np.eye(4)))
 
 
+def _codebook(encoder, crops):
+    from probrob.tracking import build_codebook
+
+    return build_codebook(crops, RotationGrid(30.0), encoder, "mug")
+
+
 def test_calibration_measures_noise_and_misalignment(episode):
     sc = episode[0]
     c = sc.config
@@ -128,9 +134,14 @@ def test_calibration_measures_noise_and_misalignment(episode):
     cal = calibrate_observation_model(sc, encoder, n_crops=60, rng=0)
     assert 0 < cal["embedding_noise_std"] < 0.25
     assert 0 < cal["shift_cosine_median"] < 1
-    # rho is the width at which exp(-d^2 / (2 rho^2)) gives the measured median cosine
-    np.testing.assert_allclose(np.exp(-0.1 ** 2 / (2 * cal["crop_offset_scale"] ** 2)),
+    # rho is the scale at which exp(-d / rho) gives the measured median cosine
+    np.testing.assert_allclose(np.exp(-0.1 / cal["crop_offset_scale"]),
                                cal["shift_cosine_median"], rtol=1e-9)
+    best = calibrate_observation_model(sc, encoder, codebook=_codebook(encoder, crops),
+                                       n_crops=60, rng=0)
+    assert best["embedding_noise_std"] == cal["embedding_noise_std"]
+    # a shifted crop keeps more of its best codebook match than of its own code
+    assert best["shift_cosine_median"] > cal["shift_cosine_median"]
     assert calibrate_observation_model(sc, encoder, n_crops=60, rng=0) == cal
     wide = calibrate_observation_model(sc, encoder, n_crops=60, rng=0, shift_fraction=0.2)
     assert wide["shift_cosine_median"] < cal["shift_cosine_median"]

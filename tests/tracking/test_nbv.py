@@ -15,7 +15,7 @@ from probrob.tracking import (CameraMotion, Codebook, MultiViewRBPF, PCAEncoder,
 from probrob.tracking import kernels as K
 from probrob.tracking.nbv import (NextBestView, change_frame, clone_filter, ObservationModel, ViewCandidate,
                                   belief_entropy, embedding_noise_from_codes, expected_entropy,
-                                  marginal_support,
+                                  marginal_support, translation_bandwidth,
                                   histogram_entropy, posterior_entropies, predicted_similarities,
                                   sample_hypotheses, translation_entropy)
 from probrob.tracking.rotations import rotate_crop
@@ -165,6 +165,15 @@ def test_sample_hypotheses_follow_the_belief(rng):
     np.testing.assert_allclose(np.bincount(hyp.particles, minlength=3) / 4000, [0.6, 0.3, 0.1],
                                atol=0.03)
     np.testing.assert_allclose(hyp.rotations, GRID.matrices(hyp.bins))
+    # smoothed translations: the particles' kernel density (Scott's rule per axis)
+    t = rng.normal(size=(3, 3)) * [0.01, 0.02, 0.04]
+    b = _belief(t, h / h.sum(axis=1, keepdims=True), np.log([0.6, 0.3, 0.1]))
+    hyp = sample_hypotheses(b, 4000, rng)
+    offset = hyp.translations - t[hyp.particles]
+    ess = 1 / np.sum(b.weights ** 2)
+    sd = np.sqrt(np.diag(np.cov(t.T, aweights=b.weights, bias=True)))
+    np.testing.assert_allclose(offset.std(axis=0), sd * ess ** (-1 / 7), rtol=0.08)
+    np.testing.assert_allclose(translation_bandwidth(b), sd * ess ** (-1 / 7), rtol=1e-9)
 
 
 def test_predicted_code_is_the_codebook_row_of_the_true_rotation_without_noise(rng):
@@ -173,7 +182,7 @@ def test_predicted_code_is_the_codebook_row_of_the_true_rotation_without_noise(r
     h = np.full((1, GRID.n_rotations), 1e-12)
     h[0, k] = 1.0
     b = _belief([[0.0, 0.0, 0.5]], h)
-    hyp = sample_hypotheses(b, 1, rng)
+    hyp = sample_hypotheses(b, 1, rng, smooth=False)
     q, g = predicted_similarities(b, cb, np.eye(4), hyp, ObservationModel(embedding_noise_std=0.0),
                                   rng)
     assert int(np.argmax(q[0])) == k and q[0, k] == pytest.approx(1.0, abs=1e-5)
