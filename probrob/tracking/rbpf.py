@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import enum
 import os
+import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Sequence
@@ -290,7 +291,7 @@ class MultiViewRBPF(Estimator):
         sorted_idx = idx[order]
         parents, starts, counts = np.unique(sorted_idx, return_index=True, return_counts=True)
         direct = bool(np.all(order == np.arange(M)))
-        out = np.empty((M, N), dtype=np.float32)
+        out = self._fresh_histograms()
         work = self._scratch.get("blur_work")
         if work is None or work.shape[0] != N_THREADS:
             work = self._scratch["blur_work"] = np.stack(
@@ -329,6 +330,21 @@ class MultiViewRBPF(Estimator):
 
         _parallel_rows(U, blur)
         return np.take(blurred, inverse.reshape(-1), axis=0)
+
+    def _fresh_histograms(self) -> np.ndarray:
+        """A writable (M, n_rotations) float32 array for a new belief: one this filter made
+        earlier that nothing references any more (no belief, estimate or view holds it), else
+        a new one. Reuse spares the page faults of a fresh 77 MB array on the full grid (about
+        a copy's time); a belief's histograms are never written once it is made."""
+        pool = self._scratch.setdefault("pool", [])
+        for a in pool:
+            if sys.getrefcount(a) <= 3:             # the pool, the loop variable, the argument
+                a.setflags(write=True)
+                return a
+        a = np.empty((int(self.n_particles), self.codebook.grid.n_rotations), np.float32)
+        if len(pool) < 4:
+            pool.append(a)
+        return a
 
     def _buffer(self, name: str, rows: int) -> np.ndarray:
         """A reused float32 work array of shape (rows, n_rotations) (never part of a belief)."""
@@ -387,8 +403,8 @@ class MultiViewRBPF(Estimator):
         # camera 0's similarities become the posterior (a fresh array, kept by the belief);
         # the others go to reused work arrays
         sims = [self._camera_similarity(b, img, Kc, T,
-                                        None if i == 0 else self._buffer(f"sim{i}", b.n),
-                                        timings)
+                                        self._fresh_histograms() if i == 0
+                                        else self._buffer(f"sim{i}", b.n), timings)
                 for i, (_, img, Kc, T) in enumerate(views)]
         t0 = time.perf_counter()
         row_max = [np.empty(b.n, np.float32) for _ in sims]

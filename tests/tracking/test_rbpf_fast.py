@@ -137,3 +137,21 @@ def test_unseen_object_is_predict_only_on_both_paths(path):
 def test_blur_wider_than_the_grid_is_refused_at_reset():
     with pytest.raises(ValueError, match="rotation_noise_bins"):
         MultiViewRBPF(CODEBOOK, ENCODER, rotation_noise_bins=40.0).reset(PRIOR, rng=0)
+
+
+def test_recycled_arrays_never_change_a_belief_someone_holds():
+    f = MultiViewRBPF(CODEBOOK, ENCODER, n_particles=20, crop_size_m=0.25).reset(PRIOR, rng=3)
+    held, copies = [], []
+    for k, (control, obs) in enumerate(zip(SEQ.controls, SEQ.observations)):
+        e = f.step(control, obs)
+        if k % 2 == 0:                                       # keep every other estimate
+            held.append(e)
+            copies.append(e.belief.histograms.copy())
+    for e, c in zip(held, copies):
+        np.testing.assert_array_equal(e.belief.histograms, c)
+    view = f.belief_.histograms[3]                           # a view keeps its base alive
+    before = view.copy()
+    for control, obs in zip(SEQ.controls[:3], SEQ.observations[:3]):
+        f.step(control, obs)
+    np.testing.assert_array_equal(view, before)
+    assert len(f._scratch["pool"]) <= 4
