@@ -474,7 +474,8 @@ scenario.close()
         md(r"""
 ## 6. Where to go next
 
-* Write the kernels yourself, then rerun sections 2 and 3 with yours:
+* Write the kernels yourself, then rerun section 2 with yours (import them in place of
+  `probrob.tracking.kernels`'):
   `probrob exercise start cosine_codebook_likelihood mywork/` (the cosine similarity, the
   mapping $\Phi$ and the sum over the codebook of section 2),
   `probrob exercise start marginal_resampling mywork/` (the histogram update whose

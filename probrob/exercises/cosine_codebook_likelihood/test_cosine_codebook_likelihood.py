@@ -26,9 +26,12 @@ SIGMA = 0.05
 
 
 def _companion(impl, name):
-    """``name`` from the module that defines ``impl`` (the student's file or the library)."""
+    """``name`` from the module that defines ``impl`` (the student's file), or from
+    :mod:`probrob.tracking.kernels` when ``impl`` is the library's own kernel."""
     module = sys.modules.get(getattr(impl, "__module__", ""), None)
     fn = getattr(module, name, None)
+    if impl is getattr(library, getattr(impl, "__name__", ""), None):
+        fn = getattr(library, name)                    # the reference (re-exported there)
     if not callable(fn):
         pytest.fail(f"your file must also define {name}() (see the module docstring)",
                     pytrace=False)
