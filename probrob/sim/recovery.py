@@ -24,7 +24,8 @@ The ``[recovery]`` table (all keys but the workpieces and shiny lists required):
     grid_cols, grid_rows, grid_spacing, grid_radius, grid_margin
     calibration_table_centre, calibration_table_yaw_deg
     part_expected, part_color, part_specular, part_shininess
-    lamp_body, lamp_intensity, room_light
+    lamp_body, lamp_intensity, room_light, ring_light (the gripper's ring light, default 0)
+    workpiece                              the target (a key of WORKPIECES; default "box")
     [[recovery.shiny]]       body, specular, shininess
     [[recovery.workpieces]]  model (a key of probrob.recovery.WORKPIECES), position, yaw_deg, color
 
@@ -63,7 +64,7 @@ from probrob.sim.transforms import pose_matrix, pose_parts
 from probrob.sim.world import World
 from probrob.sim.worldfile import read_world_file
 
-__all__ = ["RecoveryWorld", "SimImage"]
+__all__ = ["RecoveryWorld", "SimImage", "make_perception_factory", "calibration_scores"]
 
 _FIELDS = {
     "arm": Field("str"), "camera": Field("str"), "platform_group": Field("str"),
@@ -78,7 +79,7 @@ _FIELDS = {
     "part_expected": Field("vector", length=3), "part_color": Field("vector", length=3, minimum=0.0),
     "part_specular": Field("float", minimum=0.0), "part_shininess": Field("float", minimum=0.0),
     "lamp_body": Field("str"), "lamp_intensity": Field("float", minimum=0.0),
-    "room_light": Field("float", minimum=0.0),
+    "room_light": Field("float", minimum=0.0), "ring_light": Field("float", 0.0, minimum=0.0), "workpiece": Field("str", "box", choices=tuple(WORKPIECES)),
 }
 _SHINY_FIELDS = {"body": Field("str"), "specular": Field("float", minimum=0.0),
                  "shininess": Field("float", minimum=0.0)}
@@ -187,11 +188,13 @@ class RecoveryWorld:
         self.T_flange_camera_nominal = make_transform(Rotation.from_euler("xyz", cfg["hand_eye_nominal_rpy"]),
                                                       cfg["hand_eye_nominal_position"])
         self.part_expected = np.array(cfg["part_expected"])
+        self.workpiece = cfg["workpiece"]
         self._light_spec = spec.light
         self.lamp_position = np.array(next(b.position for b in spec.bodies if b.name == cfg["lamp_body"]))
         self.default_lamp_position = self.lamp_position.copy()
         self.lamp_intensity = cfg["lamp_intensity"]
         self.room_light = cfg["room_light"]
+        self.ring_light = cfg["ring_light"]
         self.transmission = 1.0
         self.K_render, self.render_size = render_intrinsics(self.lens)
         self._maps = sensor_maps(self.lens, self.K_render)
@@ -405,9 +408,7 @@ class RecoveryWorld:
         """TinyRenderer: luminance (float), depth (m), body ids on the ideal pinhole grid."""
         W, H = self.render_size
         light = self._light_spec
-        target = self.part_expected
-        ldir = self.lamp_position - target
-        ldir = ldir / np.linalg.norm(ldir)
+        ldir = self._light_direction()
         proj = projection_matrix_from_K(self.K_render, W, H, self.near, self.far).T.ravel().tolist()
         view = view_matrix_from_pose(T_wc).T.ravel().tolist()
         _, _, rgba, zb, seg = p.getCameraImage(
@@ -421,14 +422,43 @@ class RecoveryWorld:
         seg = np.asarray(seg, np.int32).reshape(H, W)
         return grey, depth, seg
 
-    def specular_image(self, depth: NDArray[np.float64], seg: NDArray[np.int32],
+    def _shading(self, grey, depth, seg, T_wc):
+        """Radiance (grey levels at e = 1, f/4) on the ideal grid: lamp + ring light + specular.
+
+        TinyRenderer shades ``albedo (a + d max(0, n . l))`` with the lamp's direction l; the
+        gripper's ring light (at the camera) adds ``k_ring max(0, n . v)`` to that factor,
+        so ``L = room_light grey (1 + k_ring max(0, n . v) / (a + d max(0, n . l)))`` with
+        n from the depth map (crease pixels take their neighbours' factor), plus the
+        Blinn-Phong term of the lamp on the shiny bodies.
+        """
+        P, N = normals_from_depth(depth, self.K_render, seg)
+        R_cw = T_wc[:3, :3].T
+        ldir = R_cw @ self._light_direction()
+        with np.errstate(invalid="ignore", divide="ignore"):
+            v = -P / np.linalg.norm(P, axis=-1, keepdims=True)
+            nv = np.clip(np.sum(N * v, axis=-1), 0.0, None)
+            nl = np.clip(N @ ldir, 0.0, None)
+            a, d = self._light_spec.ambient, self._light_spec.diffuse
+            F = self.ring_light * nv / np.maximum(a + d * nl, 1e-6)
+        ok = np.isfinite(F)
+        if not ok.all():
+            num = cv2.boxFilter(np.where(ok, F, 0.0), -1, (7, 7), normalize=False)
+            den = cv2.boxFilter(ok.astype(np.float64), -1, (7, 7), normalize=False)
+            F = np.where(ok, F, np.where(den > 0, num / np.maximum(den, 1), 0.0))
+        L = self.room_light * grey * (1.0 + F)
+        return L + self.specular_image(P, N, seg, T_wc)
+
+    def specular_image(self, P: NDArray[np.float64], N: NDArray[np.float64], seg: NDArray[np.int32],
                        T_world_camera: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Blinn-Phong term (grey levels) on the ideal grid for the shiny bodies in view."""
-        S = np.zeros(depth.shape)
+        """Blinn-Phong term of the lamp (grey levels) on the shiny bodies' pixels.
+
+        ``P``, ``N``: camera-frame points and normals (:func:`normals_from_depth`), ``seg``:
+        body ids, all on the same grid.
+        """
+        S = np.zeros(seg.shape)
         mask = np.isin(seg, list(self._shiny))
         if not mask.any():
             return S
-        P, N = normals_from_depth(depth, self.K_render, seg, mask=mask)
         r, c = np.nonzero(mask)
         ks = np.zeros(len(r))
         al = np.ones(len(r))
@@ -439,6 +469,11 @@ class RecoveryWorld:
         lamp_c = invert(T_world_camera) @ np.append(self.lamp_position, 1.0)
         S[r, c] = blinn_phong_specular(P[r, c], N[r, c], lamp_c[:3], ks, al, self.lamp_intensity * self.room_light)
         return S
+
+    def _light_direction(self) -> NDArray[np.float64]:
+        """TinyRenderer's directional light: from the expected workpiece towards the lamp."""
+        ldir = self.lamp_position - self.part_expected
+        return ldir / np.linalg.norm(ldir)
 
     def render(self, settings: CameraSettings = CameraSettings(), rng: RNGLike = None) -> SimImage:
         """The gripper camera's grey image now (see :mod:`probrob.sim.recovery_camera`).
@@ -458,7 +493,7 @@ class RecoveryWorld:
         gen = as_generator(rng)
         T_wc = self.T_world_camera
         grey, depth, seg = self._ideal(T_wc)
-        L = self.room_light * grey + self.specular_image(depth, seg, T_wc)       # radiance at e = 1, f/4
+        L = self._shading(grey, depth, seg, T_wc)                                # radiance at e = 1, f/4
         L *= self.transmission
         mx, my = self._maps
         w, h = self.lens.image_size
@@ -493,3 +528,19 @@ class RecoveryWorld:
 
     def __repr__(self) -> str:
         return f"RecoveryWorld({str(self.path)!r}, {'closed' if self.closed else 'open'})"
+
+
+def make_perception_factory(world: str | os.PathLike = "recovery_cell", **kwargs):
+    """The calibrated perception factory of ``world`` (see
+    :func:`probrob.sim.recovery_perception.make_perception_factory`)."""
+    from probrob.sim.recovery_perception import make_perception_factory as make
+
+    return make(world, **kwargs)
+
+
+def calibration_scores(world: str | os.PathLike = "recovery_cell", *, n_views: int = 12, rng: RNGLike = None) -> dict:
+    """Calibration errors of one run in ``world`` (see
+    :func:`probrob.sim.recovery_perception.calibration_scores`)."""
+    from probrob.sim.recovery_perception import calibration_scores as scores
+
+    return scores(world, n_views=n_views, rng=rng)

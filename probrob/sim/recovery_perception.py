@@ -16,8 +16,8 @@ calibration the localisation says UNCALIBRATED.
 
 Episodes (:func:`make_episode`): the workpiece lies near its expected slot in the toolbox
 (random yaw, +-2 cm); viewpoint 0 is planned at the expected pose (0.55 m, 50-65 deg
-elevation, from the robot's side), viewpoints 1-3 are overview views (0.7 m) from the
-left, the right and above. The injected faults (:class:`probrob.recovery.InjectedFault`)
+elevation, from the robot's side), viewpoints 1-3 are overview views (0.65 m) from the
+left, the right (64-72 deg) and above (72-77 deg). The injected faults (:class:`probrob.recovery.InjectedFault`)
 are physical:
 
 =============  ==============================================================================
@@ -42,6 +42,7 @@ the ``perception_factory`` of :func:`probrob.recovery.episodes.run_episode`::
 
 from __future__ import annotations
 
+import atexit
 import os
 from dataclasses import dataclass
 
@@ -59,10 +60,12 @@ from probrob.recovery.planner import CameraSettings, Observation, PerceptionRequ
 from probrob.recovery.pose import camera_motion
 from probrob.recovery.recognition import ViewModel
 from probrob.recovery.synthetic import InjectedFault
+from probrob.sim.paths import resolve_world_path
 from probrob.sim.recovery import RecoveryWorld
 from probrob.sim.recovery_calibration import WorldCalibration, calibrate_in_world
 
-__all__ = ["EpisodeConfig", "RecoveryEpisode", "make_episode", "SimRecoveryPerception", "SimPerceptionFactory"]
+__all__ = ["EpisodeConfig", "RecoveryEpisode", "make_episode", "SimRecoveryPerception", "SimPerceptionFactory",
+           "make_perception_factory", "close_perception_factories", "calibration_scores"]
 
 
 @dataclass(frozen=True)
@@ -72,7 +75,9 @@ class EpisodeConfig:
     initial_distance: float = 0.55
     initial_elevation_deg: tuple[float, float] = (50.0, 65.0)
     initial_azimuth_jitter: float = 0.3
-    overview_distance: float = 0.7
+    overview_distance: float = 0.65
+    overview_elevation_deg: tuple[float, float] = (64.0, 72.0)
+    top_elevation_deg: tuple[float, float] = (72.0, 77.0)
     position_jitter: float = 0.02
     blur_focus_offset: float = -0.3
     low_light: float = 0.3
@@ -136,7 +141,8 @@ def make_episode(world: RecoveryWorld, view_model: ViewModel, faults=(), rng: RN
     c = (T_exp @ np.append(model.centre, 1.0))[:3]
     az0 = np.pi + gen.uniform(-cfg.initial_azimuth_jitter, cfg.initial_azimuth_jitter)
     eyes = [_eye(c, cfg.initial_distance, np.radians(gen.uniform(*cfg.initial_elevation_deg)), az0)]
-    for daz, el in ((-0.6, (55.0, 65.0)), (0.6, (55.0, 65.0)), (0.0, (66.0, 72.0))):
+    for daz, el in ((-0.6, cfg.overview_elevation_deg), (0.6, cfg.overview_elevation_deg),
+                    (0.0, cfg.top_elevation_deg)):
         eyes.append(_eye(c, cfg.overview_distance, np.radians(gen.uniform(*el)),
                          np.pi + daz + gen.uniform(-0.1, 0.1)))
     cams = np.stack([look_at(e, c) for e in eyes])
@@ -314,6 +320,7 @@ class SimPerceptionFactory:
             self.world.close()
             raise
         self.calibration = calibration
+        self.workpiece = self.world.workpiece
 
     def episode(self, view_model: ViewModel, faults, seed: int) -> RecoveryEpisode:
         return make_episode(self.world, view_model, faults, seed, self.config)
@@ -330,3 +337,53 @@ class SimPerceptionFactory:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+_FACTORIES: dict = {}
+
+
+def make_perception_factory(world: str | os.PathLike = "recovery_cell", *, n_calibration_views: int = 12,
+                            calibration_seed: int = 0, calibrated: bool = True) -> SimPerceptionFactory:
+    """A calibrated :class:`SimPerceptionFactory` of ``world``, one per process and setting.
+
+    Calibrating takes a dozen renders, so the factory (its world, one pybullet client, and
+    its calibration) is kept for the process and reused by later calls; it is closed at
+    exit (or by :func:`close_perception_factories`). A closed one is rebuilt.
+    ``.workpiece`` names the target workpiece of the world (``[recovery] workpiece``).
+    """
+    key = (str(resolve_world_path(world)), int(n_calibration_views), int(calibration_seed), bool(calibrated))
+    f = _FACTORIES.get(key)
+    if f is None or f.world.closed:
+        if not _FACTORIES:
+            atexit.register(close_perception_factories)
+        f = SimPerceptionFactory(key[0], calibration="auto" if calibrated else None,
+                                 n_calibration_views=n_calibration_views, calibration_seed=calibration_seed)
+        _FACTORIES[key] = f
+    return f
+
+
+def close_perception_factories() -> None:
+    """Close every factory made by :func:`make_perception_factory`."""
+    while _FACTORIES:
+        _, f = _FACTORIES.popitem()
+        f.close()
+
+
+def calibration_scores(world: str | os.PathLike = "recovery_cell", *, n_views: int = 12, rng: RNGLike = None) -> dict:
+    """One calibration run in a fresh world: errors against the true K, dist and X, JSON-ready.
+
+    ``{"intrinsics": {"focal_error_px", "principal_point_error_px", "mapping_error_px",
+    "max_mapping_error_px", "reprojection_rms_px", "n_views_used"}, "hand_eye": {method:
+    {"rotation_error_deg", "translation_error_mm"}}, "hand_eye_method": the chosen one}``.
+    """
+    with RecoveryWorld(world) as w:
+        cal = calibrate_in_world(w, n_views, rng)
+    s = cal.intrinsics_score
+    return {"intrinsics": {"focal_error_px": s.focal_error_px, "principal_point_error_px": s.principal_point_error_px,
+                           "mapping_error_px": s.mapping_error_px, "max_mapping_error_px": s.max_mapping_error_px,
+                           "reprojection_rms_px": cal.intrinsics.rms_px,
+                           "n_views_used": len(cal.intrinsics.used_views)},
+            "hand_eye": {m.name.lower(): {"rotation_error_deg": e.rotation_error_deg,
+                                          "translation_error_mm": e.translation_error_mm}
+                         for m, e in cal.hand_eye_scores.items()},
+            "hand_eye_method": cal.method.name.lower()}
