@@ -188,6 +188,7 @@ LOG_LIK_FLOOR = np.float32(-60.0)
 #: the observation disagree by more than 60 nats everywhere, the row counts as dead
 #: (likelihood zero, the prior kept, log eta = -inf), as it would if exp had underflowed.
 _DEAD_ETA = 2.0 * float(np.exp(np.float64(LOG_LIK_FLOOR)))
+_FLOOR = float(LOG_LIK_FLOOR)                  # cv2.max with a scalar: 2.5x np.maximum's speed
 
 
 def fused_bayes_rows(prior: NDArray[np.float32], similarities: Sequence[NDArray[np.float32]],
@@ -260,12 +261,12 @@ def fused_bayes_rows(prior: NDArray[np.float32], similarities: Sequence[NDArray[
             L += extra
         top = best[m] if one else L.max()
         L -= top                                              # log L - max log L
-        np.maximum(L, LOG_LIK_FLOOR, out=L)                   # no denormals (see above)
+        cv2.max(L, _FLOOR, dst=L)                             # no denormals (see above)
         np.exp(L, out=L)                                      # l_mj
+        eta = float(np.dot(L, prior[m]))                      # eta'_m = l . P^- (BLAS)
         L *= prior[m]                                         # l P^-
-        eta = L.sum(dtype=np.float64)                         # eta'_m
         if eta > _DEAD_ETA:
-            L /= np.float32(eta)
+            L *= np.float32(1.0 / eta)                        # / eta'_m
             log_eta[m] = np.float64(top) + np.log(eta)
         else:                                                 # only the raised floor left:
             L[:] = prior[m] / prior[m].sum(dtype=np.float64)  # keep the prior
