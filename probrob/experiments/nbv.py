@@ -22,11 +22,12 @@ RBPF tracker's belief. Each run:
 Metrics per strategy and run (entropies in nats, see :mod:`probrob.tracking.nbv`):
 ``entropy_{before,after}_nats`` (total), ``orientation_entropy_{before,after}_nats``,
 ``translation_entropy_{before,after}_nats``, ``expected_reduction_nats`` (the planner's
-``H(b) - E[H | v]`` for the strategy's move), ``expected_{orientation,translation}_entropy_after_nats``
-(its two parts), ``realised_reduction_nats``,
+``H(b) - E[H | v]`` for the strategy's move), its two parts
+``expected_{orientation,translation}_entropy_after_nats``, ``realised_reduction_nats``,
 ``translation_error_{before,after}_mm``, ``orientation_error_{before,after}_deg``,
-``adds_after_mm``, ``true_bin_in_top_l`` (1 if the true orientation's bin is among the L
-heaviest of the marginal after the move, L = the filter's ``n_best_orientations``),
+``adds_{before,after}_mm`` (ADD-S), ``true_bin_in_top_l`` (1 if the true orientation's bin
+is among the L heaviest of the marginal after the move, L = the filter's
+``n_best_orientations``),
 ``object_index``, ``move_index``, ``move_azimuth_deg``, ``move_elevation_deg``,
 ``move_distance_scale``, ``object_seen_after``.
 
@@ -156,6 +157,7 @@ def run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | Non
                   "random": int(np.random.default_rng(_child(run_seed, 5)).integers(
                       1, len(candidates)))}
         points = sc.model_points()
+        adds0 = add_metrics(est0, info["truth"], points)[1]
         out: dict[str, Any] = {"run": run, "object": obj, "object_index": objects.index(obj),
                                "calibration": cal, "candidates": [c.name for c in candidates],
                                "strategies": {}}
@@ -179,9 +181,11 @@ def run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | Non
                  "orientation_error_before_deg": float(r0[0]),
                  "translation_error_after_mm": float(t1[0]),
                  "orientation_error_after_deg": float(r1[0]),
+                 "adds_before_mm": adds0,
                  "adds_after_mm": add_metrics(state, move.truth, points)[1],
                  "true_bin_in_top_l": _top_l(f.belief_, move.truth[3:6], f.n_best_orientations),
-                 "object_seen_after": float(move.object_pixels[robot] >= sc.config.min_object_pixels),
+                 "object_seen_after": float(move.object_pixels[robot]
+                                            >= sc.config.min_object_pixels),
                  "move_index": float(k),
                  **{f"move_{key}": float(v) for key, v in (candidates[k].params or {}).items()}}
             m = {key: float(v) for key, v in m.items()}
@@ -286,7 +290,8 @@ def nbv_table(doc: dict, *, digits: int = 3) -> str:
 
 
 def _not_by_runner(*args: Any) -> Any:
-    raise ValueError("recovery_nbv: runs through its run hook (compare_nbv), not the episode runner")
+    raise ValueError("recovery_nbv: runs through its run hook (compare_nbv), not the "
+                     "episode runner")
 
 
 RECOVERY_NBV = register_scenario(ScenarioSpec(

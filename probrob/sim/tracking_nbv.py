@@ -33,8 +33,8 @@ from probrob.tracking.nbv import ViewCandidate, embedding_noise_from_codes
 from probrob.tracking.rotations import RotationGrid
 from probrob.tracking.synthetic import look_at
 
-__all__ = ["orbit_candidates", "FIXED_MOVE", "CLOSER_MOVE", "find_move", "MoveResult", "execute_move",
-           "calibrate_observation_model", "object_estimate_world"]
+__all__ = ["orbit_candidates", "FIXED_MOVE", "CLOSER_MOVE", "find_move", "MoveResult",
+           "execute_move", "calibrate_observation_model", "object_estimate_world"]
 
 #: The fixed move of the comparison: an orbit of 30 degrees about the estimated object.
 FIXED_MOVE = {"azimuth_deg": 30.0, "elevation_deg": 0.0, "distance_scale": 1.0}
@@ -95,7 +95,8 @@ def orbit_candidates(T_world_camera: np.ndarray, object_world: Any, *,
                     continue
                 a = a0 + np.deg2rad(da)
                 e = min(e0 + np.deg2rad(de), np.deg2rad(max_elevation_deg))
-                eye = o + s * D * np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
+                ray = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
+                eye = o + s * D * ray
                 if eye[2] < min_height_m:
                     continue
                 T_w_v = look_at(eye, o, (0.0, 0.0, 1.0))

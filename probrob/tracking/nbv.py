@@ -57,10 +57,10 @@ from probrob.tracking.crops import ray_rotation
 from probrob.tracking.observations import CameraMotion
 
 __all__ = ["histogram_entropy", "translation_entropy", "BeliefEntropy", "belief_entropy",
-           "ObservationModel", "Hypotheses", "sample_hypotheses", "translation_bandwidth", "predicted_similarities",
-           "posterior_entropies", "marginal_support", "ExpectedEntropy", "expected_entropy", "ViewCandidate",
-           "ViewScore", "NBVDecision", "NextBestView", "clone_filter", "change_frame",
-           "embedding_noise_from_codes"]
+           "ObservationModel", "Hypotheses", "translation_bandwidth", "sample_hypotheses",
+           "predicted_similarities", "posterior_entropies", "marginal_support",
+           "ExpectedEntropy", "expected_entropy", "ViewCandidate", "ViewScore", "NBVDecision",
+           "NextBestView", "clone_filter", "change_frame", "embedding_noise_from_codes"]
 
 TRANSLATION_RESOLUTION_M = 1e-3
 _CHUNK_ELEMENTS = 1 << 22            # (hypotheses x particles x bins) per batch, float32
@@ -462,8 +462,10 @@ def change_frame(belief: RBPFBelief, T_new_old: ArrayLike) -> RBPFBelief:
     T = np.asarray(T_new_old, dtype=np.float64)
     R, p = T[:3, :3], T[:3, 3]
     F_L = Rotation.from_matrix(R @ belief.frame_left).as_matrix()
-    rotation = None if belief.rotation is None else \
-        Rotation.from_matrix(R @ Rotation.from_quat(np.array(belief.rotation)).as_matrix()).as_quat()
+    rotation = None
+    if belief.rotation is not None:
+        E_R = Rotation.from_quat(np.array(belief.rotation)).as_matrix()
+        rotation = Rotation.from_matrix(R @ E_R).as_quat()
     return RBPFBelief(belief.translations @ R.T + p, belief.log_weights, belief.histograms,
                       belief.origins, belief.grid, belief.origin_names, rotation,
                       belief.observed, belief.info, F_L, belief.frame_right)

@@ -3,8 +3,9 @@
 * :func:`entropy_figure` -- left: the belief's entropy before and after the move per
   strategy (orientation and translation parts stacked, mean over runs); right: the
   planner's expected reduction against the realised one, one point per run and strategy;
-* :func:`pose_error_figure` -- translation (mm) and orientation (deg) error after the move
-  per strategy (points: runs, bar: median), the error before the move for reference.
+* :func:`pose_error_figure` -- translation (mm), orientation (deg) error and ADD-S (mm, the
+  symmetric objects' fair measure) after the move per strategy (points: runs, bar:
+  median), the error before the move for reference.
 
 matplotlib is imported inside the functions.
 """
@@ -71,14 +72,15 @@ def entropy_figure(doc: dict, path: str | os.PathLike | None = None) -> Any:
     ax2.set_xlabel("expected reduction (nats)")
     ax2.set_ylabel("realised reduction (nats)")
     ax2.set_title("planner's prediction against the filter's step", fontsize=9)
-    ax2.legend(fontsize=8)
+    ax2.legend(fontsize=8, loc="lower right")
     ax2.grid(alpha=0.3)
     _save(fig, path)
     return fig
 
 
 def pose_error_figure(doc: dict, path: str | os.PathLike | None = None) -> Any:
-    """Translation and orientation error after the move per strategy (before: reference).
+    """Translation, orientation error and ADD-S after the move per strategy (before:
+    reference).
 
     Returns
     -------
@@ -87,10 +89,11 @@ def pose_error_figure(doc: dict, path: str | os.PathLike | None = None) -> Any:
     from matplotlib.figure import Figure
 
     ests = _check(doc)
-    fig = Figure(figsize=(9.0, 3.8), layout="constrained")
-    axes = fig.subplots(1, 2)
+    fig = Figure(figsize=(12.0, 3.8), layout="constrained")
+    axes = fig.subplots(1, 3)
     panels = (("translation_error", "_mm", "translation error (mm)"),
-              ("orientation_error", "_deg", "orientation error (deg)"))
+              ("orientation_error", "_deg", "orientation error (deg)"),
+              ("adds", "_mm", "ADD-S (mm)"))
     rng = np.random.default_rng(0)                      # jitter of the points only
     for ax, (stem, unit, label) in zip(axes, panels):
         series = [("before", _runs(doc, ests[0], f"{stem}_before{unit}"))] + \

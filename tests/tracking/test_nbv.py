@@ -10,14 +10,14 @@ from scipy.spatial.transform import Rotation
 from scipy.stats import entropy as scipy_entropy
 from scipy.stats import multivariate_normal
 
-from probrob.tracking import (CameraMotion, Codebook, MultiViewRBPF, PCAEncoder, RBPFBelief, RotationGrid,
-                              TranslationPrior, build_codebook)
+from probrob.tracking import (CameraMotion, Codebook, MultiViewRBPF, PCAEncoder, RBPFBelief,
+                              RotationGrid, TranslationPrior, build_codebook)
 from probrob.tracking import kernels as K
-from probrob.tracking.nbv import (NextBestView, change_frame, clone_filter, ObservationModel, ViewCandidate,
-                                  belief_entropy, embedding_noise_from_codes, expected_entropy,
-                                  marginal_support, translation_bandwidth,
-                                  histogram_entropy, posterior_entropies, predicted_similarities,
-                                  sample_hypotheses, translation_entropy)
+from probrob.tracking.nbv import (NextBestView, ObservationModel, ViewCandidate, belief_entropy,
+                                  change_frame, clone_filter, embedding_noise_from_codes,
+                                  expected_entropy, histogram_entropy, marginal_support,
+                                  posterior_entropies, predicted_similarities, sample_hypotheses,
+                                  translation_bandwidth, translation_entropy)
 from probrob.tracking.rotations import rotate_crop
 from probrob.tracking.synthetic import approach_sequence, codebook_crops, look_at, molecule
 
