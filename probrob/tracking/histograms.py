@@ -20,7 +20,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["BlurMethod", "blur_work", "blur_histogram_into", "fused_bayes_rows"]
+__all__ = ["BlurMethod", "blur_work", "blur_histogram_into", "fused_bayes_rows",
+           "MarginalAccumulator"]
 
 
 class BlurMethod(enum.Enum):
@@ -194,7 +195,8 @@ _FLOOR = float(LOG_LIK_FLOOR)                  # cv2.max with a scalar: 2.5x np.
 def fused_bayes_rows(prior: NDArray[np.float32], similarities: Sequence[NDArray[np.float32]],
                      sigma: float, s_max: Sequence[float], *,
                      row_max: Sequence[NDArray[np.float32]] | None = None,
-                     out: NDArray[np.float32] | None = None) -> NDArray[np.float64]:
+                     out: NDArray[np.float32] | None = None,
+                     marginal: "MarginalAccumulator | None" = None) -> NDArray[np.float64]:
     """Likelihood of every camera, their product, and the Bayes update, row by row in cache:
 
         log L_mj  = sum_c -(s^c_mj / s^c_max - 1)^2 / (2 sigma^2)     (PoseRBPF's Phi, fused)
@@ -224,6 +226,10 @@ def fused_bayes_rows(prior: NDArray[np.float32], similarities: Sequence[NDArray[
         max_j s^c_mj per camera (used when there is one camera).
     out : ndarray of float32, shape (M, n_rotations), optional
         Where the posterior goes (default ``similarities[0]``).
+    marginal : MarginalAccumulator, optional
+        Adds ``w_m P_m(R)`` of every row while it is in cache, with ``log w_m = log w^-_m +
+        log eta_m`` from its ``log_prior_weights`` (the marginal histogram R_{i,j,k,t} without
+        another pass over the posterior).
 
     Returns
     -------
@@ -268,7 +274,47 @@ def fused_bayes_rows(prior: NDArray[np.float32], similarities: Sequence[NDArray[
         if eta > _DEAD_ETA:
             L *= np.float32(1.0 / eta)                        # / eta'_m
             log_eta[m] = np.float64(top) + np.log(eta)
+            if marginal is not None:
+                marginal.add(L, marginal.log_prior_weights[m] + log_eta[m])
         else:                                                 # only the raised floor left:
             L[:] = prior[m] / prior[m].sum(dtype=np.float64)  # keep the prior
             log_eta[m] = -np.inf if eta >= 0 else np.nan      # (NaN stays NaN)
     return log_eta
+
+
+class MarginalAccumulator:
+    """Running ``sum_m w_m P_m(R)`` with log-weights, rescaled as their maximum grows:
+
+        acc = sum_m exp(log w_m - g) P_m,   g = max_m log w_m so far
+
+    ``log_prior_weights`` (M,) are the rows' log w^-_m (any offset). Combine the
+    accumulators of several threads with :meth:`combine`.
+    """
+
+    def __init__(self, n_rotations: int, log_prior_weights: NDArray[np.float64]):
+        self.acc = np.zeros(n_rotations, np.float32)
+        self.log_max = -np.inf
+        self.log_prior_weights = log_prior_weights
+
+    def add(self, row: NDArray[np.float32], log_w: float) -> None:
+        if not np.isfinite(log_w):
+            return
+        if log_w > self.log_max:                               # rescale to the new maximum
+            if np.isfinite(self.log_max):
+                self.acc *= np.float32(np.exp(self.log_max - log_w))
+            self.log_max = log_w
+        cv2.scaleAdd(row, float(np.exp(log_w - self.log_max)), self.acc,
+                     dst=self.acc)                              # acc += w row, one pass
+
+    @staticmethod
+    def combine(parts: Sequence["MarginalAccumulator"]) -> NDArray[np.float64] | None:
+        """The normalised marginal histogram (float64, sums to one), or ``None`` if no row
+        had a finite weight."""
+        g = max(p.log_max for p in parts)
+        if not np.isfinite(g):
+            return None
+        total = np.zeros(parts[0].acc.size)
+        for p in parts:
+            if np.isfinite(p.log_max):
+                total += np.exp(p.log_max - g) * p.acc
+        return total / total.sum()

@@ -25,8 +25,8 @@ from scipy import ndimage
 
 from probrob.core.resampling import systematic_resample
 from probrob.core.se3 import check_rigid
-from probrob.tracking.histograms import (BlurMethod, blur_histogram_into,  # noqa: F401
-                                         blur_work, fused_bayes_rows)
+from probrob.tracking.histograms import (BlurMethod, MarginalAccumulator,  # noqa: F401
+                                         blur_histogram_into, blur_work, fused_bayes_rows)
 from probrob.tracking.expectations import (FusedOrientation, FusionCase,  # noqa: F401
                                            OrientationExpectation, TranslationExpectation,
                                            orientation_expectation, temporal_fusion,

@@ -425,15 +425,19 @@ class MultiViewRBPF(Estimator):
         timings["scoring_ms"] += 1e3 * (time.perf_counter() - t0)
         t0 = time.perf_counter()
         log_eta = np.empty(b.n)
+        parts: list = []
 
         def bayes(rows: slice) -> None:                           # rows in parallel (GIL-free)
             # prod_c P(cZ | T, R) (K.log_rotation_likelihood per camera, summed), scaled per
             # particle by its best bin so that float32 does not underflow when the cameras'
             # best bins disagree (the scale goes back into log eta), then Bayes' rule
-            # (K.bayes_rows): one particle at a time, in cache
+            # (K.bayes_rows) and w_m P_m added to the marginal: one particle at a time, in cache
+            acc = K.MarginalAccumulator(b.grid.n_rotations, b.log_weights[rows])
+            parts.append(acc)
             log_eta[rows] = K.fused_bayes_rows(b.histograms[rows], [s[rows] for s in sims],
                                                self.likelihood_sigma, s_max,
-                                               row_max=[r[rows] for r in row_max])
+                                               row_max=[r[rows] for r in row_max],
+                                               marginal=acc)
 
         def bayes_whole(rows: slice) -> None:                     # the same, whole rows
             log_lik = None
@@ -456,8 +460,10 @@ class MultiViewRBPF(Estimator):
         log_w = b.log_weights + log_eta                           # w_m ~ eta_m
         log_w, _ = normalize_log_weights(log_w)
         t1 = time.perf_counter()
-        marginal = (np.exp(log_w).astype(np.float32) @ post).astype(np.float64)  # R_ijk,t
-        marginal /= marginal.sum()
+        marginal = K.MarginalAccumulator.combine(parts) if parts else None   # R_ijk,t
+        if marginal is None:                                      # the reference path
+            marginal = (np.exp(log_w).astype(np.float32) @ post).astype(np.float64)
+            marginal /= marginal.sum()
         mats = _BinMatrices(b)
         expectation = K.orientation_expectation(marginal, mats, self.n_best_orientations,
                                                 alpha=self.normality_alpha,

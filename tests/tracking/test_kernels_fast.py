@@ -102,3 +102,21 @@ def test_fused_update_keeps_a_dead_row_as_its_prior(rng):
     log_eta = fused_bayes_rows(prior, [s], 0.05, [0.9], out=out)
     assert log_eta[1] == -np.inf and np.all(np.isfinite(log_eta[[0, 2]]))
     np.testing.assert_allclose(out[1], prior[1], rtol=1e-6)
+
+
+def test_marginal_accumulated_in_the_row_loop_equals_the_weighted_sum(rng):
+    M, N = 7, 500
+    prior = rng.dirichlet(np.ones(N), size=M).astype(np.float32)
+    s = rng.uniform(0.0, 0.9, (M, N)).astype(np.float32)
+    log_prior_w = rng.normal(0, 30, M)                      # wide: forces rescaling
+    parts = [K.MarginalAccumulator(N, log_prior_w[:3]), K.MarginalAccumulator(N, log_prior_w[3:])]
+    post = s.copy()
+    log_eta = np.concatenate([
+        fused_bayes_rows(prior[:3], [post[:3]], 0.05, [0.9], marginal=parts[0]),
+        fused_bayes_rows(prior[3:], [post[3:]], 0.05, [0.9], marginal=parts[1])])
+    log_w = log_prior_w + log_eta
+    w = np.exp(log_w - log_w.max())
+    want = (w[:, None] * post.astype(np.float64)).sum(axis=0)
+    np.testing.assert_allclose(K.MarginalAccumulator.combine(parts), want / want.sum(),
+                               rtol=1e-5, atol=1e-12)
+    assert K.MarginalAccumulator.combine([K.MarginalAccumulator(N, log_prior_w)]) is None
