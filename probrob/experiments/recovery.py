@@ -103,9 +103,10 @@ def resolve_world(world: str | None) -> dict[str, Any]:
             raise ValueError(f"world: unknown workpiece {piece!r} in {world!r}; known: {', '.join(WORKPIECES)}")
         return {"kind": "synthetic", "workpiece": piece, "name": world}
     path = Path(world)
-    if not path.is_file():
+    looks_like_path = bool(path.suffix) or len(path.parts) > 1
+    if looks_like_path and not path.is_file():
         raise FileNotFoundError(f"world: no such world file {world} (or use '{SYNTHETIC_WORLD}')")
-    return {"kind": "sim", "path": str(path), "name": world}
+    return {"kind": "sim", "path": str(path), "name": world}     # a file or a packaged world name
 
 
 @functools.lru_cache(maxsize=8)

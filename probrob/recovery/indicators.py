@@ -23,7 +23,8 @@ Measures (g the grey image in the region of interest):
   expected region; faulty when below ``min_in_region``;
 * hidden object: fraction of the visible model edge length matched by the refined pose;
   faulty when below ``min_matched_fraction``;
-* implausible distance: ``|z - z_expected|`` of the object (m); faulty above the tolerance;
+* implausible distance: ``|z - z_expected|`` of the object (m); faulty above the tolerance
+  (the context's, for a viewpoint that covers a wider area, else the threshold);
 * unstable pose: largest 1-sigma rotation (deg) of the pose covariance; faulty above
   ``max_rotation_sd_deg`` (the far, coplanar case: move the camera, motion stereo);
 * ambiguous interpretation: score of the best verified rival pose (not a symmetric
@@ -109,11 +110,16 @@ class IndicatorContext:
         Where the object should appear (pixels); None: the whole image.
     expected_distance : float or None
         Expected depth z of the object centre (m).
+    distance_tolerance : float or None
+        How far the depth may be from ``expected_distance`` from this viewpoint (m): the
+        position's uncertainty seen along the line of sight (an overview of a wider area
+        allows more); None: ``Thresholds.distance_tolerance``.
     """
 
     image_size: tuple[int, int] = (640, 480)
     expected_region: tuple[int, int, int, int] | None = None
     expected_distance: float | None = None
+    distance_tolerance: float | None = None
 
 
 def _bad(fault: FaultKind, message: str, threshold: float) -> IndicatorResult:
@@ -245,11 +251,12 @@ def hidden_object_indicator(loc: Localisation, th: Thresholds = Thresholds()) ->
 def distance_indicator(loc: Localisation, ctx: IndicatorContext, th: Thresholds = Thresholds()) -> IndicatorResult:
     """|z - z_expected| of the object origin (m); not faulty without an expectation or a pose."""
     T = loc.T_camera_object
+    tol = th.distance_tolerance if ctx.distance_tolerance is None else float(ctx.distance_tolerance)
     if ctx.expected_distance is None or T is None:
-        return IndicatorResult(FaultKind.IMPLAUSIBLE_DISTANCE, 0.0, th.distance_tolerance, False,
+        return IndicatorResult(FaultKind.IMPLAUSIBLE_DISTANCE, 0.0, tol, False,
                                "no expected distance" if T is not None else "no pose")
     dz = float(abs(T[2, 3] - ctx.expected_distance))
-    return IndicatorResult(FaultKind.IMPLAUSIBLE_DISTANCE, dz, th.distance_tolerance, dz > th.distance_tolerance,
+    return IndicatorResult(FaultKind.IMPLAUSIBLE_DISTANCE, dz, tol, dz > tol,
                            f"distance {T[2, 3]:.3f} m, expected {ctx.expected_distance:.3f} m")
 
 

@@ -22,6 +22,7 @@ from probrob.recovery.images import check_image
 from probrob.recovery.lines import Preprocessing, extract_lines
 from probrob.recovery.models import face_flips
 from probrob.recovery.pose import PoseResult, refine_pose
+from probrob.recovery.regions import region_fit
 from probrob.recovery.recognition import Hypothesis, Interpretation, ViewModel, generate_hypotheses
 
 __all__ = ["LocalisationStatus", "Localisation", "localise"]
@@ -87,7 +88,9 @@ class Localisation:
 def localise(image, K: ArrayLike, view_model: ViewModel, *, preprocessing: Preprocessing = Preprocessing(),
              interpretation: Interpretation = Interpretation(), first_hypothesis: int = 0, n_verify: int = 3,
              min_matched_fraction: float = 0.6, max_rms_px: float = 1.5, min_explained_fraction: float = 0.6,
-             rival_adds_mm: float = 5.0, extra_views=(), check_flips: bool = False) -> Localisation:
+             rival_adds_mm: float = 5.0, extra_views=(), check_flips: bool = True,
+             region_tie: float | None = 50.0, up: ArrayLike | None = None,
+             max_tilt_deg: float = 8.0) -> Localisation:
     """Recognise and localise ``view_model``'s object in ``image`` (see the module docstring).
 
     ``K=None`` (a camera that was never calibrated) gives status UNCALIBRATED; an invalid
@@ -100,11 +103,29 @@ def localise(image, K: ArrayLike, view_model: ViewModel, *, preprocessing: Prepr
     ``check_flips``: also refine the half-turned partners ``T F`` of the best candidate
     (:func:`probrob.recovery.models.face_flips`) and let them compete; a partner that
     verifies nearly as well becomes the rival (the ambiguity indicator's case).
+
+    ``region_tie``: when several poses verify, :func:`probrob.recovery.regions.region_fit`
+    compares their predicted face regions with the image's grey values; only those within
+    ``region_tie`` (twice the log-likelihood ratio) of the best stay candidates and rivals,
+    the others are ruled out. ``None``: lines only.
+
+    ``up``: the normal of the plane the part rests on, in the camera frame (the robot
+    guiding system knows it from the arm's pose), for the paper's a-priori knowledge of the
+    ground plane: a pose whose object z axis is more than ``max_tilt_deg`` from ``up`` is
+    implausible and not verified (nor a rival). This fixes two angular degrees of freedom
+    and decides the wedge's face flips from one image, but tilted parts can no longer be
+    localised; ``None`` (the default) allows any orientation.
     """
     empty = np.zeros((0, 2, 2))
     if K is None:
         return Localisation(LocalisationStatus.UNCALIBRATED, "camera not calibrated: no K", empty, (), -1, None)
     K = check_camera_matrix(K)
+    if up is not None:
+        up = np.asarray(up, np.float64).ravel()
+        if up.shape != (3,) or not (np.all(np.isfinite(up)) and np.linalg.norm(up) > 0):
+            raise ValueError(f"up: expected a finite non-zero 3-vector, got {up}")
+        up = up / np.linalg.norm(up)
+    cos_tilt = np.cos(np.radians(max_tilt_deg))
     chk = check_image(image)
     if not chk.ok:
         return Localisation(LocalisationStatus.BAD_IMAGE, chk.message, empty, (), -1, None)
@@ -123,33 +144,67 @@ def localise(image, K: ArrayLike, view_model: ViewModel, *, preprocessing: Prepr
     for k in range(first_hypothesis, min(len(hyps), first_hypothesis + max(1, int(n_verify)))):
         p = refine_pose(view_model.model, lines, K, hyps[k].T_camera_object, extra_views=others)
         tried.append((k, p))
+
+    def upright(p: PoseResult) -> bool:
+        return up is None or float(p.T_camera_object[:3, 2] @ up) >= cos_tilt
+
+
     def passes(p: PoseResult) -> bool:
-        return (p.success and p.matched_fraction >= min_matched_fraction and p.rms_px <= max_rms_px
+        return (upright(p) and p.success and p.matched_fraction >= min_matched_fraction and p.rms_px <= max_rms_px
                 and p.explained_fraction >= min_explained_fraction
                 and all(f >= min_matched_fraction for f in p.extra_matched_fractions))
 
-    verified = [(k, p) for k, p in tried if passes(p)]
     # the face flips of the best candidate are verified against the same edges (a wedge seen
     # along its slope's normal fits the image nearly as well turned by 180 deg about it)
     flips = face_flips(view_model.model) if check_flips else np.zeros((0, 4, 4))
-    if len(flips):
-        pool = verified or [kp for kp in tried if kp[1].success]
-        if pool:
-            k0, p0 = max(pool, key=lambda kp: (round(_score(kp[1]), 2), -kp[1].rms_px))
-            for F in flips:
-                q = refine_pose(view_model.model, lines, K, p0.T_camera_object @ F, extra_views=others)
-                tried.append((k0, q))
-                if passes(q):
-                    verified.append((k0, q))
-    if not verified:
+    good = [kp for kp in tried if passes(kp[1])] or [kp for kp in tried if kp[1].success]
+    if len(flips) and good:
+        k0, p0 = max(good, key=_rank)
+        tried += [(k0, refine_pose(view_model.model, lines, K, p0.T_camera_object @ F, extra_views=others))
+                  for F in flips]
+    ok = [passes(p) for _, p in tried]
+    rival_pool = [i for i, v in enumerate(ok) if v]
+    if region_tie is not None:
+        # the grey regions decide between poses the lines cannot tell apart (regions.py)
+        pool = [i for i, (_, p) in enumerate(tried) if p.success and upright(p)]
+        if len(pool) > 1 and any(ok[i] for i in pool):
+            ev = _region_evidence(image, extra_views, view_model.model, K, [tried[i][1].T_camera_object for i in pool])
+            rival_pool = [i for i, e in zip(pool, ev) if e <= region_tie]
+            if not any(ok[i] for i in rival_pool):
+                k, p = tried[rival_pool[0] if rival_pool else pool[int(np.argmin(ev))]]
+                return Localisation(LocalisationStatus.NOT_VERIFIED, "the image regions contradict every "
+                                    "verified pose", lines, hyps, -1, p)
+            ok = [v and i in rival_pool for i, v in enumerate(ok)]
+    if not any(ok):
         k, p = max(tried, key=lambda kp: (kp[1].matched_fraction, -kp[1].rms_px))
         return Localisation(LocalisationStatus.NOT_VERIFIED,
                             f"best matched fraction {p.matched_fraction:.2f}, rms {p.rms_px:.2f} px",
                             lines, hyps, -1, p)
-    k, p = max(verified, key=lambda kp: (round(_score(kp[1]), 2), -kp[1].rms_px))
-    rivals = [q for _, q in verified if _adds(view_model.model, q.T_camera_object, p.T_camera_object) > rival_adds_mm]
+    k, p = max((kp for kp, v in zip(tried, ok) if v), key=_rank)
+    rivals = [tried[i][1] for i in rival_pool
+              if _adds(view_model.model, tried[i][1].T_camera_object, p.T_camera_object) > rival_adds_mm]
     rival = max(rivals, key=_score) if rivals else None
     return Localisation(LocalisationStatus.OK, "ok", lines, hyps, k, p, rival)
+
+
+def _rank(kp) -> tuple[float, float]:
+    """Order of candidates: line score (to 2 decimals), then the smaller RMS."""
+    return round(_score(kp[1]), 2), -kp[1].rms_px
+
+
+def _region_evidence(image, extra_views, model, K, poses) -> NDArray[np.float64]:
+    """Summed region evidence over the first and the extra images, 0 for the best pose."""
+    total = np.zeros(len(poses))
+    for T_ci_c1, im in [(np.eye(4), image), *extra_views]:
+        if not check_image(im).ok:
+            continue
+        ev = region_fit(im, model, K, [T_ci_c1 @ T for T in poses]).evidence
+        if np.any(np.isfinite(ev)):
+            total += ev
+    finite = np.isfinite(total)
+    if not finite.any():                          # nothing in view anywhere: no evidence either way
+        return np.zeros(len(poses))
+    return np.where(finite, total - total[finite].min(), np.inf)
 
 
 def _adds(model, Ta, Tb) -> float:

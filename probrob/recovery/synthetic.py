@@ -11,7 +11,8 @@ by :mod:`probrob.recovery.render`, with a simple camera and the paper's disturba
 * LOW_LIGHT: scene brightness x0.3 (low contrast), DARK: x0.03 (a black image); the image
   is ``clip(brightness * exposure * render)``;
 * WRONG_PART: the part lies ``wrong_part_offset`` m from where it is expected; from the
-  overview viewpoints (>= 1, farther away) the expected region covers that uncertainty;
+  overview viewpoints (>= 1, farther away) the expected region and the distance tolerance
+  cover that uncertainty (``overview_margin``);
 * OCCLUSION: an untextured occluder in front of half the part, from viewpoint 0 only.
 
 The same scene seed gives the same images for the same requests. The PyBullet world of the
@@ -31,7 +32,7 @@ from scipy.spatial.transform import Rotation
 from probrob.core.se3 import invert, make_transform
 from probrob.core.seeding import RNGLike, as_generator
 from probrob.recovery.camera import look_at, project
-from probrob.recovery.indicators import FaultKind, IndicatorContext
+from probrob.recovery.indicators import FaultKind, IndicatorContext, Thresholds
 from probrob.recovery.localisation import localise
 from probrob.recovery.planner import CameraSettings, Observation, PerceptionRequest
 from probrob.recovery.recognition import ViewModel
@@ -130,10 +131,13 @@ class SyntheticPerception:
 
     Stores the scene only; ``calls`` counts the images taken, ``truth`` is the true
     ``T_camera_object`` of the last one (for scoring, never seen by the loop).
+    ``ground_plane``: tell the localisation the table's normal (``localise(up=...)``, the
+    paper's a-priori knowledge of the ground plane: parts rest upright).
     """
 
-    def __init__(self, scene: SyntheticScene):
+    def __init__(self, scene: SyntheticScene, ground_plane: bool = True):
         self.scene = scene
+        self.ground_plane = ground_plane
         self.calls = 0
         self.truth: NDArray[np.float64] | None = None
 
@@ -172,8 +176,10 @@ class SyntheticPerception:
         corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
         uv, _ = project(T_ce, sc.K, corners)
         a, b = uv.min(0) - 40, uv.max(0) + 40
+        # the overview covers the part displaced by up to overview_margin: so may its depth
+        tol = None if viewpoint == 0 else Thresholds().distance_tolerance + pad
         return IndicatorContext(sc.image_size, (int(a[0]), int(a[1]), int(b[0] - a[0]), int(b[1] - a[1])),
-                                float((T_ce @ np.append(m.centre, 1.0))[2]))
+                                float((T_ce @ np.append(m.centre, 1.0))[2]), tol)
 
     def __call__(self, request: PerceptionRequest) -> Observation:
         sc = self.scene
@@ -188,8 +194,9 @@ class SyntheticPerception:
             v2 = (v + 1) % len(sc.T_world_cameras)
             T2 = invert(sc.T_world_cameras[v2]) @ sc.T_world_object
             extra = ((T2 @ invert(T_co), self._image(request, v2, T2, gen)),)
+        up = invert(T_wc)[:3, :3] @ np.array([0.0, 0.0, 1.0])     # the table's normal, camera frame
         loc = localise(img, sc.K, sc.view_model, preprocessing=request.preprocessing,
                        interpretation=request.interpretation, first_hypothesis=request.first_hypothesis,
-                       extra_views=extra)
+                       extra_views=extra, up=up if self.ground_plane else None)
         self.truth = T_co
         return Observation(img, loc, self._context(v, T_wc))
