@@ -363,14 +363,15 @@ def run_recovery(perception: Perception, request: PerceptionRequest = Perception
             return done(True, StopReason.RELIABLE, obs.localisation.T_camera_object, "reliable")
         if mode is ErrorHandling.INDICATORS:
             actions.append(plan_recovery(d, request, initial, used, limits)[-1])
-            return done(False, StopReason.REPORTED, None, d.message)
+            return done(False, StopReason.REPORTED, None, f"{', '.join(f.value for f in d.faults)}: {d.message}")
         if len(actions) >= limits.max_actions:
             return done(False, StopReason.BUDGET, None,
                         f"no reliable pose after {len(actions)} actions; last: {d.message}")
         step = plan_recovery(d, request, initial, used, limits)[0]
         actions.append(step)
         if step.operator is RecoveryOperator.REPORT_EXTERNAL:
-            return done(False, StopReason.REPORTED, None, f"nothing left to try: {d.message}")
+            names = ", ".join(f.value for f in d.faults)
+            return done(False, StopReason.REPORTED, None, f"nothing left to try ({names}): {d.message}")
         kind = step.key[0]
         used[kind] = used.get(kind, 0) + 1
         moves += step.operator is RecoveryOperator.MOVE_CAMERA
