@@ -113,11 +113,14 @@ def _stepper(f: MultiViewRBPF, control, observation, record: list | None = None)
     counter = iter(range(10**9))
 
     def step():
-        f.predict(controls[next(counter) % len(controls)]).update(observation)
         t0 = time.perf_counter()
+        f.predict(controls[next(counter) % len(controls)]).update(observation)
+        t1 = time.perf_counter()
         f.estimate()
+        t2 = time.perf_counter()
         if record is not None:
-            record.append({**f.timings_, "estimate_ms": 1e3 * (time.perf_counter() - t0)})
+            record.append({**f.timings_, "estimate_ms": 1e3 * (t2 - t1),
+                           "step_ms": 1e3 * (t2 - t0)})
 
     return step
 
@@ -148,7 +151,7 @@ def measure_step(quick: bool = False, multi_view: bool = False) -> dict:
     step = _stepper(f, control, observation, record)
     step_ms, matmul_ms = time_pair(step, scoring, quick=quick, repeat=3 if quick else 7)
     stages = {s: float(np.median([r.get(f"{s}_ms", 0.0) for r in record])) for s in STAGES}
-    totals = [sum(r.values()) for r in record]
+    totals = [r["step_ms"] for r in record]
     return {"step_ms": step_ms, "matmul_ms": matmul_ms, "step_median_ms": float(np.median(totals)),
             "stages_ms": stages, "n_particles": f.n_particles, "n_rotations": book.shape[0],
             "embedding_dim": book.shape[1], "n_views": n_views,

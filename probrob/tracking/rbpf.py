@@ -395,7 +395,6 @@ class MultiViewRBPF(Estimator):
         names = tuple(v.name for v, *_ in views)
         timings: dict[str, float] = {}
         if not views:                                             # nobody sees the object
-            self.timings_ = {**getattr(self, "timings_", {}), "observed": 0.0}
             return RBPFBelief(b.translations, b.log_weights, b.histograms, b.origins, b.grid,
                               b.origin_names, b.rotation, False,
                               {"observed": False, "cameras_used": ()}, b.frame_left,
