@@ -13,7 +13,10 @@ M translation particles T_m, each with a histogram P_m over the orientation grid
 
 Every kernel is a pure function of arrays; the classes in :mod:`~probrob.tracking.rbpf`
 own the state. The expectations and the temporal fusion live in
-:mod:`~probrob.tracking.expectations` and are re-exported here.
+:mod:`~probrob.tracking.expectations`, the in-cache histogram kernels the filter runs by
+default (:func:`blur_histogram_into`, :func:`fused_bayes_rows`, :class:`MarginalAccumulator`,
+:class:`BlurMethod`) in :mod:`~probrob.tracking.histograms`; both are re-exported here. The
+whole-array kernels below are the readable forms the tests hold those against.
 """
 
 from __future__ import annotations
@@ -35,7 +38,8 @@ from probrob.tracking.expectations import (FusedOrientation, FusionCase,  # noqa
 __all__ = [
     "normalize_rows", "cosine_similarity", "log_rotation_likelihood", "rotation_likelihood",
     "fuse_log_likelihoods", "observation_likelihood", "update_histograms", "bayes_rows", "gaussian_kernel",
-    "blur_histograms", "BlurMethod", "fused_bayes_rows", "resample_by_marginals", "TranslationExpectation",
+    "blur_histograms", "BlurMethod", "blur_histogram_into", "blur_work", "fused_bayes_rows",
+    "MarginalAccumulator", "resample_by_marginals", "TranslationExpectation",
     "translation_expectation", "OrientationExpectation", "orientation_expectation",
     "FusionCase", "FusedOrientation", "temporal_fusion", "propagate_robot_camera",
     "propagate_external_camera", "sample_mixture",
