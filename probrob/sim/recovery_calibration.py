@@ -31,7 +31,7 @@ from probrob.core.se3 import invert
 from probrob.core.seeding import RNGLike, as_generator
 from probrob.recovery.calibration import IntrinsicsResult, IntrinsicsScore, calibrate_intrinsics, score_intrinsics
 from probrob.recovery.evaluation import calibration_viewpoints
-from probrob.recovery.handeye import HandEyeMethod, HandEyeResult, HandEyeScore, calibrate_hand_eye, score_hand_eye
+from probrob.recovery.handeye import HandEyeMethod, calibrate_hand_eye, score_hand_eye
 from probrob.recovery.planner import CameraSettings
 from probrob.sim.recovery import RecoveryWorld
 

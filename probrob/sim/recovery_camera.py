@@ -36,6 +36,13 @@ exposure gain ``e``, f-number ``N``, focus distance ``d_f``):
 5. **Sensor noise**: additive Gaussian read noise, then rounding to 8 bits.
 
 The image is grey (uint8, shape (height, width)), like the paper's CCD.
+
+References
+----------
+J. F. Blinn, "Models of light reflection for computer synthesized pictures", SIGGRAPH 1977;
+M. Potmesil, I. Chakravarty, "A lens and aperture camera model for synthetic image
+generation", SIGGRAPH 1981 (thin-lens circle of confusion); S. Blessing, S. Lanser,
+C. Zierl, "Vision-based handling with a mobile robot" (seed 003), Fig. 6.
 """
 
 from __future__ import annotations

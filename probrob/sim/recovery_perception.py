@@ -27,8 +27,8 @@ BLUR           the focus starts ``blur_focus_offset`` (-0.3 m) off the expected 
 LOW_LIGHT      the lights dimmed to ``low_light`` (0.3)
 DARK           the lights nearly off, ``dark_light`` (0.03)
 WRONG_PART     the workpiece lies ``wrong_part_offset`` (0.15 m) from its expected slot
-OCCLUSION      a sheet on a bracket in the line of sight of viewpoint 0, 0.2 m in front of the
-               camera, hiding one half of the workpiece (clear of it from the other views)
+OCCLUSION      a sheet (toolbox grey) on a bracket in the line of sight of viewpoint 0, 0.2 m in front of
+               the camera, hiding 60 % of the workpiece's width (clear of it from the other views)
 =============  ==============================================================================
 
 :class:`SimPerceptionFactory` owns one :class:`~probrob.sim.recovery.RecoveryWorld`
@@ -84,6 +84,8 @@ class EpisodeConfig:
     dark_light: float = 0.03
     wrong_part_offset: float = 0.15
     occluder_from_camera: float = 0.2
+    occluded_fraction: float = 0.6
+    occluder_color: tuple[float, float, float] = (0.22, 0.23, 0.25)
     lamp_distance: float = 0.6
     overview_margin: float = 0.2
     region_margin_px: float = 40.0
@@ -173,8 +175,9 @@ def make_episode(world: RecoveryWorld, view_model: ViewModel, faults=(), rng: RN
         uv = Pc[:, :2] / Pc[:, 2:3] * [K[0, 0], K[1, 1]] + K[:2, 2]
         lo, hi = uv.min(axis=0), uv.max(axis=0)
         half = int(gen.integers(2))
-        x0 = lo[0] - 10 if half == 0 else 0.5 * (lo[0] + hi[0])
-        x1 = 0.5 * (lo[0] + hi[0]) if half == 0 else hi[0] + 10
+        cover = cfg.occluded_fraction * (hi[0] - lo[0])
+        x0 = lo[0] - 10 if half == 0 else hi[0] - cover
+        x1 = lo[0] + cover if half == 0 else hi[0] + 10
         y0, y1 = lo[1] - 10, hi[1] + 10
         z = cfg.occluder_from_camera
         X = (np.array([x0, x1]) - K[0, 2]) / K[0, 0] * z
@@ -225,6 +228,10 @@ class SimRecoveryPerception:
             self._maps = None
             self.K = None
             self.X = world.T_flange_camera_nominal
+        #: the datasheet camera (f / pixel pitch, centred): the expected region before calibrating
+        self.nominal_K = np.array([[world.lens.focal_length_m / world.lens.pixel_pitch_m, 0.0, (w - 1) / 2],
+                                   [0.0, world.lens.focal_length_m / world.lens.pixel_pitch_m, (h - 1) / 2],
+                                   [0.0, 0.0, 1.0]])
 
     def apply_scene(self) -> None:
         """Put the episode's workpiece, lamp, lights and occluder into the shared world."""
@@ -237,7 +244,7 @@ class SimRecoveryPerception:
         if ep.occluder is None:
             w.remove_occluder()
         else:
-            w.place_occluder(*ep.occluder)
+            w.place_occluder(*ep.occluder, color=self.config.occluder_color)
         w._scene_owner = self
 
     def _grab(self, T_plan, settings, gen):
@@ -252,7 +259,7 @@ class SimRecoveryPerception:
     def context(self, viewpoint: int, T_world_flange: NDArray[np.float64]) -> IndicatorContext:
         """Expected region and distance of the workpiece at its expected pose, as planned."""
         w = self.world
-        K = self.K if self.K is not None else w.lens.K
+        K = self.K if self.K is not None else self.nominal_K
         T_ce = invert(T_world_flange @ self.X) @ self.episode.T_world_expected
         m = self.view_model.model
         pad = 0.0 if viewpoint == 0 else self.config.overview_margin
@@ -278,8 +285,14 @@ class SimRecoveryPerception:
         extra = ()
         if request.motion_stereo:
             c = (ep.T_world_expected @ np.append(self.view_model.model.centre, 1.0))[:3]
-            eye2 = T_plan[:3, 3] + self.config.stereo_baseline * T_plan[:3, 0]
-            im2, rect2 = self._grab(look_at(eye2, c), request.camera, gen)
+            im2 = None
+            for side in (1.0, -1.0):                     # sideways along the image x, else the other way
+                eye2 = T_plan[:3, 3] + side * self.config.stereo_baseline * T_plan[:3, 0]
+                if self.world.solve_camera_pose(look_at(eye2, c), self.X) is not None:
+                    im2, rect2 = self._grab(look_at(eye2, c), request.camera, gen)
+                    break
+            if im2 is None:
+                raise RuntimeError("motion stereo: neither sideways move is reachable")
             extra = ((camera_motion(T_wf1, im2.T_world_flange, self.X), rect2),)
         loc = localise(rect, self.K, self.view_model, preprocessing=request.preprocessing,
                        interpretation=request.interpretation, first_hypothesis=request.first_hypothesis,
