@@ -148,7 +148,8 @@ def run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | Non
             azimuths_deg=s["azimuths_deg"], elevations_deg=s["elevations_deg"],
             distance_scales=s["distance_scales"])
         planner = NextBestView(s["n_hypotheses"], embedding_noise_std=cal["embedding_noise_std"],
-                               crop_offset_scale=cal["crop_offset_scale"])
+                               crop_offset_scale=cal["crop_offset_scale"],
+                               crop_zoom_scale=cal["crop_zoom_scale"])
         start = time.perf_counter()
         decision = planner.score(rbpf, candidates, rng=_child(run_seed, 3))
         plan_ms = 1e3 * (time.perf_counter() - start)

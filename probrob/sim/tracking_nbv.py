@@ -203,24 +203,43 @@ def execute_move(scenario: TrackingScenario, info: dict, candidate: ViewCandidat
                       MultiViewObservation(tuple(views)), truth, T_true, T_est, pixels)
 
 
+def _kept_similarity(encoder: Any, clean_codes: np.ndarray, moved: np.ndarray,
+                     codebook: Any) -> float:
+    """Median fraction of their similarity that moved crops keep (see the caller)."""
+    f1 = encoder.encode(moved).astype(np.float64)
+    f0 = clean_codes.astype(np.float64)
+    f0 = f0 / np.linalg.norm(f0, axis=1, keepdims=True)
+    f1 = f1 / np.linalg.norm(f1, axis=1, keepdims=True)
+    if codebook is None:
+        cos = np.sum(f0 * f1, axis=1)
+    else:
+        book = np.asarray(codebook.embeddings, dtype=np.float64)
+        cos = (f1 @ book.T).max(axis=1) / (f0 @ book.T).max(axis=1)   # best match kept
+    return float(np.clip(np.median(cos), 1e-3, 1 - 1e-6))
+
+
 def calibrate_observation_model(scenario: TrackingScenario, encoder: Any, *,
                                 codebook: Any = None, shift_fraction: float = 0.1,
-                                n_crops: int = 200, step_deg: float = 30.0, rng: Any = 0) -> dict:
-    """sigma and rho of :class:`~probrob.tracking.nbv.ObservationModel` for the scenario's
-    object, from its renders on a coarse grid (``step_deg``), not from any episode:
+                                zoom_log: float = 0.1, n_crops: int = 200,
+                                step_deg: float = 30.0, rng: Any = 0) -> dict:
+    """sigma, rho and rho_z of :class:`~probrob.tracking.nbv.ObservationModel` for the
+    scenario's object, from its renders on a coarse grid (``step_deg``), not from any
+    episode:
 
     * sigma: :func:`~probrob.tracking.nbv.embedding_noise_from_codes` of augmented crops
       (pixel noise, light gain and bias, small occluders) against their clean crops' codes;
     * rho: crops shifted by ``shift_fraction`` of their side in a random direction keep a
       fraction ``cos`` of their similarity, ``cos = exp(-d / rho)`` gives
-      ``rho = d / -log(median cos)``. With ``codebook`` the similarity is the best
-      over the codebook (``max_j c_j . f``, as the filter's likelihood sees it: a shifted
-      crop still resembles a neighbouring orientation), else the cosine to the clean code.
+      ``rho = d / -log(median cos)``; rho_z the same for crops zoomed by ``exp(+-zoom_log)``
+      (a particle at the wrong depth). With ``codebook`` the similarity is the best over
+      the codebook (``max_j c_j . f``, as the filter's likelihood sees it: a shifted crop
+      still resembles a neighbouring orientation), else the cosine to the clean code.
 
     Returns
     -------
     dict
-        ``embedding_noise_std``, ``crop_offset_scale``, ``shift_cosine_median``.
+        ``embedding_noise_std``, ``crop_offset_scale``, ``crop_zoom_scale``,
+        ``shift_cosine_median``, ``zoom_cosine_median``.
     """
     import cv2
 
@@ -236,21 +255,21 @@ def calibrate_observation_model(scenario: TrackingScenario, encoder: Any, *,
                         occlusion_prob=0.15, occlusion_max_fraction=0.25, clutter_prob=0.0)
     sigma = embedding_noise_from_codes(encoder.encode(aug(pick, g)), clean)
     n = pick.shape[1]
+    centre = ((n - 1) / 2.0, (n - 1) / 2.0)
+
+    def warp(x: np.ndarray, M: np.ndarray) -> np.ndarray:
+        return cv2.warpAffine(x, M, (n, n), borderMode=cv2.BORDER_CONSTANT, borderValue=0.0)
+
     angle = g.uniform(0, 2 * np.pi, len(pick))
-    shifted = np.stack([cv2.warpAffine(x, np.float32([[1, 0, shift_fraction * n * np.cos(a)],
-                                                      [0, 1, shift_fraction * n * np.sin(a)]]),
-                                       (n, n), borderMode=cv2.BORDER_CONSTANT, borderValue=0.0)
+    shifted = np.stack([warp(x, np.float32([[1, 0, shift_fraction * n * np.cos(a)],
+                                            [0, 1, shift_fraction * n * np.sin(a)]]))
                         for x, a in zip(pick, angle)])
-    f1 = encoder.encode(shifted).astype(np.float64)
-    f0 = clean.astype(np.float64)
-    f0 /= np.linalg.norm(f0, axis=1, keepdims=True)
-    f1 /= np.linalg.norm(f1, axis=1, keepdims=True)
-    if codebook is None:
-        cos = np.sum(f0 * f1, axis=1)
-    else:
-        book = np.asarray(codebook.embeddings, dtype=np.float64)
-        cos = (f1 @ book.T).max(axis=1) / (f0 @ book.T).max(axis=1)   # best match kept
-    med = float(np.clip(np.median(cos), 1e-3, 1 - 1e-6))
-    rho = shift_fraction / -np.log(med)
-    return {"embedding_noise_std": float(sigma), "crop_offset_scale": float(rho),
-            "shift_cosine_median": med}
+    sign = g.choice([-1.0, 1.0], len(pick))
+    zoomed = np.stack([warp(x, cv2.getRotationMatrix2D(centre, 0.0, float(np.exp(z * zoom_log))))
+                       for x, z in zip(pick, sign)])
+    shift_cos = _kept_similarity(encoder, clean, shifted, codebook)
+    zoom_cos = _kept_similarity(encoder, clean, zoomed, codebook)
+    return {"embedding_noise_std": float(sigma),
+            "crop_offset_scale": float(shift_fraction / -np.log(shift_cos)),
+            "crop_zoom_scale": float(zoom_log / -np.log(zoom_cos)),
+            "shift_cosine_median": shift_cos, "zoom_cosine_median": zoom_cos}

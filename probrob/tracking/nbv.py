@@ -24,9 +24,10 @@ The predicted observation is not rendered: it is the codebook embedding of the r
 rotation the hypothesis shows camera v (``c[nearest(R_ray' R^v_cr R_s)]``, the allocentric
 correction of the filter), with the encoder's noise model ``f_s = normalize(c + sigma eps)``,
 ``eps ~ N(0, I_d)``; a particle ``m`` whose crop box in view v is off the hypothesis's by
-``d_sm`` crop sides (and scale) sees the similarity damped by ``exp(-d_sm / rho)``:
+``delta_sm`` crop sides and by a scale ``log(z_m / z_s)`` sees the similarity damped:
 
-    s_{s,m,j} = exp(-d_sm / rho) * f_s . c_v[j]
+    s_{s,m,j} = exp(-d_sm) * f_s . c_v[j],
+    d_sm^2 = |delta_sm|^2 / rho^2 + log^2(z_m / z_s) / rho_z^2
 
 (an exponential, not a Gaussian: the best codebook similarity of shifted renders falls
 like ``exp(-d / rho)`` with about the same rho for shifts of 2, 5 and 10 % of the crop,
@@ -171,18 +172,25 @@ class ObservationModel:
     crop_offset_scale : float
         rho: crop misalignment, in crop sides, at which a particle's similarity drops to
         ``exp(-1)`` of the aligned one.
+    crop_zoom_scale : float, optional
+        rho_z: the same for a crop of the wrong scale, in ``log(z_m / z_s)`` (a particle at
+        the wrong depth); ``None``: rho.
     """
 
     likelihood_sigma: float = 0.05
     crop_size_m: float = 0.3
     embedding_noise_std: float = 0.06
     crop_offset_scale: float = 0.25
+    crop_zoom_scale: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("likelihood_sigma", "crop_size_m", "crop_offset_scale"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"{name}: expected a positive number, got {v!r}")
+        z = self.crop_zoom_scale
+        if z is not None and not (np.isfinite(z) and z > 0):
+            raise ValueError(f"crop_zoom_scale: expected None or a positive number, got {z!r}")
         if not (np.isfinite(self.embedding_noise_std) and self.embedding_noise_std >= 0):
             raise ValueError(f"embedding_noise_std: expected a number >= 0, got "
                              f"{self.embedding_noise_std!r}")
@@ -263,7 +271,7 @@ def predicted_similarities(belief: RBPFBelief, codebook: Codebook, view_pose: Ar
 
         q_{s,j} = f_s . c[nearest(A R_j F_R)],  A = R_ray(mean)' R^v_cr F_L   (filter rows)
         f_s = normalize(c[nearest(R_ray(T_s)' R^v_cr R_s)] + sigma eps_s)   (predicted code)
-        g_{s,m} = exp(-d_sm / rho),  d_sm^2 = |uv_m - uv_s|^2 + log^2(z_m / z_s)
+        g_{s,m} = exp(-d_sm),  d_sm^2 = |uv_m - uv_s|^2 / rho^2 + log^2(z_m / z_s) / rho_z^2
 
     with ``uv`` the crop centre in crop sides (``x / z`` over ``crop_size_m / z_s``); a
     particle or hypothesis behind the camera gets ``g = 0``.
@@ -295,9 +303,11 @@ def predicted_similarities(belief: RBPFBelief, codebook: Codebook, view_pose: Ar
     uv_m = p[:, :2] / zm_safe[:, None]
     uv_s = ps[:, :2] / zs_safe[:, None]
     side = model.crop_size_m / zs_safe                               # crop side, normalised
+    rho_z = model.crop_offset_scale if model.crop_zoom_scale is None else model.crop_zoom_scale
     d2 = (np.sum((uv_m[None] - uv_s[:, None]) ** 2, axis=2) / side[:, None] ** 2
-          + np.log(zm_safe[None, :] / zs_safe[:, None]) ** 2)
-    g = np.where(ok, np.exp(-np.sqrt(d2) / model.crop_offset_scale), 0.0)
+          / model.crop_offset_scale ** 2
+          + np.log(zm_safe[None, :] / zs_safe[:, None]) ** 2 / rho_z ** 2)
+    g = np.where(ok, np.exp(-np.sqrt(d2)), 0.0)
     return q.astype(np.float32), g.astype(np.float32)
 
 
@@ -489,8 +499,8 @@ class NextBestView:
     ----------
     n_hypotheses : int
         S per candidate (the same draws for every candidate: common random numbers).
-    embedding_noise_std, crop_offset_scale : float
-        The :class:`ObservationModel`'s sigma and rho (the filter gives sigma of Phi and
+    embedding_noise_std, crop_offset_scale, crop_zoom_scale : float
+        The :class:`ObservationModel`'s sigma, rho and rho_z (the filter gives sigma of Phi and
         the crop size).
     translation_resolution_m : float
         delta of the translation entropy.
@@ -504,12 +514,13 @@ class NextBestView:
     """
 
     def __init__(self, n_hypotheses: int = 32, *, embedding_noise_std: float = 0.06,
-                 crop_offset_scale: float = 0.25,
+                 crop_offset_scale: float = 0.25, crop_zoom_scale: float | None = None,
                  translation_resolution_m: float = TRANSLATION_RESOLUTION_M,
                  predict: bool = True, support_mass: float = 0.999):
         self.n_hypotheses = n_hypotheses
         self.embedding_noise_std = embedding_noise_std
         self.crop_offset_scale = crop_offset_scale
+        self.crop_zoom_scale = crop_zoom_scale
         self.translation_resolution_m = translation_resolution_m
         self.predict = predict
         self.support_mass = support_mass
@@ -538,7 +549,8 @@ class NextBestView:
             raise ValueError("rbpf: expected a reset MultiViewRBPF (no belief_ yet)")
         cands = self._candidates(candidates)
         model = ObservationModel.from_filter(rbpf, embedding_noise_std=self.embedding_noise_std,
-                                             crop_offset_scale=self.crop_offset_scale)
+                                             crop_offset_scale=self.crop_offset_scale,
+                                             crop_zoom_scale=self.crop_zoom_scale)
         seed = int(as_generator(rng).integers(1 << 62))
         res = self.translation_resolution_m
         before = belief_entropy(belief, resolution_m=res)

@@ -137,6 +137,8 @@ def test_calibration_measures_noise_and_misalignment(episode):
     # rho is the scale at which exp(-d / rho) gives the measured median cosine
     np.testing.assert_allclose(np.exp(-0.1 / cal["crop_offset_scale"]),
                                cal["shift_cosine_median"], rtol=1e-9)
+    np.testing.assert_allclose(np.exp(-0.1 / cal["crop_zoom_scale"]),
+                               cal["zoom_cosine_median"], rtol=1e-9)
     best = calibrate_observation_model(sc, encoder, codebook=_codebook(encoder, crops),
                                        n_crops=60, rng=0)
     assert best["embedding_noise_std"] == cal["embedding_noise_std"]

@@ -247,6 +247,14 @@ def test_a_side_view_resolves_depth_the_front_view_cannot(rng):
     before = belief_entropy(belief)
     assert beside.translation < front.translation - 0.5
     assert front.translation < before.translation
+    # the front view learns depth only from the crop's scale: insensitive to scale, it
+    # learns only the (2 mm) lateral spread's little
+    blind = ObservationModel(crop_zoom_scale=1e6)
+    front_blind = expected_entropy(belief, cb, np.eye(4), blind, n_hypotheses=24, rng=2).mean
+    np.testing.assert_allclose(front_blind.translation, before.translation, atol=0.3)
+    assert front_blind.translation > front.translation + 0.3
+    with pytest.raises(ValueError, match="crop_zoom_scale"):
+        ObservationModel(crop_zoom_scale=0.0)
 
 
 # -- with the real filter --------------------------------------------------------------------
