@@ -12,6 +12,7 @@ The single-view PoseRBPF baseline is the same filter with ``cameras=("robot",)``
 
 from __future__ import annotations
 
+import contextlib
 import enum
 import os
 import sys
@@ -49,6 +50,24 @@ class _BinMatrices:
 
     def __getitem__(self, index) -> np.ndarray:
         return self._belief.bin_matrices(index)
+
+
+_BLAS: Any = None
+
+
+def _one_blas_thread():
+    """A context in which BLAS runs single-threaded (threadpoolctl): the filter splits its
+    matrix products over its own threads instead. OpenBLAS's idle workers otherwise spin
+    after every call and take a core from the blur and update threads that follow (on 2
+    cores, measured 22 % slower steps). A no-op without threadpoolctl."""
+    global _BLAS
+    if _BLAS is None:
+        try:
+            from threadpoolctl import ThreadpoolController
+            _BLAS = ThreadpoolController()
+        except ImportError:                                  # pragma: no cover
+            _BLAS = False
+    return _BLAS.limit(limits=1, user_api="blas") if _BLAS else contextlib.nullcontext()
 
 
 def _parallel_rows(n: int, fn) -> None:
@@ -245,6 +264,10 @@ class MultiViewRBPF(Estimator):
         return buf
 
     def _predict(self, control: Any) -> RBPFBelief:
+        with _one_blas_thread():
+            return self._predict_body(control)
+
+    def _predict_body(self, control: Any) -> RBPFBelief:
         t_start = time.perf_counter()
         A, B, external = check_control(control)
         b: RBPFBelief = self.belief_
@@ -381,7 +404,12 @@ class MultiViewRBPF(Estimator):
         A = ray_rotation(b.weights @ p).T @ T_c_cr[:3, :3] @ b.frame_left
         book = self._codebook_rows(A, b.frame_right)              # c[nearest(A R_j F_R)]
         t2 = time.perf_counter()
-        s = K.cosine_similarity(codes, book, codebook_normalized=True, out=out)
+        s = np.empty((codes.shape[0], book.shape[0]), np.float32) if out is None else out
+
+        def score(rows: slice) -> None:                          # rows in parallel (BLAS x1)
+            K.cosine_similarity(codes[rows], book, codebook_normalized=True, out=s[rows])
+
+        _parallel_rows(codes.shape[0], score)
         if timings is not None:
             t3 = time.perf_counter()
             for key, dt in (("crop_encode_ms", t1 - t0), ("lookup_ms", t2 - t1),
@@ -390,6 +418,10 @@ class MultiViewRBPF(Estimator):
         return s
 
     def _update(self, observation: Any) -> RBPFBelief:
+        with _one_blas_thread():
+            return self._update_body(observation)
+
+    def _update_body(self, observation: Any) -> RBPFBelief:
         views = self._views_to_use(observation)                   # validates everything
         b: RBPFBelief = self.belief_
         names = tuple(v.name for v, *_ in views)
