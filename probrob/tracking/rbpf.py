@@ -70,6 +70,26 @@ def _one_blas_thread():
     return _BLAS.limit(limits=1, user_api="blas") if _BLAS else contextlib.nullcontext()
 
 
+def _pool() -> ThreadPoolExecutor:
+    global _POOL
+    if _POOL is None:
+        _POOL = ThreadPoolExecutor(max_workers=N_THREADS, thread_name_prefix="probrob-rbpf")
+    return _POOL
+
+
+def _in_background(fn, *args):
+    """``fn(*args)`` in a pool thread (a future), or at once with one thread (a done future)."""
+    if N_THREADS > 1:
+        return _pool().submit(fn, *args)
+    from concurrent.futures import Future
+    done: Future = Future()
+    try:
+        done.set_result(fn(*args))
+    except Exception as exc:                                  # pragma: no cover
+        done.set_exception(exc)
+    return done
+
+
 def _parallel_rows(n: int, fn) -> None:
     """Call ``fn(rows)`` on ``N_THREADS`` contiguous slices of ``range(n)``, in threads."""
     global _POOL
@@ -78,9 +98,7 @@ def _parallel_rows(n: int, fn) -> None:
     if len(parts) == 1:
         fn(parts[0])
         return
-    if _POOL is None:
-        _POOL = ThreadPoolExecutor(max_workers=N_THREADS, thread_name_prefix="probrob-rbpf")
-    for future in [_POOL.submit(fn, part) for part in parts]:
+    for future in [_pool().submit(fn, part) for part in parts]:
         future.result()
 
 
@@ -387,35 +405,38 @@ class MultiViewRBPF(Estimator):
             checked = [c for c in checked if c[0].name in self.cameras]
         return [c for c in checked if bool(c[0].sees_object)]
 
-    def _camera_similarity(self, b: RBPFBelief, image, K_cam, T_cr_c,
-                           out: np.ndarray | None = None,
-                           timings: dict | None = None) -> np.ndarray:
+    def _camera_similarity(self, b: RBPFBelief, image, K_cam, T_cr_c, out: np.ndarray,
+                           row_max: np.ndarray, timings: dict) -> np.ndarray:
         """Cosine similarities s_mj of camera c's crops with the codebook rows that camera c
-        sees for every reference-grid bin j, (M, N) float32."""
+        sees for every reference-grid bin j into ``out`` (M, N) float32, and each row's best
+        into ``row_max`` (M,). The lookup of those rows runs in a pool thread while this one
+        crops and encodes (``lookup_ms``: the time left to wait for it)."""
         t0 = time.perf_counter()
         T_c_cr = np.linalg.inv(T_cr_c)
         p = b.translations @ T_c_cr[:3, :3].T + T_c_cr[:3, 3]     # particles in camera c
-        centers, sides = crop_boxes(K_cam, p, self.crop_size_m)
-        crops = crop_at(image, centers, sides, self.encoder.crop_shape[:2])
-        codes = self.encoder.encode(crops)                        # f(Z_t(T_m))
-        t1 = time.perf_counter()
         # codebook rows seen by camera c: R^c_o = R_ray' R^c_cr R^cr_o(j) (allocentric)
         # bin j stands for F_L R_j F_R (pending motion), so A = R_ray' R^c_cr F_L
         A = ray_rotation(b.weights @ p).T @ T_c_cr[:3, :3] @ b.frame_left
-        book = self._codebook_rows(A, b.frame_right)              # c[nearest(A R_j F_R)]
+        lookup = _in_background(self._codebook_rows, A, b.frame_right)  # c[nearest(A R_j F_R)]
+        try:
+            centers, sides = crop_boxes(K_cam, p, self.crop_size_m)
+            crops = crop_at(image, centers, sides, self.encoder.crop_shape[:2])
+            codes = self.encoder.encode(crops)                    # f(Z_t(T_m))
+        finally:
+            t1 = time.perf_counter()
+            book = lookup.result()
         t2 = time.perf_counter()
-        s = np.empty((codes.shape[0], book.shape[0]), np.float32) if out is None else out
 
         def score(rows: slice) -> None:                          # rows in parallel (BLAS x1)
-            K.cosine_similarity(codes[rows], book, codebook_normalized=True, out=s[rows])
+            K.cosine_similarity(codes[rows], book, codebook_normalized=True, out=out[rows])
+            out[rows].max(axis=1, out=row_max[rows])             # max_j s_mj
 
         _parallel_rows(codes.shape[0], score)
-        if timings is not None:
-            t3 = time.perf_counter()
-            for key, dt in (("crop_encode_ms", t1 - t0), ("lookup_ms", t2 - t1),
-                            ("scoring_ms", t3 - t2)):
-                timings[key] = timings.get(key, 0.0) + 1e3 * dt
-        return s
+        t3 = time.perf_counter()
+        for key, dt in (("crop_encode_ms", t1 - t0), ("lookup_ms", t2 - t1),
+                        ("scoring_ms", t3 - t2)):
+            timings[key] = timings.get(key, 0.0) + 1e3 * dt
+        return out
 
     def _update(self, observation: Any) -> RBPFBelief:
         with _one_blas_thread():
@@ -433,18 +454,12 @@ class MultiViewRBPF(Estimator):
                               b.frame_right)
         # camera 0's similarities become the posterior (a fresh array, kept by the belief);
         # the others go to reused work arrays
+        row_max = [np.empty(b.n, np.float32) for _ in views]
         sims = [self._camera_similarity(b, img, Kc, T,
                                         self._fresh_histograms() if i == 0
-                                        else self._buffer(f"sim{i}", b.n), timings)
+                                        else self._buffer(f"sim{i}", b.n), row_max[i], timings)
                 for i, (_, img, Kc, T) in enumerate(views)]
         t0 = time.perf_counter()
-        row_max = [np.empty(b.n, np.float32) for _ in sims]
-
-        def best(rows: slice) -> None:                            # max_j s_mj, rows in parallel
-            for s, r in zip(sims, row_max):
-                s[rows].max(axis=1, out=r[rows])
-
-        _parallel_rows(b.n, best)
         if not all(np.all(np.isfinite(r)) for r in row_max):
             raise ValueError("observation: NaN or inf cosine similarities (the crops' "
                              "embeddings or the codebook are not finite)")
