@@ -33,6 +33,16 @@ is among the L heaviest of the marginal after the move, L = the filter's
 
 Timing per strategy: ``step_ms_median`` (the filter step after the move) and, for ``nbv``,
 ``plan_ms_median`` (scoring every candidate).
+
+Measured (full settings, 16 runs each at seeds 0 and 1, 32 runs, 2 of each object per seed):
+realised reduction nbv 2.83 nats (expected 2.64), random move 2.12, fixed orbit 1.57, closer
+0.14, none 0.13; nbv minus fixed 1.26 +- 0.29 (standard error; nbv larger in 27 of 32 runs),
+minus random 0.71 +- 0.27 (23 of 32). Median translation error after the move 9.8 / 11.5 /
+13.2 / 15.4 / 20.5 mm (nbv / random / fixed / closer / none; 25.5 before), ADD-S 8.1 / 10.2
+/ 9.9 / 12.5 / 14.9 mm, true bin in the top 20: 78 / 69 / 66 / 56 / 56 %. The planner
+over-predicts what a second look from (nearly) the same viewpoint adds (none: expected
+1.5, realised 0.1 nats): its predicted codes carry fresh noise, while the real second
+image repeats the first one's errors.
 """
 
 from __future__ import annotations
