@@ -18,7 +18,8 @@ from probrob.sim.tracking_nbv import CLOSER_MOVE, FIXED_MOVE
 
 @pytest.fixture(scope="module")
 def doc():
-    return compare("recovery_nbv", runs=2, seed=0, fast=True)
+    # one object twice: its PCA encoder is fitted once per process (the expensive part)
+    return compare("recovery_nbv", runs=2, seed=0, fast=True, world="tracking_table:duck,duck")
 
 
 def _runs(doc, est, key):
@@ -29,7 +30,7 @@ def test_document_has_the_comparison_keys_and_every_strategy(doc):
     assert all(k in doc for k in CUSTOM_DOC_KEYS)
     assert doc["scenario"] == "recovery_nbv" and doc["runs"] == 2 and doc["fast"] is True
     assert list(doc["estimators"]) == list(STRATEGIES)
-    assert doc["scenario_info"]["run_objects"] == ["duck", "cube"]
+    assert doc["scenario_info"]["run_objects"] == ["duck", "duck"]
     for est in STRATEGIES:
         m = doc["estimators"][est]["metrics"]
         for key in ("entropy_before_nats", "entropy_after_nats", "expected_reduction_nats",
@@ -71,7 +72,7 @@ def test_table_and_figures_come_from_the_document(doc, tmp_path):
 
     table = results_table(doc)
     assert table == nbv_table(doc)
-    assert "| all | nbv | 2 |" in table and "| cube | fixed | 1 |" in table
+    assert "| all | nbv | 2 |" in table and "| duck | fixed | 2 |" in table
     written = nbv_figures(doc, tmp_path)
     assert [p.name for p in written] == ["nbv_table.md", "nbv_entropy.png", "nbv_pose_error.png"]
     assert all(p.stat().st_size > 1000 for p in written[1:])
