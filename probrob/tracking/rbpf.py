@@ -77,10 +77,17 @@ def _pool() -> ThreadPoolExecutor:
     return _POOL
 
 
+_LOOKUP_POOL: ThreadPoolExecutor | None = None
+
+
 def _in_background(fn, *args):
-    """``fn(*args)`` in a pool thread (a future), or at once with one thread (a done future)."""
+    """``fn(*args)`` in the one lookup thread (a future; jobs run one after the other, in
+    order), or at once with one thread (a done future)."""
+    global _LOOKUP_POOL
     if N_THREADS > 1:
-        return _pool().submit(fn, *args)
+        if _LOOKUP_POOL is None:
+            _LOOKUP_POOL = ThreadPoolExecutor(max_workers=1, thread_name_prefix="probrob-lookup")
+        return _LOOKUP_POOL.submit(fn, *args)
     from concurrent.futures import Future
     done: Future = Future()
     try:
@@ -266,16 +273,19 @@ class MultiViewRBPF(Estimator):
 
     def _codebook_rows(self, A: np.ndarray, F_R: np.ndarray) -> np.ndarray:
         """Codebook rows seen by a camera whose reference-grid bin j shows R^c_o = A R_j F_R
-        (the last two gathers are kept in reused work arrays, keyed by their lookup)."""
+        (the last gathers, at least one per view of an update, are kept in reused work
+        arrays, keyed by their lookup, least recently used evicted first)."""
         src = self._bin_lookup(A.T, F_R.T)
         if src is None:
             return self.codebook.embeddings
-        books = self._scratch.setdefault("books", [])          # [[src, rows], ...], oldest first
-        for entry in books:
+        books = self._scratch.setdefault("books", [])          # [[src, rows], ...], LRU first
+        for k, entry in enumerate(books):
             if entry[0] is src:
+                books.append(books.pop(k))                      # most recently used last
                 return entry[1]
         emb = self.codebook.embeddings
-        buf = books.pop(0)[1] if len(books) >= 2 else np.empty_like(emb)
+        capacity = self._scratch.get("book_capacity", 2)        # >= the views of one update
+        buf = books.pop(0)[1] if len(books) >= capacity else np.empty_like(emb)
         np.take(emb, src, axis=0, out=buf, mode="clip")         # c[nearest(A R_j F_R)]
         # (mode "clip": numpy buffers a take into ``out`` under the default "raise")
         books.append([src, buf])
@@ -405,26 +415,29 @@ class MultiViewRBPF(Estimator):
             checked = [c for c in checked if c[0].name in self.cameras]
         return [c for c in checked if bool(c[0].sees_object)]
 
-    def _camera_similarity(self, b: RBPFBelief, image, K_cam, T_cr_c, out: np.ndarray,
-                           row_max: np.ndarray, timings: dict) -> np.ndarray:
-        """Cosine similarities s_mj of camera c's crops with the codebook rows that camera c
-        sees for every reference-grid bin j into ``out`` (M, N) float32, and each row's best
-        into ``row_max`` (M,). The lookup of those rows runs in a pool thread while this one
-        crops and encodes (``lookup_ms``: the time left to wait for it)."""
-        t0 = time.perf_counter()
+    def _camera_lookup(self, b: RBPFBelief, T_cr_c) -> tuple:
+        """Camera c's particles ``p`` (M, 3) and the future of its codebook rows (the lookup
+        runs in the lookup thread while the crops are cut and encoded)."""
         T_c_cr = np.linalg.inv(T_cr_c)
         p = b.translations @ T_c_cr[:3, :3].T + T_c_cr[:3, 3]     # particles in camera c
         # codebook rows seen by camera c: R^c_o = R_ray' R^c_cr R^cr_o(j) (allocentric)
         # bin j stands for F_L R_j F_R (pending motion), so A = R_ray' R^c_cr F_L
         A = ray_rotation(b.weights @ p).T @ T_c_cr[:3, :3] @ b.frame_left
-        lookup = _in_background(self._codebook_rows, A, b.frame_right)  # c[nearest(A R_j F_R)]
-        try:
-            centers, sides = crop_boxes(K_cam, p, self.crop_size_m)
-            crops = crop_at(image, centers, sides, self.encoder.crop_shape[:2])
-            codes = self.encoder.encode(crops)                    # f(Z_t(T_m))
-        finally:
-            t1 = time.perf_counter()
-            book = lookup.result()
+        return p, _in_background(self._codebook_rows, A, b.frame_right)  # c[nearest(A R_j F_R)]
+
+    def _camera_codes(self, p: np.ndarray, image, K_cam) -> np.ndarray:
+        """f(Z_t(T_m)): the crops about camera c's particles, encoded, (M, d)."""
+        centers, sides = crop_boxes(K_cam, p, self.crop_size_m)
+        crops = crop_at(image, centers, sides, self.encoder.crop_shape[:2])
+        return self.encoder.encode(crops)
+
+    def _camera_similarity(self, codes: np.ndarray, lookup, out: np.ndarray,
+                           row_max: np.ndarray, timings: dict) -> np.ndarray:
+        """Cosine similarities s_mj of camera c's crop embeddings with the codebook rows that
+        camera c sees for every reference-grid bin j into ``out`` (M, N) float32, and each
+        row's best into ``row_max`` (M,)."""
+        t1 = time.perf_counter()
+        book = lookup.result()
         t2 = time.perf_counter()
 
         def score(rows: slice) -> None:                          # rows in parallel (BLAS x1)
@@ -433,8 +446,7 @@ class MultiViewRBPF(Estimator):
 
         _parallel_rows(codes.shape[0], score)
         t3 = time.perf_counter()
-        for key, dt in (("crop_encode_ms", t1 - t0), ("lookup_ms", t2 - t1),
-                        ("scoring_ms", t3 - t2)):
+        for key, dt in (("lookup_ms", t2 - t1), ("scoring_ms", t3 - t2)):
             timings[key] = timings.get(key, 0.0) + 1e3 * dt
         return out
 
@@ -454,11 +466,24 @@ class MultiViewRBPF(Estimator):
                               b.frame_right)
         # camera 0's similarities become the posterior (a fresh array, kept by the belief);
         # the others go to reused work arrays
+        # every camera's lookup queued first (the lookup thread), crops cut and encoded
+        # meanwhile; then each camera's scoring once its rows are there ("lookup_ms": the
+        # time left to wait for them)
+        self._scratch["book_capacity"] = max(2, len(views))
+        t0 = time.perf_counter()
+        lookups = [self._camera_lookup(b, T) for _, _, _, T in views]
+        codes = []
+        try:
+            codes = [self._camera_codes(p, img, Kc) for (p, _), (_, img, Kc, _) in
+                     zip(lookups, views)]
+        finally:                                                  # never leave a lookup running
+            for _, future in lookups[len(codes):]:
+                future.result()
+        timings["crop_encode_ms"] = 1e3 * (time.perf_counter() - t0)
         row_max = [np.empty(b.n, np.float32) for _ in views]
-        sims = [self._camera_similarity(b, img, Kc, T,
-                                        self._fresh_histograms() if i == 0
+        sims = [self._camera_similarity(c, future, self._fresh_histograms() if i == 0
                                         else self._buffer(f"sim{i}", b.n), row_max[i], timings)
-                for i, (_, img, Kc, T) in enumerate(views)]
+                for i, (c, (_, future)) in enumerate(zip(codes, lookups))]
         t0 = time.perf_counter()
         if not all(np.all(np.isfinite(r)) for r in row_max):
             raise ValueError("observation: NaN or inf cosine similarities (the crops' "
