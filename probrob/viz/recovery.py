@@ -91,7 +91,7 @@ def action_bars(doc: dict, path: str | os.PathLike | None = None) -> Any:
         m = np.array([pf[f]["mean_camera_moves"] for f in sets])
         xs = x + (i - (len(levels) - 1) / 2) * w
         ax.bar(xs, a, w, color=colors[n], alpha=0.6, label=f"{n}: actions")
-        ax.bar(xs, m, w, color="none", edgecolor="k", hatch="..", label=f"{n}: camera moves" if i == 0 else None)
+        ax.bar(xs, m, w, color="none", edgecolor="k", hatch="..", label="camera moves (any level)" if i == 0 else None)
     ax.set_xticks(x, sets, rotation=30, ha="right")
     ax.set_ylabel("per episode (mean)")
     ax.set_title("recovery actions and camera moves")
@@ -124,6 +124,7 @@ def pose_errors(doc: dict, path: str | os.PathLike | None = None) -> Any:
                 ax.scatter(i + jitter, v, s=10, color=colors[n], alpha=0.7, zorder=3)
         ax.set_xticks(range(len(levels)), levels)
         ax.set_yscale("symlog", linthresh=1.0)
+        ax.set_ylim(bottom=0.0)
         ax.set_ylabel(label)
         ax.grid(axis="y", alpha=0.3)
         if key == "adds_mm":
