@@ -121,7 +121,21 @@ def _top_l(belief: Any, rotvec: np.ndarray, L: int) -> float:
 
 def run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | None, fast: bool,
                     strategies: tuple = STRATEGIES) -> dict[str, Any]:
-    """One run of the comparison (module docstring); returns per-strategy metrics and times."""
+    """One run of the comparison (module docstring); returns per-strategy metrics and times.
+
+    BLAS runs single-threaded here: the PCA encoder's fit (refitted by the scenario's
+    ``codebook()``) sums in a thread-count dependent order, and joblib's workers get fewer
+    BLAS threads than the main process, so the same seed would give embeddings that differ
+    by ~4e-6 with ``jobs=2`` and ``jobs=1`` (enough to flip a decision downstream).
+    """
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(1):
+        return _run_nbv_episode(run, run_seed, world, fast, strategies)
+
+
+def _run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | None, fast: bool,
+                     strategies: tuple) -> dict[str, Any]:
     from probrob.sim.tracking import TrackingScenario
     from probrob.sim.tracking_nbv import (CLOSER_MOVE, FIXED_MOVE, calibrate_observation_model,
                                           execute_move, find_move, object_estimate_world,

@@ -96,6 +96,16 @@ def test_cli_reproduces_run_zero_and_rejects_unknown_strategies(doc, tmp_path):
     assert bad.exit_code != 0 and "random_walk" in bad.output
 
 
+def test_a_worker_process_gives_the_same_run(doc):
+    """joblib's workers have fewer BLAS threads; the episode pins BLAS to one thread, so the
+    PCA fit and everything after it do not depend on ``jobs``."""
+    other = compare("recovery_nbv", runs=1, seed=0, fast=True, jobs=2,
+                    world="tracking_table:duck,duck")
+    for est in STRATEGIES:
+        for key, s in other["estimators"][est]["metrics"].items():
+            assert s["runs"][0] == _runs(doc, est, key)[0], (est, key)
+
+
 def test_spec_runs_only_through_its_hook():
     with pytest.raises(ValueError, match="run hook"):
         RECOVERY_NBV.make_scenario(None, True)
