@@ -113,14 +113,14 @@ def _stepper(f: MultiViewRBPF, control, observation, record: list | None = None)
     counter = iter(range(10**9))
 
     def step():
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         f.predict(controls[next(counter) % len(controls)]).update(observation)
         t1 = time.perf_counter()
         f.estimate()
-        t2 = time.perf_counter()
+        t2, c2 = time.perf_counter(), time.process_time()
         if record is not None:
             record.append({**f.timings_, "estimate_ms": 1e3 * (t2 - t1),
-                           "step_ms": 1e3 * (t2 - t0)})
+                           "step_ms": 1e3 * (t2 - t0), "cpu_ms": 1e3 * (c2 - c0)})
 
     return step
 
@@ -132,7 +132,8 @@ def measure_step(quick: bool = False, multi_view: bool = False) -> dict:
     Returns
     -------
     dict
-        ``step_ms``, ``matmul_ms`` (best), ``step_median_ms``, ``stages_ms`` (median per
+        ``step_ms``, ``matmul_ms`` (best), ``step_median_ms``, ``cpu_median_ms`` (process
+        CPU time of a step, all threads: less sensitive to other load), ``stages_ms`` (median per
         stage of :data:`STAGES`), ``n_particles``, ``n_rotations``, ``n_views``,
         ``load_average`` (1 minute, at the end).
     """
@@ -153,6 +154,7 @@ def measure_step(quick: bool = False, multi_view: bool = False) -> dict:
     stages = {s: float(np.median([r.get(f"{s}_ms", 0.0) for r in record])) for s in STAGES}
     totals = [r["step_ms"] for r in record]
     return {"step_ms": step_ms, "matmul_ms": matmul_ms, "step_median_ms": float(np.median(totals)),
+            "cpu_median_ms": float(np.median([r["cpu_ms"] for r in record])),
             "stages_ms": stages, "n_particles": f.n_particles, "n_rotations": book.shape[0],
             "embedding_dim": book.shape[1], "n_views": n_views,
             "load_average": os.getloadavg()[0]}
@@ -169,7 +171,8 @@ def _step_result(quick: bool, multi_view: bool) -> BenchmarkResult:
         m["matmul_ms"],
         f"one MultiViewRBPF step ({label}), M = {M}, {N} rotations, d = {d}: "
         f"{1e3 / m['step_ms']:.1f} steps/s best, {1e3 / m['step_median_ms']:.1f} median "
-        f"(target >= 10 on the full grid); matmul {1e3 / m['matmul_ms']:.1f}/s = "
+        f"(target >= 10 on the full grid), CPU {m['cpu_median_ms']:.0f} ms a step (all "
+        f"threads); matmul {1e3 / m['matmul_ms']:.1f}/s = "
         f"{gflops:.1f} GFLOP/s; breakdown (median ms): {stages}; load average "
         f"{m['load_average']:.2f}")
 
