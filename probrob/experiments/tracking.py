@@ -14,7 +14,13 @@ same code path, :class:`~probrob.tracking.MultiViewRBPF`):
   (PoseRBPF's encoder, :class:`~probrob.tracking.DenoisingAutoencoder`, trained on
   augmented renders of the object, weights cached as ``.npz``) in place of PCA: options
   :data:`~probrob.sim.tracking.DAE_OPTIONS` (``--fast``: the small
-  :data:`~probrob.sim.tracking.DAE_FAST_OPTIONS`, trained in seconds).
+  :data:`~probrob.sim.tracking.DAE_FAST_OPTIONS`, trained in seconds). Measured
+  (``--runs 16 --seed 22``, 6 of the 8 objects drawn): final ADD-S multi view 8.6 mm with
+  PCA vs 12.9 mm with the DAE, single view 19.0 vs 46.7 mm; PCA stays the default. The DAE
+  code is steadier under augmentation (clean vs augmented render cosine 0.68 vs 0.14) but
+  ranks the true rotation of real scene crops lower (median rank 53 vs 16 of 24,624) and
+  separates misplaced crops less (best similarity at 2-5 cm offsets 0.90 vs 0.82 of the
+  centred crop's), which costs the single view its translation.
 
 Runs: each run tracks one object, ``objects[scenario_seed % 8]`` (the run's seed chooses;
 ``--world tracking_table:duck,mug`` restricts the pool, ``--fast`` uses duck and cube, 4
