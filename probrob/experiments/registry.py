@@ -34,7 +34,8 @@ BUILTIN_SCENARIO_MODULES: tuple[str, ...] = ("probrob.experiments.scenarios",
                                              "probrob.experiments.cooperative",
                                              "probrob.experiments.arm",
                                              "probrob.experiments.tracking",
-                                             "probrob.experiments.recovery")
+                                             "probrob.experiments.recovery",
+                                             "probrob.experiments.nbv")
 
 _REGISTRY: dict[str, "ScenarioSpec"] = {}
 _BUILTINS_LOADED = False
