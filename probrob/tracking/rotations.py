@@ -35,6 +35,9 @@ from probrob.core.se3 import as_rotation
 
 __all__ = ["RotationGrid", "FULL_GRID", "COARSE_GRID", "rotate_crop"]
 
+#: Rotations per block of :meth:`RotationGrid.nearest_of_products` (its temporaries, 64 kB
+#: each, stay in cache: the whole grid at once was 2x slower, mostly page faults).
+_CHUNK = 16384
 _B = np.array([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])   # camera on +x
 
 
@@ -50,6 +53,17 @@ def _ry(angle: NDArray[np.float64]) -> NDArray[np.float64]:
     z, o = np.zeros_like(c), np.ones_like(c)
     return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1),
                      np.stack([-s, z, c], -1)], -2)
+
+
+def _combine(a, x, b, y, c, z) -> NDArray[np.float32]:
+    """``a x + b y + c z`` of float32 arrays (scalars a, b, c), rounded as numpy rounds the
+    expression, with one temporary."""
+    out = np.multiply(x, a)
+    tmp = np.multiply(y, b)
+    out += tmp
+    np.multiply(z, c, out=tmp)
+    out += tmp
+    return out
 
 
 @dataclass(frozen=True)
@@ -204,6 +218,8 @@ class RotationGrid:
         """
         if isinstance(rotation, np.ndarray) and rotation.shape[-2:] == (3, 3):
             R_co = rotation
+            if not np.all(np.isfinite(R_co)):
+                raise ValueError("rotation: expected finite rotation matrices, got NaN or inf")
         else:
             R_co = as_rotation(rotation).as_matrix()
         return self._nearest_from_rows(R_co[..., 0, :], R_co[..., 2, :])
@@ -211,19 +227,48 @@ class RotationGrid:
     def _nearest_from_rows(self, row0: NDArray[np.float64], row2: NDArray[np.float64]
                            ) -> NDArray[np.intp]:
         """:meth:`nearest` from rows 0 and 2 of R_co (shape (..., 3) each)."""
-        step = np.float32(self.step_rad) if row2.dtype == np.float32 else self.step_rad
-        vx, vy, vz = -row2[..., 0], -row2[..., 1], -row2[..., 2]          # v = -R_oc e_z
-        quarter_turn = np.asarray(np.pi / 2, dtype=row2.dtype)
-        e = np.clip(np.rint((np.arcsin(np.clip(vz, -1, 1)) + quarter_turn) / step),
-                    0, self.n_elevation - 1)
-        a = np.mod(np.rint(np.arctan2(vy, vx) / step), self.n_azimuth)
+        return self._nearest_from_entries(tuple(np.ascontiguousarray(row0[..., j])
+                                                for j in range(3)),
+                                          tuple(np.ascontiguousarray(row2[..., j])
+                                                for j in range(3)))
+
+    @staticmethod
+    def _wrap(x: NDArray, n: int) -> NDArray:
+        """``np.mod(x, n)`` of integer-valued floats in (-n, n) in place, as ``x + n [x < 0]``
+        (exact, -0 becomes +0 as with ``np.mod``; numpy's float mod is a scalar loop, 5 ms
+        per 191,808 values here). Rounded ``atan2 / step`` lies in [-n / 2, n / 2]."""
+        x += np.float32(n) * (x < 0) if x.dtype == np.float32 else float(n) * (x < 0)
+        return x
+
+    def _nearest_from_entries(self, row0: tuple, row2: tuple) -> NDArray[np.intp]:
+        """:meth:`nearest` from the entries of rows 0 and 2 of R_co, three contiguous arrays
+        of one shape each (they may be overwritten). The same float operations in the same
+        order as the direct formulas (so the same bins), without strided views, float
+        ``mod`` or a validating :meth:`index`: the bins are in range by construction."""
+        dtype = row2[0].dtype
+        step = np.float32(self.step_rad) if dtype == np.float32 else self.step_rad
+        vx, vy, vz = (np.negative(c) for c in row2)                        # v = -R_oc e_z
+        quarter_turn = np.asarray(np.pi / 2, dtype=dtype)
+        e = np.arcsin(np.clip(vz, -1, 1, out=vz), out=vz)
+        e += quarter_turn
+        e /= step
+        e = np.clip(np.rint(e, out=e), 0, self.n_elevation - 1, out=e)    # elevation bin
+        a = np.arctan2(vy, vx, out=vx)
+        a /= step
+        a = self._wrap(np.rint(a, out=a), self.n_azimuth)                 # azimuth bin
         az, el = a * step, e * step - np.pi / 2
         ca, sa, ce, se = np.cos(az), np.sin(az), np.cos(el), np.sin(el)
-        x0, x1, x2 = row0[..., 0], row0[..., 1], row0[..., 2]              # x' = R_oc e_x
+        x0, x1, x2 = row0                                                   # x' = R_oc e_x
         cos_t = -sa * x0 + ca * x1                                          # x_c . x'
         sin_t = se * ca * x0 + se * sa * x1 - ce * x2                       # y_c . x'
-        i = np.mod(np.rint(np.arctan2(sin_t, cos_t) / step), self.n_inplane)
-        return self.index(e.astype(np.intp), a.astype(np.intp), i.astype(np.intp))
+        i = np.arctan2(sin_t, cos_t, out=sin_t)
+        i /= step
+        i = self._wrap(np.rint(i, out=i), self.n_inplane)                 # in-plane bin
+        flat = e * self.n_azimuth                                           # exact in float32:
+        flat += a                                                           # < 2^24 bins
+        flat *= self.n_inplane
+        flat += i                                  # (e * n_azimuth + a) * n_inplane + i
+        return flat.astype(np.intp)
 
     def nearest_of_products(self, left: ArrayLike, right: ArrayLike | None = None
                             ) -> NDArray[np.intp]:
@@ -231,21 +276,34 @@ class RotationGrid:
 
         Only rows 0 and 2 of the products are formed, elementwise in float32 over the stored
         matrix entries (no batched 3x3 products); a rotation within 1e-5 rad of a bin border
-        may round to either neighbour.
+        may round to either neighbour. ``right`` of ``None`` (or exactly the identity) skips
+        the second product (multiplying by the identity is exact, so the bins are the same).
         """
         Lm = np.asarray(left, dtype=np.float32)             # float32: bins of >= 1 degree
-        Rm = np.eye(3, dtype=np.float32) if right is None else np.asarray(right, np.float32)
-        m = self._matrix_entries                              # m[k][l] = M[:, k, l]
-        out = []
-        for r in (0, 2):                                      # rows 0 and 2 of left M right
-            u = [Lm[r, 0] * m[0][l] + Lm[r, 1] * m[1][l] + Lm[r, 2] * m[2][l]
-                 for l in range(3)]                           # (left M)[r, l]
-            out.append(np.stack([u[0] * Rm[0, j] + u[1] * Rm[1, j] + u[2] * Rm[2, j]
-                                 for j in range(3)], -1))     # (left M right)[r, j]
-        return self._nearest_from_rows(out[0], out[1])
+        Rm = None if right is None else np.asarray(right, dtype=np.float32)
+        for name, X in (("left", Lm), ("right", Rm)):
+            if X is not None and (X.shape != (3, 3) or not np.all(np.isfinite(X))):
+                raise ValueError(f"{name}: expected a finite (3, 3) rotation matrix, got "
+                                 f"shape {X.shape}")
+        if Rm is not None and np.array_equal(Rm, np.eye(3, dtype=np.float32)):
+            Rm = None
+        out = np.empty(self.n_rotations, np.intp)
+        for start in range(0, self.n_rotations, _CHUNK):       # blocks in cache
+            s = slice(start, start + _CHUNK)
+            m = [[col[s] for col in row] for row in self._matrix_entries]   # M[s, k, l]
+            rows = []
+            for r in (0, 2):                                  # rows 0 and 2 of left M right
+                u = [_combine(Lm[r, 0], m[0][l], Lm[r, 1], m[1][l], Lm[r, 2], m[2][l])
+                     for l in range(3)]                       # (left M)[r, l]
+                if Rm is not None:                            # (left M right)[r, j]
+                    u = [_combine(Rm[0, j], u[0], Rm[1, j], u[1], Rm[2, j], u[2])
+                         for j in range(3)]
+                rows.append(tuple(u))
+            out[s] = self._nearest_from_entries(rows[0], rows[1])
+        return out
 
     @cached_property
-    def _matrix_entries(self) -> tuple[tuple[NDArray[np.float64], ...], ...]:
+    def _matrix_entries(self) -> tuple[tuple[NDArray[np.float32], ...], ...]:
         M = self.matrices()
         return tuple(tuple(np.ascontiguousarray(M[:, k, l], dtype=np.float32) for l in range(3))
                      for k in range(3))
