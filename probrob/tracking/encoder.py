@@ -138,15 +138,26 @@ class PCAEncoder:
     n_components : int
         Embedding size d.
 
-    Attributes (after :meth:`fit`)
-    ------------------------------
+    Attributes (after :meth:`fit` or :meth:`load`)
+    ---------------------------------------------
     pca_ : sklearn.decomposition.PCA
+        Fitted, or rebuilt from the saved arrays by :meth:`load` (``transform`` works).
     crop_shape_ : tuple
     fingerprint_ : str
+        ``"pca<d>-<sha1 of W and mean as float32>"``.
     """
 
     def __init__(self, n_components: int = 64):
         self.n_components = n_components
+
+    @property
+    def cache_key(self) -> str:
+        """The settings as a file-name part (the fitted encoder's cache key; the
+        ``fingerprint`` names the fitted weights themselves)."""
+        d = self.n_components
+        if isinstance(d, bool) or not isinstance(d, (int, np.integer)) or d < 1:
+            raise ValueError(f"n_components: expected an int >= 1, got {d!r}")
+        return f"pca{int(d)}"
 
     def fit(self, crops: ArrayLike, rng: RNGLike = 0) -> "PCAEncoder":
         """Fit on (clean or augmented) crops, (n, h, w[, 3]); ``rng`` seeds the solver."""
@@ -158,11 +169,18 @@ class PCAEncoder:
         self.pca_ = PCA(n_components=d, svd_solver="randomized" if d < 0.8 * min(x.shape[0],
                         np.prod(x.shape[1:])) else "full", random_state=seed)
         self.pca_.fit(x.reshape(x.shape[0], -1))
-        self.crop_shape_ = tuple(x.shape[1:])
-        self._W = self.pca_.components_.T.astype(np.float32)            # (pixels, d)
-        self._mean = self.pca_.mean_.astype(np.float32)
-        self.fingerprint_ = _fingerprint(f"pca{d}", self._W, self._mean)
+        self._set_pca(self.pca_, tuple(x.shape[1:]))
         return self
+
+    def _set_pca(self, pca: PCA, crop_shape: tuple[int, ...]) -> None:
+        # one memory layout whether fitted or loaded: BLAS sums in a layout-dependent order,
+        # and a loaded encoder must give the fitted one's embeddings bit for bit
+        pca.components_ = np.ascontiguousarray(pca.components_)
+        self.pca_ = pca
+        self.crop_shape_ = tuple(int(s) for s in crop_shape)
+        self._W = np.ascontiguousarray(pca.components_.T, dtype=np.float32)  # (pixels, d)
+        self._mean = pca.mean_.astype(np.float32)
+        self.fingerprint_ = _fingerprint(f"pca{pca.n_components_}", self._W, self._mean)
 
     @property
     def embedding_dim(self) -> int:
@@ -186,6 +204,57 @@ class PCAEncoder:
         x = check_crops(crops, self._fitted().crop_shape_)
         z = (x.reshape(x.shape[0], -1) - self._mean) @ self._W          # W'(z - mean)
         return _unit(z)
+
+
+    # -- fitted state on disk ------------------------------------------------------------
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the fitted PCA (every float64 array of ``pca_``) to ``path`` (``.npz``, no
+        pickles); :meth:`load` gives bit-identical embeddings."""
+        self._fitted()
+        p, pca = Path(path), self.pca_
+        p.parent.mkdir(parents=True, exist_ok=True)
+        arrays = {a: np.asarray(getattr(pca, a)) for a in _PCA_ARRAYS}
+        with open(p, "wb") as fh:
+            np.savez(fh, format=np.array(_PCA_FORMAT), n_components=np.array(pca.n_components_),
+                     svd_solver=np.array(str(pca.svd_solver)),
+                     random_state=np.array(-1 if pca.random_state is None
+                                           else int(pca.random_state)),
+                     crop_shape=np.array(self.crop_shape_),
+                     fingerprint=np.array(self.fingerprint_), **arrays)
+        return p
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "PCAEncoder":
+        """Read an encoder written by :meth:`save`; raises ValueError if ``path`` is not a
+        probrob PCA encoder file or its arrays do not match its stored fingerprint."""
+        with np.load(Path(path), allow_pickle=False) as d:
+            if "format" not in d.files or str(d["format"]) != _PCA_FORMAT:
+                raise ValueError(f"path: {path} is not a probrob PCA encoder file")
+            n = int(d["n_components"])
+            seed = int(d["random_state"])
+            pca = PCA(n_components=n, svd_solver=str(d["svd_solver"]),
+                      random_state=None if seed < 0 else seed)
+            for a in _PCA_ARRAYS:                   # the attributes fit() sets, as fitted
+                v = np.array(d[a])
+                setattr(pca, a, v if v.ndim else v.item())
+            pca.n_components_ = n
+            crop_shape = tuple(int(s) for s in d["crop_shape"])
+            stored = str(d["fingerprint"])
+        if pca.components_.shape != (n, int(np.prod(crop_shape))):
+            raise ValueError(f"path: {path} holds components of shape "
+                             f"{pca.components_.shape}, expected ({n}, {np.prod(crop_shape)})")
+        enc = cls(n)
+        enc._set_pca(pca, crop_shape)
+        if enc.fingerprint_ != stored:
+            raise ValueError(f"path: the arrays in {path} do not match its fingerprint "
+                             f"{stored!r} (got {enc.fingerprint_!r})")
+        return enc
+
+
+_PCA_FORMAT = "probrob-tracking-pca-1"
+#: What PCA.fit leaves on the estimator (besides n_components_), saved as fitted.
+_PCA_ARRAYS = ("components_", "mean_", "explained_variance_", "explained_variance_ratio_",
+               "singular_values_", "noise_variance_", "n_samples_", "n_features_in_")
 
 
 def _unit(z: NDArray[np.float32]) -> NDArray[np.float32]:
