@@ -1,0 +1,56 @@
+"""The blocked scoring of MultiViewRBPF (gather, matmul and row maxima per block of bins,
+blocks over threads) against the gathered codebook's cosine similarities in one product."""
+
+from concurrent.futures import Future
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from probrob.tracking import MultiViewRBPF, PCAEncoder, RotationGrid, build_codebook
+from probrob.tracking import kernels as K
+from probrob.tracking import rbpf as rbpf_module
+from probrob.tracking.rotations import rotate_crop
+from probrob.tracking.synthetic import codebook_crops, molecule
+
+
+@pytest.fixture(scope="module")
+def model():
+    grid = RotationGrid(30.0)
+    crops = codebook_crops(molecule(), grid, (16, 16), crop_size_m=0.25)
+    angles = grid.crop_angle_deg(np.arange(grid.n_inplane))
+    train = np.stack([rotate_crop(c, a) for c in crops for a in angles])
+    encoder = PCAEncoder(12).fit(train, rng=0)
+    return build_codebook(crops, grid, encoder, "molecule"), encoder
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(17)
+
+
+def _done(value) -> Future:
+    f: Future = Future()
+    f.set_result(value)
+    return f
+
+
+@pytest.mark.parametrize("block", [4096, 100, 7])
+def test_blocked_scoring_equals_one_product_with_the_gathered_codebook(model, rng, monkeypatch,
+                                                                        block):
+    codebook, encoder = model
+    monkeypatch.setattr(rbpf_module, "SCORE_BLOCK", block)
+    f = MultiViewRBPF(codebook, encoder, n_particles=9)
+    grid = codebook.grid
+    codes = rng.normal(size=(9, codebook.embeddings.shape[1])).astype(np.float32)
+    L, R = Rotation.random(2, rng=rng).as_matrix()
+    for src in (grid.nearest_of_products(L, R), None):
+        book = codebook.embeddings if src is None else codebook.embeddings[src]
+        want = K.cosine_similarity(codes, book)                 # normalises both
+        out = np.full((9, grid.n_rotations), np.nan, np.float32)
+        row_max = np.empty(9, np.float32)
+        timings: dict = {}
+        f._camera_similarity(codes, _done(src), out, row_max, timings)
+        np.testing.assert_allclose(out, want, rtol=0, atol=2e-6)
+        np.testing.assert_array_equal(row_max, out.max(axis=1))
+        assert set(timings) == {"lookup_ms", "scoring_ms"}
