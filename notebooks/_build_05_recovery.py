@@ -371,9 +371,10 @@ print(rc.planner.__doc__.split("Fault -> operators, in order of preference:")[1]
 print(rc.RecoveryLimits())
 """),
         md(r"""
-Here a scene with two faults at once: a reflection and a blurred image. A small wrapper
-around the perception keeps every image the loop takes (it changes nothing), so we can look
-at the images before and after each action.
+A small wrapper around the perception keeps every image the loop takes (it changes
+nothing), so we can look at the images before and after each action. `show_episode` runs
+the loop on one scene, lists every image with its request, decision and the action taken
+next, and draws the images (the pose, in green, once it is reliable).
 """),
         code(r"""
 class Recording:
@@ -387,37 +388,55 @@ class Recording:
         return obs
 
 
-scene = rc.make_scene(vm, (rc.InjectedFault.REFLECTION, rc.InjectedFault.BLUR), rng=SEED)
-perception = Recording(rc.SyntheticPerception(scene))
-outcome = rc.run_recovery(perception, scene.initial_request(), mode=rc.ErrorHandling.FULL)
-print(outcome.stop.value, "-", outcome.message)
-steps = []
-for k, ((req, obs), d) in enumerate(zip(perception.log, outcome.decisions)):
-    action = outcome.actions[k] if k < len(outcome.actions) else None
-    steps.append([k, f"viewpoint {req.viewpoint}, focus {req.camera.focus:.2f} m, exposure x{req.camera.exposure:g}",
-                  "reliable" if d.reliable else ", ".join(f.value for f in d.faults),
-                  "-" if action is None else f"{action.operator.value}: {action.detail}"])
-table(["image", "request", "decision", "next action"], steps)
+def show_episode(faults, seed=SEED):
+    scene = rc.make_scene(vm, faults, rng=seed)
+    perception = Recording(rc.SyntheticPerception(scene))
+    outcome = rc.run_recovery(perception, scene.initial_request(), mode=rc.ErrorHandling.FULL)
+    print(outcome.stop.value, "-", outcome.message)
+    steps = []
+    for k, ((req, obs), d) in enumerate(zip(perception.log, outcome.decisions)):
+        action = outcome.actions[k] if k < len(outcome.actions) else None
+        steps.append([k, f"viewpoint {req.viewpoint}, focus {req.camera.focus:.2f} m, "
+                         f"exposure x{req.camera.exposure:g}",
+                      "reliable" if d.reliable else ", ".join(f.value for f in d.faults),
+                      "-" if action is None else f"{action.operator.value}: {action.detail}"])
+    table(["image", "request", "decision", "next action"], steps)
+    n = len(perception.log)
+    cols = min(n, 4)
+    rows = (n + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.0 * rows), squeeze=False)
+    for ax in axes.flat:
+        ax.set_axis_off()
+    for k, ((req, obs), d) in enumerate(zip(perception.log, outcome.decisions)):
+        ax = axes.flat[k]
+        ax.imshow(obs.image, cmap="gray", vmin=0, vmax=255)
+        if d.reliable:
+            draw_pose(ax, vm.model, obs.localisation.T_camera_object, scene.K, color="lime", linewidth=1)
+        title = "reliable" if d.reliable else ", ".join(f.value for f in d.faults)
+        ax.set_title(f"image {k}: {title}", fontsize=7)
+    fig.tight_layout()
+    plt.show()
+    if outcome.success:
+        e = rc.pose_error(outcome.T_camera_object, perception.perception.truth, vm.model)
+        print(f"returned pose after {len(outcome.actions)} action(s), {outcome.n_camera_moves} camera move(s): "
+              f"{e.translation_mm:.2f} mm, {e.rotation_deg:.2f} deg, ADD-S {e.adds_mm:.2f} mm")
+    return scene, outcome
+"""),
+        md(r"""
+First a scene with two faults at once: a reflection and a blurred image, both seen from
+the first viewpoint only.
 """),
         code(r"""
-n = len(perception.log)
-cols = min(n, 4)
-fig, axes = plt.subplots((n + cols - 1) // cols, cols, figsize=(3.6 * cols, 3.0 * ((n + cols - 1) // cols)),
-                         squeeze=False)
-for ax in axes.flat:
-    ax.set_axis_off()
-for k, ((req, obs), d) in enumerate(zip(perception.log, outcome.decisions)):
-    ax = axes.flat[k]
-    ax.imshow(obs.image, cmap="gray", vmin=0, vmax=255)
-    if d.reliable:
-        draw_pose(ax, vm.model, obs.localisation.T_camera_object, scene.K, color="lime", linewidth=1)
-    ax.set_title(f"image {k}: " + ("reliable" if d.reliable else ", ".join(f.value for f in d.faults)), fontsize=8)
-fig.tight_layout()
-plt.show()
-if outcome.success:
-    e = rc.pose_error(outcome.T_camera_object, perception.perception.truth, vm.model)
-    print(f"returned pose after {len(outcome.actions)} action(s), {outcome.n_camera_moves} camera move(s): "
-          f"{e.translation_mm:.2f} mm, {e.rotation_deg:.2f} deg, ADD-S {e.adds_mm:.2f} mm")
+scene, outcome = show_episode((rc.InjectedFault.REFLECTION, rc.InjectedFault.BLUR))
+"""),
+        md(r"""
+Then blur alone: no move is planned for it; the camera sweeps its focus along the ladder
+`RecoveryLimits.focus_offsets` until the edges are sharp enough. The ladder alternates
+around the initial focus (+0.1 m, -0.1 m, +0.2 m, ...): one blurred image does not tell in
+which direction the focus is off.
+"""),
+        code(r"""
+_ = show_episode((rc.InjectedFault.BLUR,))
 """),
         md(r"""
 The same scene under the other two levels of error handling: **NONE** takes the first
