@@ -250,7 +250,8 @@ def fused_bayes_rows(prior: NDArray[np.float32], similarities: Sequence[NDArray[
     scale = [np.float32(-0.5 / (sigma * top) ** 2) for top in s_max]
     tops = [np.float32(top) for top in s_max]
     log_eta = np.empty(M)
-    one = len(similarities) == 1 and row_max is not None
+    single = len(similarities) == 1
+    one = single and row_max is not None
     if one:                                                   # max_j of log L from max_j s
         best = np.subtract(np.asarray(row_max[0], dtype=np.float32), tops[0])
         np.square(best, out=best)
@@ -259,16 +260,22 @@ def fused_bayes_rows(prior: NDArray[np.float32], similarities: Sequence[NDArray[
     for m in range(M):
         L = np.subtract(s0[m], tops[0], out=post[m])          # s - s_max
         np.square(L, out=L)                                   # (s / s_max - 1)^2 s_max^2
-        L *= scale[0]                                         # log Phi
-        for c in range(1, len(similarities)):                # + log Phi of camera c
-            extra = np.subtract(similarities[c][m], tops[c], out=extra)
-            np.square(extra, out=extra)
-            extra *= scale[c]
-            L += extra
-        top = best[m] if one else L.max()
-        L -= top                                              # log L - max log L
+        if single:                                            # log Phi - max log Phi, one pass
+            # (scale < 0 and float rounding is monotone: max_j fl(scale x_j) = fl(scale min_j x_j))
+            top = best[m] if one else scale[0] * L.min()
+            cv2.addWeighted(L, float(scale[0]), L, 0.0, -float(top), dst=L)
+        else:
+            L *= scale[0]                                     # log Phi
+            for c in range(1, len(similarities)):            # + log Phi of camera c
+                extra = np.subtract(similarities[c][m], tops[c], out=extra)
+                np.square(extra, out=extra)
+                extra *= scale[c]
+                L += extra
+            top = L.max()
+            L -= top                                          # log L - max log L
         cv2.max(L, _FLOOR, dst=L)                             # no denormals (see above)
-        np.exp(L, out=L)                                      # l_mj
+        cv2.exp(L, dst=L)                                     # l_mj (2x np.exp's speed here,
+        #                                                       within 3e-7 relative of it)
         eta = float(np.dot(L, prior[m]))                      # eta'_m = l . P^- (BLAS)
         L *= prior[m]                                         # l P^-
         if eta > _DEAD_ETA:
