@@ -39,7 +39,14 @@ views after known arm moves, hand-eye by the five OpenCV methods) is ``doc["cali
 every episode (for the figures and paired checks).
 
 ``fast``: at most :data:`FAST_EPISODES` episodes per fault set, one calibration run from
-8 views (seconds to a minute).
+8 views (about a minute on the synthetic world; the PyBullet world renders an image in
+seconds, so its fast run takes minutes and the default world stays ``synthetic``).
+
+Measured (2-core VM shared with other jobs), ``probrob compare recovery --runs 20 --seed 0
+--jobs 2`` (scene seeds 0..19; the pure layer was tuned on seeds 1000..1019 only):
+full error handling detects 99 % of the injected faults, raises no false alarm on the 20
+clean scenes and recovers 98 % of the faulty episodes (no error handling: 49 %, a wrong
+pose returned in 6 % of all episodes; full: 2 %).
 """
 
 from __future__ import annotations

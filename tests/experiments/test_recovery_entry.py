@@ -73,6 +73,8 @@ def test_full_succeeds_at_least_as_often_as_none_on_the_same_episodes(fast_doc):
     full = [e["levels"]["full"]["success"] for e in doc["episodes"]]
     none = [e["levels"]["none"]["success"] for e in doc["episodes"]]
     assert sum(full) >= sum(none)
+    wrong = {n: doc["estimators"][n]["metrics"]["wrong_pose_rate"]["mean"] for n in ("none", "full")}
+    assert wrong["full"] <= wrong["none"]           # error handling does not add silent wrong poses
 
 
 def test_episode_matches_a_direct_run_of_the_pure_layer(fast_doc):
