@@ -239,41 +239,41 @@ def normals_from_depth(depth: ArrayLike, K: ArrayLike, labels: ArrayLike | None 
     product of the central differences ``P(u + s, v) - P(u - s, v)`` and
     ``P(u, v + s) - P(u, v - s)``, turned towards the camera. NaN where a neighbour lies on
     another body (``labels``), across a crease (the one-sided differences disagree by more
-    than 20 %), outside the image or outside ``mask``.
+    than 20 %), outside the image or outside ``mask``. Computed in float32 (normals to ~1e-5).
 
     Returns
     -------
     points, normals : ndarray of shape (h, w, 3)
     """
-    D = np.asarray(depth, np.float64)
+    D = np.asarray(depth, np.float32)
     K = np.asarray(K, np.float64)
     h, w = D.shape
     s = int(step)
-    v, u = np.mgrid[0:h, 0:w].astype(np.float64)
-    P = np.stack([(u - K[0, 2]) / K[0, 0] * D, (v - K[1, 2]) / K[1, 1] * D, D], axis=-1)
-    N = np.full_like(P, np.nan)
-    sel = np.zeros((h, w), bool)
-    sel[s:h - s, s:w - s] = True
-    if mask is not None:
-        sel &= np.asarray(mask, bool)
-    r, c = np.nonzero(sel)
-    if len(r) == 0:
-        return P, N
-    pc, pl, pr, pu, pd = P[r, c], P[r, c - s], P[r, c + s], P[r - s, c], P[r + s, c]
+    v, u = np.mgrid[0:h, 0:w].astype(np.float32)
+    P = np.stack([(u - np.float32(K[0, 2])) / np.float32(K[0, 0]) * D,
+                  (v - np.float32(K[1, 2])) / np.float32(K[1, 1]) * D, D], axis=-1)
+    N = np.full(P.shape, np.nan, np.float32)
+    c = P[s:h - s, s:w - s]
+    pl, pr, pu, pd = P[s:h - s, :w - 2 * s], P[s:h - s, 2 * s:], P[:h - 2 * s, s:w - s], P[2 * s:, s:w - s]
     du, dv = pr - pl, pd - pu
-    n = np.cross(du, dv)
+    n = np.stack([du[..., 1] * dv[..., 2] - du[..., 2] * dv[..., 1],           # du x dv
+                  du[..., 2] * dv[..., 0] - du[..., 0] * dv[..., 2],
+                  du[..., 0] * dv[..., 1] - du[..., 1] * dv[..., 0]], axis=-1)
     with np.errstate(invalid="ignore", divide="ignore"):
-        n = n / np.linalg.norm(n, axis=-1, keepdims=True)
-    n[np.sum(n * pc, axis=-1) > 0] *= -1                      # towards the camera: n . P < 0
-    bad = (np.linalg.norm(pr - 2 * pc + pl, axis=-1) > 0.2 * np.linalg.norm(du, axis=-1)) | (
-        np.linalg.norm(pd - 2 * pc + pu, axis=-1) > 0.2 * np.linalg.norm(dv, axis=-1))
+        n /= np.sqrt(np.sum(n * n, axis=-1, keepdims=True))
+    n *= np.where(np.sum(n * c, axis=-1, keepdims=True) > 0, -1, 1).astype(np.float32)   # n . P < 0
+    sq = lambda x: np.sum(x * x, axis=-1)                                   # noqa: E731
+    bad = (sq(pr - 2 * c + pl) > 0.04 * sq(du)) | (sq(pd - 2 * c + pu) > 0.04 * sq(dv))
     if labels is not None:
         L = np.asarray(labels)
-        lc = L[r, c]
-        bad |= (L[r, c - s] != lc) | (L[r, c + s] != lc) | (L[r - s, c] != lc) | (L[r + s, c] != lc)
+        lc = L[s:h - s, s:w - s]
+        bad |= ((L[s:h - s, :w - 2 * s] != lc) | (L[s:h - s, 2 * s:] != lc) | (L[:h - 2 * s, s:w - s] != lc)
+                | (L[2 * s:, s:w - s] != lc))
     n[bad] = np.nan
-    N[r, c] = n
-    return P, N
+    N[s:h - s, s:w - s] = n
+    if mask is not None:
+        N[~np.asarray(mask, bool)] = np.nan
+    return P.astype(np.float64), N.astype(np.float64)
 
 
 def undistort_rays(pixels: ArrayLike, K: ArrayLike, dist: ArrayLike) -> NDArray[np.float64]:

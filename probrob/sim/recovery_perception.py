@@ -15,8 +15,8 @@ true ``T_camera_object`` of the last (reference) image, for scoring only. Withou
 calibration the localisation says UNCALIBRATED.
 
 Episodes (:func:`make_episode`): the workpiece lies near its expected slot in the toolbox
-(random yaw, +-2 cm); viewpoint 0 is planned at the expected pose (0.55 m, 50-65 deg
-elevation, from the robot's side), viewpoints 1-3 are overview views (0.65 m) from the
+(random yaw, +-2 cm); viewpoint 0 is planned at the expected pose (0.55 m,
+elevation 50-62 deg, from the robot's side), viewpoints 1-3 are overview views (0.65 m) from the
 left, the right (64-72 deg) and above (72-77 deg). The injected faults (:class:`probrob.recovery.InjectedFault`)
 are physical:
 
@@ -27,7 +27,7 @@ BLUR           the focus starts ``blur_focus_offset`` (-0.3 m) off the expected 
 LOW_LIGHT      the lights dimmed to ``low_light`` (0.3)
 DARK           the lights nearly off, ``dark_light`` (0.03)
 WRONG_PART     the workpiece lies ``wrong_part_offset`` (0.15 m) from its expected slot
-OCCLUSION      a sheet (toolbox grey) on a bracket in the line of sight of viewpoint 0, 0.2 m in front of
+OCCLUSION      a sheet (toolbox grey) on a bracket in the line of sight of viewpoint 0, 0.1 m in front of
                the camera, hiding 60 % of the workpiece's width (clear of it from the other views)
 =============  ==============================================================================
 
@@ -73,7 +73,7 @@ class EpisodeConfig:
     """Geometry and fault strengths of the episodes (see the module docstring)."""
 
     initial_distance: float = 0.55
-    initial_elevation_deg: tuple[float, float] = (50.0, 65.0)
+    initial_elevation_deg: tuple[float, float] = (50.0, 62.0)
     initial_azimuth_jitter: float = 0.3
     overview_distance: float = 0.65
     overview_elevation_deg: tuple[float, float] = (64.0, 72.0)
@@ -83,7 +83,7 @@ class EpisodeConfig:
     low_light: float = 0.3
     dark_light: float = 0.03
     wrong_part_offset: float = 0.15
-    occluder_from_camera: float = 0.2
+    occluder_from_camera: float = 0.1
     occluded_fraction: float = 0.6
     occluder_color: tuple[float, float, float] = (0.22, 0.23, 0.25)
     lamp_distance: float = 0.6

@@ -108,8 +108,8 @@ def test_normals_from_depth_recover_a_plane():
     P, N = normals_from_depth(depth, K)
     ok = np.isfinite(N[..., 0])
     assert ok.sum() > 0.9 * (56 * 76)
-    np.testing.assert_allclose(N[ok], np.broadcast_to(n_true, N[ok].shape), atol=1e-6)
-    np.testing.assert_allclose(P[..., 2], depth)
+    np.testing.assert_allclose(N[ok], np.broadcast_to(n_true, N[ok].shape), atol=5e-5)       # float32
+    np.testing.assert_allclose(P[..., 2], depth, rtol=1e-6)
     labels = np.zeros(depth.shape, int)
     labels[:, 50:] = 1
     _, N2 = normals_from_depth(depth, K, labels)
