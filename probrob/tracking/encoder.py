@@ -14,6 +14,7 @@ background is 0.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -121,6 +122,18 @@ class CropAugmenter:
         return np.clip(x, 0.0, 1.0).astype(np.float32)
 
 
+def _one_blas_thread():
+    """BLAS on one thread (threadpoolctl): multi-threaded BLAS sums in a thread-count
+    dependent order, so a PCA fitted in the main process, in a joblib worker (fewer threads)
+    or under another engineer's load would differ by ~1e-6 -- and the first fit is cached
+    and shared. A no-op without threadpoolctl."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:                                      # pragma: no cover
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
+
+
 def _fingerprint(kind: str, *arrays: NDArray) -> str:
     h = hashlib.sha1(kind.encode())
     for a in arrays:
@@ -153,11 +166,12 @@ class PCAEncoder:
     @property
     def cache_key(self) -> str:
         """The settings as a file-name part (the fitted encoder's cache key; the
-        ``fingerprint`` names the fitted weights themselves)."""
+        ``fingerprint`` names the fitted weights themselves; ``blas1``: fitted on one BLAS
+        thread)."""
         d = self.n_components
         if isinstance(d, bool) or not isinstance(d, (int, np.integer)) or d < 1:
             raise ValueError(f"n_components: expected an int >= 1, got {d!r}")
-        return f"pca{int(d)}"
+        return f"pca{int(d)}-blas1"
 
     def fit(self, crops: ArrayLike, rng: RNGLike = 0) -> "PCAEncoder":
         """Fit on (clean or augmented) crops, (n, h, w[, 3]); ``rng`` seeds the solver."""
@@ -166,10 +180,11 @@ class PCAEncoder:
         if d < 1 or d > min(x.shape[0], int(np.prod(x.shape[1:]))):
             raise ValueError(f"n_components: expected 1..min(n_crops, n_pixels), got {d}")
         seed = int(as_generator(rng).integers(2**31 - 1))
-        self.pca_ = PCA(n_components=d, svd_solver="randomized" if d < 0.8 * min(x.shape[0],
-                        np.prod(x.shape[1:])) else "full", random_state=seed)
-        self.pca_.fit(x.reshape(x.shape[0], -1))
-        self._set_pca(self.pca_, tuple(x.shape[1:]))
+        pca = PCA(n_components=d, svd_solver="randomized" if d < 0.8 * min(x.shape[0],
+                  np.prod(x.shape[1:])) else "full", random_state=seed)
+        with _one_blas_thread():            # same sums, so same fit, whatever the thread count
+            pca.fit(x.reshape(x.shape[0], -1))
+        self._set_pca(pca, tuple(x.shape[1:]))
         return self
 
     def _set_pca(self, pca: PCA, crop_shape: tuple[int, ...]) -> None:

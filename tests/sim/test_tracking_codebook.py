@@ -48,7 +48,7 @@ def test_loaded_pca_gives_the_fitted_embeddings_and_codebook_bit_for_bit(spec, c
     cb1, enc1, info1 = object_codebook(spec, "cube", GRID, cache_dir=cache, **SMALL)
     assert info1["cached"] == {"renders": True, "encoder": False, "codebook": False}
     (enc_file,) = cache.glob("pca_encoder__cube__*.npz")
-    assert "__pca16-aug" in enc_file.name and enc_file.name.endswith("__s0n300.npz")
+    assert "__pca16-blas1-aug" in enc_file.name and enc_file.name.endswith("__s0n300.npz")
     cb2, enc2, info2 = object_codebook(spec, "cube", GRID, cache_dir=cache, **SMALL)
     assert info2["cached"] == {"renders": True, "encoder": True, "codebook": True}
     assert isinstance(enc2, PCAEncoder) and enc2.fingerprint == enc1.fingerprint

@@ -83,7 +83,28 @@ def test_unfitted_encoder_cannot_be_saved_and_cache_key_checks_settings(tmp_path
     with pytest.raises(ValueError, match="^encoder: not fitted"):
         PCAEncoder(4).save(tmp_path / "x.npz")
     assert not (tmp_path / "x.npz").exists()
-    assert PCAEncoder(64).cache_key == "pca64"
+    assert PCAEncoder(64).cache_key == "pca64-blas1"
     for bad in (0, 2.5, True):
         with pytest.raises(ValueError, match="^n_components"):
             PCAEncoder(bad).cache_key
+
+
+def test_fit_runs_blas_on_one_thread_so_the_thread_count_cannot_change_it(monkeypatch, rng):
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    import probrob.tracking.encoder as encoder
+
+    seen = []
+
+    class RecordingPCA(encoder.PCA):
+        def fit(self, X, y=None):
+            seen.extend(i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas")
+            return super().fit(X, y)
+
+    crops = rng.random((200, 12, 12))
+    with threadpool_limits(limits=1, user_api="blas"):
+        one = PCAEncoder(10).fit(crops, rng=2)
+    monkeypatch.setattr(encoder, "PCA", RecordingPCA)
+    default = PCAEncoder(10).fit(crops, rng=2)
+    assert seen and set(seen) == {1}
+    assert default.fingerprint == one.fingerprint
