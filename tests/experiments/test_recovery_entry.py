@@ -22,7 +22,7 @@ SMALL = [(), ("reflection",), ("low light",)]
 def fast_doc(tmp_path_factory):
     """The fast comparison end to end through the CLI (every fault set, one episode each)."""
     out = tmp_path_factory.mktemp("recovery")
-    res = CliRunner().invoke(main, ["compare", "recovery", "--fast", "--runs", "1", "--seed", "0", "--jobs", "2",
+    res = CliRunner().invoke(main, ["compare", "recovery", "--fast", "--world", "synthetic", "--runs", "1", "--seed", "0", "--jobs", "2",
                                     "--out", str(out / "report"), "--json", str(out / "doc.json")])
     assert res.exit_code == 0, res.output
     return json.loads((out / "doc.json").read_text()), res.output, out / "report"
