@@ -226,11 +226,14 @@ class RotationGrid:
 
     def _nearest_from_rows(self, row0: NDArray[np.float64], row2: NDArray[np.float64]
                            ) -> NDArray[np.intp]:
-        """:meth:`nearest` from rows 0 and 2 of R_co (shape (..., 3) each)."""
-        return self._nearest_from_entries(tuple(np.ascontiguousarray(row0[..., j])
+        """:meth:`nearest` from rows 0 and 2 of R_co (shape (..., 3) each); shape (...,)
+        (a single matrix gives a 0-d index: ``np.ascontiguousarray`` makes it 1-d, so the
+        result is reshaped back)."""
+        flat = self._nearest_from_entries(tuple(np.ascontiguousarray(row0[..., j])
                                                 for j in range(3)),
                                           tuple(np.ascontiguousarray(row2[..., j])
                                                 for j in range(3)))
+        return flat.reshape(np.shape(row2)[:-1])
 
     @staticmethod
     def _wrap(x: NDArray, n: int) -> NDArray:

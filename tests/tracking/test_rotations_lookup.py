@@ -88,3 +88,20 @@ def test_nearest_of_products_rejects_bad_matrices():
         g.nearest_of_products(np.eye(3), np.full((3, 3), np.nan))
     with pytest.raises(ValueError, match="rotation"):
         g.nearest(np.full((2, 3, 3), np.nan))
+
+
+def test_nearest_keeps_the_input_shape():
+    """One matrix (or one Rotation) gives a 0-d index, a stack one index per matrix, and
+    the single answers equal the stacked ones (a 1-d result broke ``int(grid.nearest(R))``)."""
+    from scipy.spatial.transform import Rotation
+
+    from probrob.tracking import COARSE_GRID
+
+    Rs = Rotation.random(6, random_state=np.random.default_rng(4))
+    stacked = COARSE_GRID.nearest(Rs.as_matrix())
+    assert stacked.shape == (6,)
+    for k in range(6):
+        one = COARSE_GRID.nearest(Rs[k].as_matrix())
+        assert one.shape == () and int(one) == stacked[k]
+        assert COARSE_GRID.nearest(Rs[k]).shape == ()
+    assert COARSE_GRID.nearest(Rs.as_matrix().reshape(2, 3, 3, 3)).shape == (2, 3)
