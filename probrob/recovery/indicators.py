@@ -10,13 +10,19 @@ Measures (g the grey image in the region of interest):
 
 * reflections: area of the largest connected blob with g >= ``saturation_level`` (px);
   faulty when >= ``reflection_area_px``;
-* blur, edge sharpness (the default): at the strongest edge pixels
-  (|grad g| >= max(0.5 p99.5, 4 grey levels per pixel)) the median of
-  ``|grad g| / (max - min of g in the 11 x 11 window)``; a sharp step gives about 0.5, a
-  step blurred by a Gaussian of sigma > 1 px about ``1 / (sigma sqrt(2 pi))``: invariant to
-  contrast, gain and to how much of the region the part fills. Alternatives: the
-  normalised variance of the Laplacian ``var(lap g) / var(g)`` or the gradient energy
-  ``mean(|grad g|^2) / var(g)``; faulty when below the threshold;
+* blur, edge step sharpness (the default, ``EDGE_STEP``): at the strong edge pixels
+  (|grad g| >= max(0.5 p99.5, 4 grey levels per pixel)) that are gradient maxima across
+  the edge (non-maximum suppression in the gradient direction n), the median of
+  ``|grad g(p)| / (max_k g(p + k n) - min_k g(p - k n))``, k = 0..5 px (bilinear): the
+  gradient over the height of the step that edge itself makes. A sharp step gives about
+  0.5, a step blurred by a Gaussian of sigma > 1 px about ``1 / (sigma sqrt(2 pi))``:
+  invariant to contrast, gain, to how much of the region the part fills and to the scene's
+  edge profile (a thin dark side face between a bright top face and the floor is two sharp
+  steps, not one step of the whole range). ``BlurMeasure.EDGE_SHARPNESS`` normalises by the
+  range of the 11 x 11 window instead, which such profiles pull down (0.19-0.29 in sharp
+  overview views of the PyBullet cell). Alternatives: the normalised variance of the
+  Laplacian ``var(lap g) / var(g)`` or the gradient energy ``mean(|grad g|^2) / var(g)``;
+  faulty when below the threshold;
 * contrast: ``p99(g) - p1(g)`` grey levels (a part filling only a few per cent of the
   region still counts); faulty when below ``min_contrast``;
 * wrong image part: fraction of the image line length whose midpoints lie in the
@@ -48,7 +54,8 @@ __all__ = ["FaultKind", "IndicatorResult", "Thresholds", "IndicatorContext", "Bl
            "reflection_indicator", "blur_indicator", "contrast_indicator", "wrong_part_indicator",
            "hidden_object_indicator", "distance_indicator", "stability_indicator", "ambiguity_indicator",
            "image_indicator",
-           "run_indicators", "laplacian_variance", "gradient_energy", "edge_sharpness"]
+           "run_indicators", "laplacian_variance", "gradient_energy", "edge_sharpness", "edge_step_sharpness",
+           "EdgeStepMeasure", "EDGE_STEP"]
 
 
 class FaultKind(Enum):
@@ -188,24 +195,106 @@ def edge_sharpness(g: NDArray[np.uint8]) -> float:
     return float(np.median(mag[strong] / rng_local[strong]))
 
 
+#: (dy, dx) of the neighbour along the gradient direction, per 45 deg sector of its angle in [0, pi)
+_NMS_OFFSETS = np.array([[0, 1], [1, 1], [1, 0], [1, -1]])
+
+
+def edge_step_sharpness(g: NDArray[np.uint8], reach: int = 5) -> float:
+    """Median over the edge maxima of |grad g| / (height of the step across the edge); 0 without edges.
+
+    Parameters
+    ----------
+    g : ndarray of shape (h, w), uint8
+    reach : int
+        How far (px) the step is followed on each side of the edge pixel.
+
+    Notes
+    -----
+    With central differences ``grad g`` on the inner pixels p, strong pixels
+    ``|grad g| >= max(0.5 p99.5, 4)`` that are not below either neighbour along the gradient
+    direction (4 sectors), ``n = grad g / |grad g|``::
+
+        s(p) = |grad g(p)| / (max_{k=0..reach} g(p + k n) - min_{k=0..reach} g(p - k n))
+
+    (bilinear samples, border replicated), and the value is the median of s. A step of
+    height h: |grad g| = h / 2 sharp, h / (sigma sqrt(2 pi)) blurred by a Gaussian of sigma
+    px (sigma > 1, sigma << reach); the step height is h whatever lies beyond the next
+    edge.
+    """
+    f = g.astype(np.float64)
+    gx = 0.5 * (f[1:-1, 2:] - f[1:-1, :-2])
+    gy = 0.5 * (f[2:, 1:-1] - f[:-2, 1:-1])
+    mag = np.hypot(gx, gy)
+    if mag.size == 0:
+        return 0.0
+    yy, xx = np.nonzero(mag >= max(0.5 * np.percentile(mag, 99.5), 4.0))
+    m = np.pad(mag, 1)
+    sector = np.round(np.mod(np.arctan2(gy[yy, xx], gx[yy, xx]), np.pi) / (np.pi / 4)).astype(int) % 4
+    dy, dx = _NMS_OFFSETS[sector, 0], _NMS_OFFSETS[sector, 1]
+    v = mag[yy, xx]
+    keep = (v >= m[yy + 1 + dy, xx + 1 + dx]) & (v >= m[yy + 1 - dy, xx + 1 - dx])
+    yy, xx, v = yy[keep], xx[keep], v[keep]
+    if len(v) == 0:
+        return 0.0
+    k = np.arange(int(reach) + 1, dtype=np.float64)
+    nx, ny = (gx[yy, xx] / v)[:, None] * k, (gy[yy, xx] / v)[:, None] * k
+    px, py = (xx + 1.0)[:, None], (yy + 1.0)[:, None]              # image coordinates of the inner pixel
+    f32 = f.astype(np.float32)
+
+    def sample(x, y):
+        return cv2.remap(f32, x.astype(np.float32), y.astype(np.float32), cv2.INTER_LINEAR,
+                         borderMode=cv2.BORDER_REPLICATE).astype(np.float64)
+
+    step = sample(px + nx, py + ny).max(axis=1) - sample(px - nx, py - ny).min(axis=1)
+    ok = step > 0
+    return float(np.median(v[ok] / step[ok])) if ok.any() else 0.0
+
+
+@dataclass(frozen=True)
+class EdgeStepMeasure:
+    """The edge step sharpness (:func:`edge_step_sharpness`) as a blur measure: the default one.
+
+    Not a :class:`BlurMeasure` member: those are the three classic measures of the blur
+    exercise. ``reach``: how far (px) the step is followed on each side of the edge.
+    """
+
+    reach: int = 5
+    value: str = "edge step sharpness"
+
+
+#: the default blur measure of :func:`blur_indicator` and :func:`run_indicators`
+EDGE_STEP = EdgeStepMeasure()
+
+
 def blur_indicator(image, ctx: IndicatorContext | None = None, th: Thresholds = Thresholds(),
-                   measure: BlurMeasure = BlurMeasure.EDGE_SHARPNESS) -> IndicatorResult:
+                   measure: BlurMeasure | EdgeStepMeasure = EDGE_STEP) -> IndicatorResult:
     """Sharpness of the region; faulty (blurred) below the threshold.
 
-    The edge sharpness (the default) measures the edge width itself; the gradient energy
-    falls steadily with the blur but also with the share of the region that is flat; the
-    Laplacian variance is sensitive to slight blur but levels off at the noise floor
-    (20 sigma_n^2 / var g) once the edges are gone.
+    The default, :data:`EDGE_STEP` (:func:`edge_step_sharpness`, threshold
+    ``min_edge_sharpness``), measures the edge width itself, whatever the scene's edge
+    profile. ``EDGE_SHARPNESS`` is the same ratio over the 11 x 11 window's range (lower
+    where edges of different height lie close together); the gradient energy falls steadily
+    with the blur but also with the share of the region that is flat; the Laplacian variance
+    is sensitive to slight blur but levels off at the noise floor (20 sigma_n^2 / var g)
+    once the edges are gone.
     """
-    if not isinstance(measure, BlurMeasure):
-        raise ValueError(f"measure: expected a BlurMeasure, got {measure!r}")
-    thr = {BlurMeasure.EDGE_SHARPNESS: th.min_edge_sharpness, BlurMeasure.LAPLACIAN_VARIANCE: th.min_sharpness,
-           BlurMeasure.GRADIENT_ENERGY: th.min_gradient_energy}[measure]
+    if isinstance(measure, EdgeStepMeasure):
+        if not (isinstance(measure.reach, (int, np.integer)) and measure.reach >= 1):
+            raise ValueError(f"measure.reach: expected an int >= 1, got {measure.reach!r}")
+        thr = th.min_edge_sharpness
+    elif isinstance(measure, BlurMeasure):
+        thr = {BlurMeasure.EDGE_SHARPNESS: th.min_edge_sharpness, BlurMeasure.LAPLACIAN_VARIANCE: th.min_sharpness,
+               BlurMeasure.GRADIENT_ENERGY: th.min_gradient_energy}[measure]
+    else:
+        raise ValueError(f"measure: expected a BlurMeasure or EdgeStepMeasure, got {measure!r}")
     g, bad = _grey(image, ctx, FaultKind.BLUR, thr)
     if bad:
         return bad
-    v = {BlurMeasure.EDGE_SHARPNESS: edge_sharpness, BlurMeasure.LAPLACIAN_VARIANCE: laplacian_variance,
-         BlurMeasure.GRADIENT_ENERGY: gradient_energy}[measure](g)
+    if isinstance(measure, EdgeStepMeasure):
+        v = edge_step_sharpness(g, measure.reach)
+    else:
+        v = {BlurMeasure.EDGE_SHARPNESS: edge_sharpness, BlurMeasure.LAPLACIAN_VARIANCE: laplacian_variance,
+             BlurMeasure.GRADIENT_ENERGY: gradient_energy}[measure](g)
     return IndicatorResult(FaultKind.BLUR, v, thr, v < thr, f"{measure.value} {v:.3f}")
 
 

@@ -10,7 +10,9 @@ import pytest
 from probrob.recovery import (ErrorHandling, FaultKind, InjectedFault, LocalisationStatus,
                               build_view_model, decide, run_episode)
 from probrob.recovery.handeye import HandEyeMethod
+from probrob.recovery.indicators import blur_indicator
 from probrob.recovery.models import box
+from probrob.recovery.planner import CameraSettings, PerceptionRequest
 from probrob.recovery.pose import pose_error
 from probrob.recovery.synthetic import EXPECTED_FAULT
 from probrob.sim.recovery_perception import SimPerceptionFactory
@@ -96,3 +98,17 @@ def test_bad_requests_raise(factory, view_model):
         perception("viewpoint 0")
     with pytest.raises(ValueError, match="calibration"):
         SimPerceptionFactory(calibration="yes please")
+
+
+def test_overview_views_in_focus_are_not_blurred_and_defocused_ones_are(factory, view_model):
+    """Issue 6: a thin dark side face between the bright top and the floor is no blur."""
+    perception, _ = factory(view_model, (), 100)
+    for v in (1, 2, 3):
+        sharp = perception(PerceptionRequest(viewpoint=v, camera=CameraSettings(focus=0.65)))
+        r = blur_indicator(sharp.image, sharp.context)
+        assert not r.faulty, f"viewpoint {v} in focus: {r.message}"
+        assert r.value > 0.4
+    for v in (1, 3):
+        blurred = perception(PerceptionRequest(viewpoint=v, camera=CameraSettings(focus=0.3)))
+        r = blur_indicator(blurred.image, blurred.context)
+        assert r.faulty, f"viewpoint {v} focused at 0.3 m: {r.message}"
