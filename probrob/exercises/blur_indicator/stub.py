@@ -58,7 +58,9 @@ Why three measures? All fall as the blur grows. Dividing by var(f) makes the fir
 independent of the exposure gain, but they still fall when the part fills less of the
 region (more flat background) and the Laplacian levels off at the noise floor
 (about 20 sigma_noise^2 / var f) once the edges are gone. The edge sharpness measures the
-edge width itself, so it is the library's default (``probrob.recovery.indicators``).
+edge width itself, so it is the default of this exercise. (The library's own default,
+``EDGE_STEP`` in ``probrob.recovery.indicators``, divides by the height of each edge's own
+step instead of an 11 x 11 window, for scenes where a window spans more than one step.)
 
 What the tests check
 --------------------
