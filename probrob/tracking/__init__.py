@@ -27,7 +27,7 @@ Layers:
 """
 
 from probrob.tracking.belief import RBPFBelief
-from probrob.tracking.codebook import Codebook, build_codebook, codebook_path
+from probrob.tracking.codebook import Codebook, build_codebook, codebook_path, inplane_crops
 from probrob.tracking.encoder import CropAugmenter, DenoisingAutoencoder, PCAEncoder
 from probrob.tracking.observations import (CameraMotion, CameraView, MultiViewObservation,
                                            TranslationPrior)
@@ -35,7 +35,7 @@ from probrob.tracking.rbpf import MultiViewRBPF
 from probrob.tracking.rotations import COARSE_GRID, FULL_GRID, RotationGrid, rotate_crop
 
 __all__ = [
-    "RBPFBelief", "Codebook", "build_codebook", "codebook_path", "CropAugmenter",
+    "RBPFBelief", "Codebook", "build_codebook", "codebook_path", "inplane_crops", "CropAugmenter",
     "DenoisingAutoencoder", "PCAEncoder", "CameraMotion", "CameraView", "MultiViewObservation",
     "TranslationPrior", "MultiViewRBPF", "COARSE_GRID", "FULL_GRID", "RotationGrid",
     "rotate_crop",

@@ -41,11 +41,11 @@ from scipy.spatial.transform import Rotation
 from probrob.core.benchmarking import BenchmarkResult, time_call, time_pair
 from probrob.core.se3 import make_transform
 from probrob.tracking import kernels as K
-from probrob.tracking.codebook import Codebook, build_codebook
+from probrob.tracking.codebook import Codebook, build_codebook, inplane_crops
 from probrob.tracking.encoder import PCAEncoder
 from probrob.tracking.observations import CameraMotion, TranslationPrior
 from probrob.tracking.rbpf import KernelPath, MultiViewRBPF
-from probrob.tracking.rotations import COARSE_GRID, FULL_GRID, RotationGrid, rotate_crop
+from probrob.tracking.rotations import COARSE_GRID, FULL_GRID, RotationGrid
 from probrob.tracking.synthetic import approach_sequence, codebook_crops, molecule
 
 __all__ = ["BENCHMARKS", "STAGES", "bench_step_single_view", "bench_step_multi_view",
@@ -66,8 +66,7 @@ STAGES = ("resample", "blur", "crop_encode", "lookup", "scoring", "update", "exp
 def _encoder() -> PCAEncoder:
     grid = COARSE_GRID
     crops = codebook_crops(molecule(), grid, CROP, crop_size_m=CROP_SIZE_M)
-    angles = grid.crop_angle_deg(np.arange(grid.n_inplane))
-    train = np.stack([rotate_crop(c, a) for c in crops for a in angles])[::3]
+    train = inplane_crops(crops, grid)[::3]
     return PCAEncoder(EMBEDDING_DIM).fit(train, rng=0)
 
 

@@ -23,7 +23,7 @@ from probrob.tracking.encoder import check_crops
 from probrob.tracking.kernels import normalize_rows
 from probrob.tracking.rotations import RotationGrid, rotate_crop
 
-__all__ = ["CropEncoder", "Codebook", "build_codebook", "codebook_path", "RetrievalScores",
+__all__ = ["CropEncoder", "Codebook", "inplane_crops", "build_codebook", "codebook_path", "RetrievalScores",
            "augmented_queries", "retrieval_scores"]
 
 _FORMAT = "probrob-tracking-codebook-1"
@@ -155,6 +155,26 @@ def codebook_path(folder: str | os.PathLike, object_name: str, grid: RotationGri
     return Path(folder) / f"{object_name}__{grid.key}__{encoder_fingerprint}.npz"
 
 
+def inplane_crops(view_crops: ArrayLike, grid: RotationGrid) -> NDArray:
+    """Every crop of ``view_crops`` turned to every in-plane bin of ``grid``.
+
+    Row ``v * n_inplane + i`` is ``rotate_crop(view_crops[v], crop_angle(i))``: the crop of
+    rotation index ``v * n_inplane + i`` when ``view_crops`` holds all viewpoints (what
+    :func:`build_codebook` encodes, and the usual PCA training set).
+
+    Parameters
+    ----------
+    view_crops : array_like of shape (n, h, w) or (n, h, w, 3)
+    grid : RotationGrid
+
+    Returns
+    -------
+    ndarray of shape (n * n_inplane, h, w) or (n * n_inplane, h, w, 3)
+    """
+    angles = grid.crop_angle_deg(np.arange(grid.n_inplane))
+    return np.stack([rotate_crop(v, a) for v in view_crops for a in angles])
+
+
 def build_codebook(view_crops: ArrayLike, grid: RotationGrid, encoder: CropEncoder,
                    object_name: str, *, batch_views: int = 256) -> Codebook:
     """Encode every grid rotation from one crop per viewpoint.
@@ -184,13 +204,10 @@ def build_codebook(view_crops: ArrayLike, grid: RotationGrid, encoder: CropEncod
     if tuple(crops.shape[1:]) != tuple(encoder.crop_shape):
         raise ValueError(f"view_crops: expected crops of the encoder's shape "
                          f"{tuple(encoder.crop_shape)}, got {crops.shape[1:]}")
-    angles = grid.crop_angle_deg(np.arange(grid.n_inplane))
     rows = []
     for start in range(0, grid.n_views, int(batch_views)):
         views = crops[start:start + int(batch_views)]
-        rotated = np.stack([np.stack([rotate_crop(v, a) for a in angles]) for v in views])
-        codes = encoder.encode(rotated.reshape((-1,) + crops.shape[1:]))   # (views*n_ip, d)
-        rows.append(codes)
+        rows.append(encoder.encode(inplane_crops(views, grid)))           # (views*n_ip, d)
     embeddings = np.concatenate(rows)                    # row (v * n_ip + i) = rotation index
     return Codebook(embeddings, grid, object_name, encoder.fingerprint)
 

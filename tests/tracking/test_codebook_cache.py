@@ -116,3 +116,19 @@ def test_retrieval_scores_against_loops(view_crops, encoders, rng):
         retrieval_scores(cb, encoders[1], clean, clean, index)
     with pytest.raises(ValueError, match="true_index"):
         retrieval_scores(cb, encoders[0], clean, clean, index[:-1])
+
+
+def test_inplane_crops_row_order_is_the_rotation_index():
+    """Row v * n_inplane + i of inplane_crops is view v turned to in-plane bin i, the crop
+    build_codebook encodes for rotation index v * n_inplane + i (per-crop loop)."""
+    from probrob.tracking import RotationGrid, inplane_crops
+    from probrob.tracking.rotations import rotate_crop
+
+    grid = RotationGrid(60.0)
+    views = np.random.default_rng(5).random((3, 12, 12)).astype(np.float32)
+    got = inplane_crops(views, grid)
+    assert got.shape == (3 * grid.n_inplane, 12, 12)
+    for v in range(3):
+        for i in range(grid.n_inplane):
+            np.testing.assert_array_equal(
+                got[v * grid.n_inplane + i], rotate_crop(views[v], float(grid.crop_angle_deg(i))))

@@ -18,7 +18,7 @@ from probrob.tracking.nbv import (NextBestView, ObservationModel, ViewCandidate,
                                   expected_entropy, histogram_entropy, marginal_support,
                                   posterior_entropies, predicted_similarities, sample_hypotheses,
                                   translation_bandwidth, translation_entropy)
-from probrob.tracking.rotations import rotate_crop
+from probrob.tracking.codebook import inplane_crops
 from probrob.tracking.synthetic import approach_sequence, codebook_crops, look_at, molecule
 
 GRID = RotationGrid(30.0)
@@ -262,8 +262,7 @@ def test_a_side_view_resolves_depth_the_front_view_cannot(rng):
 def tracked():
     grid = GRID
     crops = codebook_crops(molecule(), grid, (24, 24), crop_size_m=0.25)
-    angles = grid.crop_angle_deg(np.arange(grid.n_inplane))
-    train = np.stack([rotate_crop(c, a) for c in crops for a in angles])[::4]
+    train = inplane_crops(crops, grid)[::4]
     encoder = PCAEncoder(16).fit(train, rng=0)
     cb = build_codebook(crops, grid, encoder, "molecule")
     seq = approach_sequence(molecule(), 3, rng=1)

@@ -10,15 +10,14 @@ from scipy.spatial.transform import Rotation
 from probrob.testing import CheckEpisode, parametrize_with_checks
 from probrob.tracking import (CameraMotion, MultiViewObservation, MultiViewRBPF,
                               PCAEncoder, RotationGrid, TranslationPrior, build_codebook)
-from probrob.tracking.rotations import rotate_crop
+from probrob.tracking.codebook import inplane_crops
 from probrob.tracking.synthetic import approach_sequence, codebook_crops, molecule
 
 
 def _model(step_deg, crop_shape, n_components):
     grid = RotationGrid(step_deg)
     crops = codebook_crops(molecule(), grid, crop_shape, crop_size_m=0.25)
-    angles = grid.crop_angle_deg(np.arange(grid.n_inplane))
-    train = np.stack([rotate_crop(c, a) for c in crops for a in angles])
+    train = inplane_crops(crops, grid)
     train = train[:: max(1, len(train) // 3000)]
     encoder = PCAEncoder(n_components).fit(train, rng=0)
     return build_codebook(crops, grid, encoder, "molecule"), encoder

@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 from probrob.tracking import MultiViewRBPF, PCAEncoder, RotationGrid, build_codebook
 from probrob.tracking import kernels as K
 from probrob.tracking import rbpf as rbpf_module
-from probrob.tracking.rotations import rotate_crop
+from probrob.tracking.codebook import inplane_crops
 from probrob.tracking.synthetic import codebook_crops, molecule
 
 
@@ -18,8 +18,7 @@ from probrob.tracking.synthetic import codebook_crops, molecule
 def model():
     grid = RotationGrid(30.0)
     crops = codebook_crops(molecule(), grid, (16, 16), crop_size_m=0.25)
-    angles = grid.crop_angle_deg(np.arange(grid.n_inplane))
-    train = np.stack([rotate_crop(c, a) for c in crops for a in angles])
+    train = inplane_crops(crops, grid)
     encoder = PCAEncoder(12).fit(train, rng=0)
     return build_codebook(crops, grid, encoder, "molecule"), encoder
 
