@@ -27,8 +27,12 @@ __all__ = ["BlurMethod", "blur_work", "blur_histogram_into", "fused_bayes_rows",
 class BlurMethod(enum.Enum):
     """How :func:`~probrob.tracking.kernels.blur_histograms` convolves."""
 
-    OPENCV = ("cv2.sepFilter2D, one histogram at a time (in cache): elevation with the edge "
-              "repeated, then in-plane and azimuth on wrap-padded planes")
+    OPENCV = ("cv2.sepFilter2D, one histogram at a time (in cache), two passes without "
+              "padding: elevation (edge repeated) + in-plane, then azimuth, the bins next to "
+              "the wrap-around recomputed from small gathered strips (OPENCV_PADDED on grids "
+              "narrower than four kernel radii)")
+    OPENCV_PADDED = ("cv2.sepFilter2D, one histogram at a time (in cache): elevation with the "
+                     "edge repeated, then in-plane and azimuth on wrap-padded planes")
     SHIFTED = "numpy shifted sums of contiguous views, one histogram at a time (in cache)"
     NDIMAGE = "three scipy.ndimage.correlate1d passes over every row at once"
 
@@ -110,7 +114,9 @@ def blur_histogram_into(h: NDArray[np.float32], out: NDArray[np.float32],
         h' = (1 - floor) (h *_e k *_a k *_i k) / sum(.) + floor / n_rotations
 
     ``h``, ``out`` contiguous float32 (n_rotations,), ``out`` not overlapping ``h``;
-    ``work`` from :func:`blur_work`. ``OPENCV``: the elevation pass is one vertical
+    ``work`` from :func:`blur_work`. ``OPENCV``: two ``cv2.sepFilter2D`` passes over the
+    histogram and two over small strips about the wrap-around (see
+    :func:`_blur_opencv_strips`). ``OPENCV_PADDED``: the elevation pass is one vertical
     ``cv2.sepFilter2D`` of the (n_elevation, n_azimuth n_inplane) image (edge repeated);
     its planes are padded by r bins of wrap-around in azimuth and in-plane and stacked into
     one tall image, filtered by one ``cv2.sepFilter2D`` with the scale and the floor folded
@@ -118,7 +124,10 @@ def blur_histogram_into(h: NDArray[np.float32], out: NDArray[np.float32],
     interior copied out. ``SHIFTED``: numpy shifted sums; the in-plane pass runs on the flat
     array and fixes the bins next to each viewpoint's first and last in-plane bin.
     """
-    if method is BlurMethod.OPENCV:
+    if method is BlurMethod.OPENCV and min(grid_shape[1:]) >= 4 * (kernel.size // 2):
+        _blur_opencv_strips(h, out, kernel, grid_shape, work, floor)
+        return
+    if method in (BlurMethod.OPENCV, BlurMethod.OPENCV_PADDED):
         _blur_opencv(h, out, kernel, grid_shape, work, floor)
         return
     n_e, n_a, n_i = grid_shape
@@ -135,6 +144,57 @@ def blur_histogram_into(h: NDArray[np.float32], out: NDArray[np.float32],
     out *= np.float32((1.0 - floor) / total)                                 # / sum, (1 - eps)
     if floor:
         out += np.float32(floor / out.size)                                  # + eps / N
+
+
+def _blur_opencv_strips(h, out, kernel, grid_shape, work, floor) -> None:
+    """:func:`blur_histogram_into`'s ``OPENCV`` method: two full passes, no padded copies.
+
+    1. The (n_e, n_a n_i) image filtered by elevation (vertical, edge repeated) and in-plane
+       (horizontal) in one ``cv2.sepFilter2D``. Horizontally the image runs on from one
+       viewpoint's in-plane bins into the next viewpoint's, so the r bins at each end of
+       every in-plane circle are wrong; they are recomputed from a strip of the input (the
+       2 r bins either side of the wrap, (n_e, n_a, 4 r)), filtered the same way, whose
+       middle 2 r columns see exactly their wrapped neighbours.
+    2. The (n_e n_a, n_i) image filtered by azimuth (vertical) with the scale (1 - floor) /
+       sum and the floor folded into the kernel and ``delta``; the r azimuth bins at each
+       end of every elevation's circle are recomputed from a (n_e, 4 r, n_i) strip.
+    Needs 4 r <= n_azimuth, n_inplane (the strips' halves must not overlap).
+    """
+    n_e, n_a, n_i = grid_shape
+    r = kernel.size // 2
+    k = np.ascontiguousarray(kernel, dtype=np.float32)
+    N = h.size
+    u = work[0, :N].reshape(n_e, n_a * n_i)
+    cv2.sepFilter2D(h.reshape(n_e, n_a * n_i), cv2.CV_32F, k, k, dst=u,
+                    borderType=cv2.BORDER_REPLICATE)                 # *_e k *_i k, but wrap
+    w = 4 * r
+    if r:                                                            # in-plane wrap-around
+        h3, u3 = h.reshape(n_e, n_a, n_i), u.reshape(n_e, n_a, n_i)
+        g = work[1, :n_e * n_a * w].reshape(n_e, n_a, w)
+        gf = work[2, :n_e * n_a * w].reshape(n_e, n_a, w)
+        g[:, :, :2 * r] = h3[:, :, n_i - 2 * r:]                     # bins n_i-2r .. n_i-1,
+        g[:, :, 2 * r:] = h3[:, :, :2 * r]                           # then 0 .. 2r-1
+        cv2.sepFilter2D(g.reshape(n_e, n_a * w), cv2.CV_32F, k, k, dst=gf.reshape(n_e, n_a * w),
+                        borderType=cv2.BORDER_REPLICATE)
+        u3[:, :, n_i - r:] = gf[:, :, r:2 * r]                       # columns r .. 3r-1 of
+        u3[:, :, :r] = gf[:, :, 2 * r:3 * r]                         # each strip are exact
+    total = cv2.sumElems(u)[0] * float(k.sum())                      # wrap keeps mass
+    s = k * np.float32((1.0 - floor) / total)
+    delta = floor / N
+    cv2.sepFilter2D(u.reshape(n_e * n_a, n_i), cv2.CV_32F, _ONE, s,
+                    dst=out.reshape(n_e * n_a, n_i), delta=delta,
+                    borderType=cv2.BORDER_REPLICATE)                 # *_a k, / sum, + eps/N
+    if r:                                                            # azimuth wrap-around
+        u3, o3 = u.reshape(n_e, n_a, n_i), out.reshape(n_e, n_a, n_i)
+        g = work[1, :n_e * w * n_i].reshape(n_e, w, n_i)
+        gf = work[2, :n_e * w * n_i].reshape(n_e, w, n_i)
+        g[:, :2 * r] = u3[:, n_a - 2 * r:]
+        g[:, 2 * r:] = u3[:, :2 * r]
+        cv2.sepFilter2D(g.reshape(n_e * w, n_i), cv2.CV_32F, _ONE, s,
+                        dst=gf.reshape(n_e * w, n_i), delta=delta,
+                        borderType=cv2.BORDER_REPLICATE)
+        o3[:, n_a - r:] = gf[:, r:2 * r]
+        o3[:, :r] = gf[:, 2 * r:3 * r]
 
 
 def _blur_opencv(h, out, kernel, grid_shape, work, floor) -> None:
