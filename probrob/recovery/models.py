@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 __all__ = ["PolyhedralModel", "prism", "box", "plate", "wedge", "l_block", "hex_prism", "WORKPIECES",
-           "face_normal", "face_flips"]
+           "face_normal", "face_flips", "symmetry_rotations"]
 
 
 def face_normal(loop: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -205,3 +205,47 @@ def face_flips(model: PolyhedralModel, tol: float = 1e-6) -> NDArray[np.float64]
             continue
         out.append(F)
     return np.array(out).reshape(-1, 4, 4)
+
+
+def symmetry_rotations(model: PolyhedralModel, tol: float = 1e-6) -> NDArray[np.float64]:
+    """The proper rotations about :attr:`~PolyhedralModel.centre` that map the solid onto itself.
+
+    A pose ``T`` and ``T S`` (``S`` one of these, as a 4 x 4 transform about the centre) show
+    the same image: symmetric equivalents, one hypothesis, not two. Found by aligning two
+    anchor vertices a, b (a farthest from the centre c, b the one least collinear with a)
+    with every vertex pair (i, j) of the same distances (Kabsch on a - c, b - c, their cross
+    product) and keeping the rotations that map every vertex onto a vertex.
+
+    Returns
+    -------
+    ndarray of shape (n_symmetries, 3, 3)
+        The identity first; a box has 4 (half turns about its three axes), the hexagonal
+        prism 12, the wedge and the L-block 1.
+    """
+    c = model.centre
+    V = model.vertices - c
+    scale = max(model.radius, 1e-12)
+    eps = tol * max(scale, 1.0)
+    rad = np.linalg.norm(V, axis=1)
+    a = int(np.argmax(rad))
+    cross = np.linalg.norm(np.cross(V[a], V), axis=1)
+    b = int(np.argmax(cross))
+    out = [np.eye(3)]
+    if cross[b] <= eps * scale:                                  # all vertices on one line
+        return np.array(out)
+
+    def frame(p, q):
+        n = np.cross(p, q)
+        return np.column_stack([p, q, n / np.linalg.norm(n) * scale])
+
+    A = frame(V[a], V[b])
+    dab = np.linalg.norm(V[a] - V[b])
+    for i in np.flatnonzero(np.abs(rad - rad[a]) <= eps):
+        for j in np.flatnonzero((np.abs(rad - rad[b]) <= eps) & (np.abs(np.linalg.norm(V - V[i], axis=1) - dab) <= eps)):
+            if i == j:
+                continue
+            U, _, Wt = np.linalg.svd(frame(V[i], V[j]) @ A.T)         # Kabsch: R A ~ B
+            R = U @ np.diag([1.0, 1.0, np.linalg.det(U @ Wt)]) @ Wt
+            if (_maps_onto(V @ R.T, V, 10 * eps) and not any(np.allclose(R, S, atol=1e-6) for S in out)):
+                out.append(R)
+    return np.array(out)

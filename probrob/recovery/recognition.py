@@ -11,7 +11,11 @@ similarity (scale s, rotation theta, shift tau) in normalised image coordinates
 
 with c the length-weighted centroid of the line midpoints and
 r^2 = sum_i L_i (|m_i - c|^2 + L_i^2 / 12) / sum_i L_i their spread (the mean squared
-distance of all points on the lines). theta is searched on a grid. Then
+distance of all points on the lines). theta is searched on a grid. c and r are first
+those of all image lines and all view lines; then (``realign_iterations`` times) those of
+the lines of the current labeling only, on both sides, with theta searched within one grid
+step, kept while c_i grows: a view edge the image lacks (a dark side face against a dark
+floor shows no outline) or an image line the view lacks no longer shifts the alignment. Then
 
     c_a = exp(-|m_i - m_j|^2 / (2 sigma_m^2 r^2) - dphi_ij^2 / (2 sigma_phi^2)) sqrt(min(L_i, L_j) / max(L_i, L_j)).
 
@@ -21,7 +25,9 @@ c_a >= ``min_confidence``; its confidence c_i is the geometric mean of the confi
 weighted fraction of model line length mapped (the paper's "percentage of mapped model
 features") and the same fraction of image line length explained (so that a view showing
 only part of the object cannot explain a whole image). Hypotheses are ranked by c_i; near
-duplicates (neighbouring views, rotation within ``duplicate_angle_deg``) are dropped.
+duplicates (neighbouring views, rotation within ``duplicate_angle_deg`` up to a symmetry of
+the solid, :func:`~probrob.recovery.models.symmetry_rotations`) are dropped, so a box's
+half-turned twin does not take a place in the list that the verification works through.
 """
 
 from __future__ import annotations
@@ -34,7 +40,7 @@ from scipy.optimize import linear_sum_assignment
 from scipy.spatial.transform import Rotation
 
 from probrob.recovery.camera import check_camera_matrix
-from probrob.recovery.models import PolyhedralModel
+from probrob.recovery.models import PolyhedralModel, symmetry_rotations
 from probrob.recovery.views import ModelView, model_views
 
 __all__ = ["Interpretation", "Association", "Hypothesis", "ViewModel", "build_view_model",
@@ -56,6 +62,11 @@ class Interpretation:
         Grid of the in-plane rotation theta.
     max_hypotheses : int
     duplicate_angle_deg : float
+        Hypotheses whose rough rotations differ by less (up to a symmetry of the solid)
+        are one hypothesis: the better one is kept.
+    realign_iterations : int
+        Rounds of re-normalising over the labelled lines only (see the module docstring);
+        0: the whole image and the whole view, once.
     """
 
     sigma_midpoint: float = 0.12
@@ -64,6 +75,7 @@ class Interpretation:
     roll_step_deg: float = 5.0
     max_hypotheses: int = 8
     duplicate_angle_deg: float = 20.0
+    realign_iterations: int = 2
 
     def __post_init__(self):
         for name in ("sigma_midpoint", "sigma_angle_deg", "roll_step_deg", "duplicate_angle_deg"):
@@ -71,8 +83,10 @@ class Interpretation:
                 raise ValueError(f"{name}: expected > 0, got {getattr(self, name)!r}")
         if not 0 <= self.min_confidence < 1:
             raise ValueError(f"min_confidence: expected in [0, 1), got {self.min_confidence!r}")
-        if int(self.max_hypotheses) != self.max_hypotheses or self.max_hypotheses < 1:
-            raise ValueError(f"max_hypotheses: expected an integer >= 1, got {self.max_hypotheses!r}")
+        for name in ("max_hypotheses", "realign_iterations"):
+            v, least = getattr(self, name), 1 if name == "max_hypotheses" else 0
+            if int(v) != v or v < least:
+                raise ValueError(f"{name}: expected an integer >= {least}, got {v!r}")
 
 
 @dataclass(frozen=True)
@@ -116,11 +130,20 @@ class Hypothesis:
 
 @dataclass(frozen=True)
 class ViewModel:
-    """A model with its normalised views, ready for matching (built once, offline)."""
+    """A model with its normalised views, ready for matching (built once, offline).
+
+    ``symmetries`` are the solid's rotations onto itself
+    (:func:`~probrob.recovery.models.symmetry_rotations`, computed when not given).
+    """
 
     model: PolyhedralModel
     views: tuple[ModelView, ...]
     reference_distance: float
+    symmetries: NDArray[np.float64] | None = None
+
+    def __post_init__(self):
+        if self.symmetries is None:
+            object.__setattr__(self, "symmetries", symmetry_rotations(self.model))
 
 
 def build_view_model(model: PolyhedralModel, *, subdivisions: int = 2,
@@ -162,19 +185,75 @@ def _angles(lines):
     return np.arctan2(d[:, 1], d[:, 0])
 
 
-def _confidences(view: ModelView, img_mid, img_phi, img_len, r_img, theta, p: Interpretation):
+def _frame(lines: NDArray[np.float64], subset=None) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """``(mid, length, c, r)``: (m - c) / r of shape (n, 2) and |line| / r of shape (n,) of
+    all ``lines``, with the centroid c and spread r of the lines in ``subset`` (default all)."""
+    _, c, r = normalise_lines(lines if subset is None else lines[subset])
+    return (lines.mean(axis=1) - c) / r, np.linalg.norm(lines[:, 1] - lines[:, 0], axis=1) / r, c, r
+
+
+def _confidences(v_mid, v_phi, v_len, img_mid, img_phi, img_len, theta, p: Interpretation):
     """c_a for every rotation theta (t,), model line (m,) and image line (n,): shape (t, m, n)."""
-    vm, _, r_v = normalise_lines(view.lines)
-    v_phi = _angles(view.lines)
-    v_len = np.linalg.norm(view.lines[:, 1] - view.lines[:, 0], axis=1) / r_v
     c, s = np.cos(theta), np.sin(theta)
     rot = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)           # (t, 2, 2)
-    m_rot = np.einsum("tij,mj->tmi", rot, vm)                                    # R(theta) m_i
+    m_rot = np.einsum("tij,mj->tmi", rot, v_mid)                                 # R(theta) m_i
     d2 = np.sum((m_rot[:, :, None, :] - img_mid[None, None]) ** 2, axis=-1)
     dphi = (v_phi[None, :, None] + theta[:, None, None] - img_phi[None, None, :] + np.pi / 2) % np.pi - np.pi / 2
     lr = np.sqrt(np.minimum(v_len[:, None], img_len[None]) / np.maximum(v_len[:, None], img_len[None]))
     ca = np.exp(-d2 / (2 * p.sigma_midpoint ** 2) - dphi ** 2 / (2 * np.radians(p.sigma_angle_deg) ** 2))
-    return ca * lr[None], v_len, r_v
+    return ca * lr[None]
+
+
+def _labeling(ca, v_len, img_len, v_len_all, img_len_all, p: Interpretation):
+    """Best theta of ``ca`` (t, m, n), its one-to-one labeling and the confidence c_i.
+
+    ``v_len_all``, ``img_len_all``: the raw lengths the coverages are fractions of.
+    Returns (t, rows, cols, c_a of the pairs, c_i).
+    """
+    quick = (ca.max(axis=2) * v_len).sum(axis=1)                                # best image line each
+    t = int(np.argmax(quick))
+    cost = np.where(ca[t] >= p.min_confidence, ca[t], 0.0)
+    rows, cols = linear_sum_assignment(-cost)                                   # one-to-one labeling
+    keep = cost[rows, cols] > 0
+    rows, cols = rows[keep], cols[keep]
+    model_cov = (cost[rows, cols] * v_len_all[rows]).sum() / v_len_all.sum()
+    image_cov = (cost[rows, cols] * img_len_all[cols]).sum() / img_len_all.sum()
+    return t, rows, cols, cost[rows, cols], float(np.sqrt(model_cov * image_cov))
+
+
+def _match_view(view: ModelView, lines, img_phi, img_raw, theta, p: Interpretation):
+    """One view against the image: (c_i, theta, scale, c_image, c_view, rows, cols, c_a).
+
+    First both sides are normalised over all their lines; then, ``p.realign_iterations``
+    times, over the lines of the current labeling only (theta searched within one grid
+    step of the current one), kept while c_i grows.
+    """
+    v_raw = np.linalg.norm(view.lines[:, 1] - view.lines[:, 0], axis=1)
+    v_phi = _angles(view.lines)
+    v_mid, v_len, c_v, r_v = _frame(view.lines)
+    i_mid, i_len, c_i, r_i = _frame(lines)
+    t, rows, cols, cas, conf = _labeling(_confidences(v_mid, v_phi, v_len, i_mid, img_phi, i_len, theta, p),
+                                         v_len, i_len, v_raw, img_raw, p)
+    best = (conf, float(theta[t]), r_i / r_v, c_i, c_v, rows, cols, cas)
+    step = np.radians(p.roll_step_deg)
+    for _ in range(int(p.realign_iterations)):
+        rows, cols = best[5], best[6]
+        if len(rows) < 3:
+            break
+        v_mid, v_len, c_v, r_v = _frame(view.lines, rows)
+        i_mid, i_len, c_i, r_i = _frame(lines, cols)
+        local = best[1] + np.linspace(-step, step, 5)
+        t, rows, cols, cas, conf = _labeling(_confidences(v_mid, v_phi, v_len, i_mid, img_phi, i_len, local, p),
+                                             v_len, i_len, v_raw, img_raw, p)
+        if conf <= best[0] + 1e-9:
+            break
+        best = (conf, float(local[t]), r_i / r_v, c_i, c_v, rows, cols, cas)
+    return best
+
+
+def _same_up_to_symmetry(Ra, Rb, symmetries, max_angle: float) -> bool:
+    """Whether rotation ``Ra`` is within ``max_angle`` (rad) of ``Rb S`` for a symmetry S."""
+    return bool(np.min(Rotation.from_matrix(Ra @ np.swapaxes(Rb @ symmetries, 1, 2)).magnitude()) < max_angle)
 
 
 def generate_hypotheses(image_lines: ArrayLike, K: ArrayLike, view_model: ViewModel,
@@ -193,7 +272,7 @@ def generate_hypotheses(image_lines: ArrayLike, K: ArrayLike, view_model: ViewMo
     -------
     tuple of Hypothesis
         At most ``params.max_hypotheses``, by decreasing confidence; empty when there are
-        fewer than three image lines.
+        fewer than three image lines. Symmetric equivalents count as duplicates.
 
     Examples
     --------
@@ -211,31 +290,21 @@ def generate_hypotheses(image_lines: ArrayLike, K: ArrayLike, view_model: ViewMo
     lines = to_normalised(image_lines, K)
     if len(lines) < 3:
         return ()
-    img_mid, c_img, r_img = normalise_lines(lines)
     img_phi = _angles(lines)
-    img_len = np.linalg.norm(lines[:, 1] - lines[:, 0], axis=1) / r_img
+    img_raw = np.linalg.norm(lines[:, 1] - lines[:, 0], axis=1)
     theta = np.radians(np.arange(0.0, 360.0, params.roll_step_deg))
     candidates = []
     for view in view_model.views:
         if len(view.lines) < 3:
             continue
-        ca, v_len, r_v = _confidences(view, img_mid, img_phi, img_len, r_img, theta, params)
-        quick = (ca.max(axis=2) * v_len).sum(axis=1)                            # best image line each
-        t = int(np.argmax(quick))
-        cost = np.where(ca[t] >= params.min_confidence, ca[t], 0.0)
-        rows, cols = linear_sum_assignment(-cost)                               # one-to-one labeling
-        keep = cost[rows, cols] > 0
-        rows, cols = rows[keep], cols[keep]
-        model_cov = (cost[rows, cols] * v_len[rows]).sum() / v_len.sum()
-        image_cov = (cost[rows, cols] * img_len[cols]).sum() / img_len.sum()
-        conf = float(np.sqrt(model_cov * image_cov))
-        candidates.append((conf, view, float(theta[t]), r_img / r_v, rows, cols, cost[rows, cols]))
-    candidates.sort(key=lambda c: -c[0])
+        candidates.append((view, _match_view(view, lines, img_phi, img_raw, theta, params)))
+    candidates.sort(key=lambda c: -c[1][0])
     out: list[Hypothesis] = []
-    for conf, view, th, scale, rows, cols, cas in candidates:
-        T = _rough_pose(view_model, view, th, scale, c_img)
-        if any(Rotation.from_matrix(h.T_camera_object[:3, :3] @ T[:3, :3].T).magnitude()
-               < np.radians(params.duplicate_angle_deg) for h in out):
+    max_angle = np.radians(params.duplicate_angle_deg)
+    for view, (conf, th, scale, c_img, c_view, rows, cols, cas) in candidates:
+        T = _rough_pose(view_model, view, th, scale, c_img, c_view)
+        if any(_same_up_to_symmetry(h.T_camera_object[:3, :3], T[:3, :3], view_model.symmetries, max_angle)
+               for h in out):
             continue
         assoc = tuple(Association(int(j), int(view.edge_index[i]), view.index, float(a))
                       for i, j, a in zip(rows, cols, cas))
@@ -246,13 +315,12 @@ def generate_hypotheses(image_lines: ArrayLike, K: ArrayLike, view_model: ViewMo
     return tuple(out)
 
 
-def _rough_pose(vm: ViewModel, view: ModelView, theta: float, scale: float, c_img) -> NDArray[np.float64]:
+def _rough_pose(vm: ViewModel, view: ModelView, theta: float, scale: float, c_img, c_view) -> NDArray[np.float64]:
     """T = Rz(theta) T_view, moved to distance D_ref / s along the ray through tau.
 
     The view's centroid c_view maps to c_image, so the object centre (at the origin of the
     view) maps to tau = c_image - s R(theta) c_view; its camera point is D (tau, 1).
     """
-    _, c_view, _ = normalise_lines(view.lines)
     c, s = np.cos(theta), np.sin(theta)
     R2 = np.array([[c, -s], [s, c]])
     tau = c_img - scale * R2 @ c_view
