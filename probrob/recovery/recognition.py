@@ -15,7 +15,11 @@ distance of all points on the lines). theta is searched on a grid. c and r are f
 those of all image lines and all view lines; then (``realign_iterations`` times) those of
 the lines of the current labeling only, on both sides, with theta searched within one grid
 step, kept while c_i grows: a view edge the image lacks (a dark side face against a dark
-floor shows no outline) or an image line the view lacks no longer shifts the alignment. Then
+floor shows no outline) or an image line the view lacks no longer shifts the alignment. The
+same is done over each connected group of image lines (:func:`line_groups`: endpoints within
+``group_gap_px``), so that a clutter line elsewhere in the image does not move the starting
+centroid and spread either: the normalisation is over the lines of the object's region, and
+c_i's image term over that group's lines. Then
 
     c_a = exp(-|m_i - m_j|^2 / (2 sigma_m^2 r^2) - dphi_ij^2 / (2 sigma_phi^2)) sqrt(min(L_i, L_j) / max(L_i, L_j)).
 
@@ -37,6 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linear_sum_assignment
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial.transform import Rotation
 
 from probrob.recovery.camera import check_camera_matrix
@@ -44,7 +49,7 @@ from probrob.recovery.models import PolyhedralModel, symmetry_rotations
 from probrob.recovery.views import ModelView, model_views
 
 __all__ = ["Interpretation", "Association", "Hypothesis", "ViewModel", "build_view_model",
-           "normalise_lines", "to_normalised", "generate_hypotheses"]
+           "normalise_lines", "to_normalised", "line_groups", "generate_hypotheses"]
 
 
 @dataclass(frozen=True)
@@ -67,6 +72,12 @@ class Interpretation:
     realign_iterations : int
         Rounds of re-normalising over the labelled lines only (see the module docstring);
         0: the whole image and the whole view, once.
+    group_gap_px : float
+        Image lines whose endpoints come within this distance (pixels) are one group (an
+        object's edges meet at its corners); 0: no groups, all lines only.
+    max_groups : int
+        Besides all lines, the longest groups (of at least 3 lines) each matched on their
+        own when there is more than one (a clutter line elsewhere in the image).
     """
 
     sigma_midpoint: float = 0.12
@@ -76,11 +87,17 @@ class Interpretation:
     max_hypotheses: int = 8
     duplicate_angle_deg: float = 20.0
     realign_iterations: int = 2
+    group_gap_px: float = 12.0
+    max_groups: int = 3
 
     def __post_init__(self):
         for name in ("sigma_midpoint", "sigma_angle_deg", "roll_step_deg", "duplicate_angle_deg"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name}: expected > 0, got {getattr(self, name)!r}")
+        if not (np.isfinite(self.group_gap_px) and self.group_gap_px >= 0):
+            raise ValueError(f"group_gap_px: expected a finite number >= 0, got {self.group_gap_px!r}")
+        if int(self.max_groups) != self.max_groups or self.max_groups < 0:
+            raise ValueError(f"max_groups: expected an integer >= 0, got {self.max_groups!r}")
         if not 0 <= self.min_confidence < 1:
             raise ValueError(f"min_confidence: expected in [0, 1), got {self.min_confidence!r}")
         for name in ("max_hypotheses", "realign_iterations"):
@@ -251,6 +268,41 @@ def _match_view(view: ModelView, lines, img_phi, img_raw, theta, p: Interpretati
     return best
 
 
+def line_groups(lines: ArrayLike, gap_px: float, max_groups: int = 3) -> list[NDArray[np.int64]]:
+    """Index sets of image lines to match: all lines first, then the connected groups.
+
+    Two segments are connected when an endpoint of one lies within ``gap_px`` of an
+    endpoint of the other; the connected components of at least three lines (the longest
+    ``max_groups`` by total length) follow all lines when there is more than one component.
+    The view is then normalised over the lines of the object's region rather than over a
+    whole image with clutter elsewhere.
+
+    Parameters
+    ----------
+    lines : array_like of shape (n, 2, 2)
+        Pixels.
+    gap_px : float
+        0: all lines only.
+    max_groups : int
+
+    Returns
+    -------
+    list of ndarray of int
+    """
+    L = np.asarray(lines, np.float64).reshape(-1, 2, 2)
+    everything = [np.arange(len(L))]
+    if gap_px <= 0 or max_groups < 1 or len(L) < 4:
+        return everything
+    d = np.linalg.norm(L[:, None, :, None, :] - L[None, :, None, :, :], axis=-1).min(axis=(2, 3))
+    n, label = connected_components(d <= gap_px, directed=False)
+    if n < 2:
+        return everything
+    length = np.linalg.norm(L[:, 1] - L[:, 0], axis=1)
+    comps = [np.flatnonzero(label == k) for k in range(n)]
+    comps = sorted((c for c in comps if len(c) >= 3), key=lambda c: -length[c].sum())
+    return everything + comps[:int(max_groups)]
+
+
 def _same_up_to_symmetry(Ra, Rb, symmetries, max_angle: float) -> bool:
     """Whether rotation ``Ra`` is within ``max_angle`` (rad) of ``Rb S`` for a symmetry S."""
     return bool(np.min(Rotation.from_matrix(Ra @ np.swapaxes(Rb @ symmetries, 1, 2)).magnitude()) < max_angle)
@@ -287,17 +339,21 @@ def generate_hypotheses(image_lines: ArrayLike, K: ArrayLike, view_model: ViewMo
     >>> hyps[0].confidence > 0.9
     True
     """
-    lines = to_normalised(image_lines, K)
+    pixels = np.asarray(image_lines, np.float64).reshape(-1, 2, 2)
+    lines = to_normalised(pixels, K)
     if len(lines) < 3:
         return ()
     img_phi = _angles(lines)
     img_raw = np.linalg.norm(lines[:, 1] - lines[:, 0], axis=1)
     theta = np.radians(np.arange(0.0, 360.0, params.roll_step_deg))
     candidates = []
-    for view in view_model.views:
-        if len(view.lines) < 3:
-            continue
-        candidates.append((view, _match_view(view, lines, img_phi, img_raw, theta, params)))
+    for group in line_groups(pixels, params.group_gap_px, params.max_groups):
+        for view in view_model.views:
+            if len(view.lines) < 3:
+                continue
+            conf, th, scale, c_img, c_view, rows, cols, cas = _match_view(view, lines[group], img_phi[group],
+                                                                          img_raw[group], theta, params)
+            candidates.append((view, (conf, th, scale, c_img, c_view, rows, group[cols], cas)))
     candidates.sort(key=lambda c: -c[1][0])
     out: list[Hypothesis] = []
     max_angle = np.radians(params.duplicate_angle_deg)

@@ -15,7 +15,7 @@ from probrob.core.se3 import invert
 from probrob.recovery.camera import look_at
 from probrob.recovery.models import WORKPIECES, box, hex_prism, symmetry_rotations, wedge
 from probrob.recovery.pose import pose_error, refine_pose
-from probrob.recovery.recognition import Interpretation, build_view_model, generate_hypotheses
+from probrob.recovery.recognition import Interpretation, build_view_model, generate_hypotheses, line_groups
 from probrob.recovery.views import project_edges, visible_edges
 
 
@@ -129,3 +129,46 @@ def test_realign_iterations_validated():
         Interpretation(realign_iterations=-1)
     with pytest.raises(ValueError, match="realign_iterations"):
         Interpretation(realign_iterations=1.5)
+
+
+def test_line_groups_split_at_gaps():
+    square = np.array([[[0, 0], [100, 0]], [[100, 0], [100, 100]], [[100, 100], [0, 100]], [[0, 100], [0, 0]]],
+                      float)
+    far = square + 400.0
+    lone = np.array([[[250.0, 0.0], [250.0, 60.0]]])
+    lines = np.concatenate([square, lone, far[:3]])
+    groups = line_groups(lines, 12.0)
+    assert [g.tolist() for g in groups] == [list(range(8)), [0, 1, 2, 3], [5, 6, 7]]  # lone line: no group
+    assert [g.tolist() for g in line_groups(lines, 12.0, max_groups=1)] == [list(range(8)), [0, 1, 2, 3]]
+    assert [g.tolist() for g in line_groups(lines, 0.0)] == [list(range(8))]
+    assert [g.tolist() for g in line_groups(square, 12.0)] == [[0, 1, 2, 3]]            # one component
+    # a gap of 10 px joins at 12 px, not at 8 px
+    gapped = square.copy()
+    gapped[1] += [10.0, 0.0]
+    at8, at12 = (line_groups(np.concatenate([gapped, far]), gap) for gap in (8.0, 12.0))
+    assert [g.tolist() for g in at8[1:]] == [[4, 5, 6, 7], [0, 2, 3]]                   # by length
+    assert [g.tolist() for g in at12[1:]] == [[0, 1, 2, 3], [4, 5, 6, 7]]
+
+
+def test_a_clutter_line_far_from_the_object_does_not_break_recognition(box_views, K):
+    """One long line 300 px away moves the centroid and the spread of all lines; the group
+    of the object's own lines still gives the right hypothesis."""
+    m = box_views.model
+    clutter = np.array([[[20.0, 30.0], [20.0, 200.0]]])
+    found = {}
+    for params in (Interpretation(), Interpretation(group_gap_px=0.0)):
+        n = 0
+        for yaw in np.radians(np.arange(0.0, 360.0, 15.0)):
+            T = _pose(m, yaw, np.radians(55.0))
+            lines = np.concatenate([project_edges(visible_edges(m, T)[0], T, K), clutter])
+            hyps = generate_hypotheses(lines, K, box_views, params)
+            n += any(pose_error(refine_pose(m, lines, K, h.T_camera_object).T_camera_object, T, m).adds_mm < 1.0
+                     for h in hyps[:3])
+        found[params.group_gap_px] = n
+    assert found[12.0] == 24 and found[0.0] <= 4, found
+
+
+def test_group_parameters_validated():
+    for kw in ({"group_gap_px": -1.0}, {"group_gap_px": float("nan")}, {"max_groups": -1}, {"max_groups": 0.5}):
+        with pytest.raises(ValueError, match=next(iter(kw))):
+            Interpretation(**kw)
