@@ -31,7 +31,7 @@ from scipy.spatial.transform import Rotation
 
 from probrob.core.se3 import check_rigid, compose, invert, pose_to_vector, vector_to_pose
 from probrob.recovery.camera import check_camera_matrix, project
-from probrob.recovery.models import PolyhedralModel
+from probrob.recovery.models import PolyhedralModel, symmetry_rotations
 from probrob.recovery.views import project_edges, visible_edges
 
 __all__ = ["PoseResult", "PoseError", "match_lines", "refine_pose", "camera_motion", "pose_error"]
@@ -241,8 +241,12 @@ def camera_motion(T_base_flange1: ArrayLike, T_base_flange2: ArrayLike, T_flange
 class PoseError:
     """Pose error: translation (mm), rotation angle (deg), mean vertex distances (mm).
 
-    ``add_mm`` is the mean distance of corresponding model vertices; ``adds_mm`` takes the
-    closest vertex instead (blind to the model's symmetries: box, hex prism).
+    ``translation_mm`` and ``rotation_deg`` are those of the symmetric equivalent of the
+    estimate nearest in rotation (a box turned by 180 degrees about its vertical axis is the
+    same box: 0 deg, not 180), unless :func:`pose_error` is asked otherwise. ``add_mm`` is
+    the mean distance of corresponding model vertices under the estimate as given;
+    ``adds_mm`` takes the closest vertex instead (blind to the model's symmetries: box, hex
+    prism).
     """
 
     translation_mm: float
@@ -251,14 +255,25 @@ class PoseError:
     adds_mm: float
 
 
-def pose_error(T_est: ArrayLike, T_true: ArrayLike, model: PolyhedralModel) -> PoseError:
-    """See :class:`PoseError`."""
+def pose_error(T_est: ArrayLike, T_true: ArrayLike, model: PolyhedralModel, *, symmetric: bool = True) -> PoseError:
+    """See :class:`PoseError`.
+
+    ``symmetric``: translation and rotation of ``T_est S`` for the symmetry S of the model
+    (:func:`~probrob.recovery.models.symmetry_rotations`, a rotation about its centre c,
+    ``S = [R_S, c - R_S c]``) that brings the rotation closest to the truth; False: of
+    ``T_est`` itself.
+    """
     Te, Tt = check_rigid(T_est, "T_est"), check_rigid(T_true, "T_true")
     V = model.vertices
     Pe = V @ Te[:3, :3].T + Te[:3, 3]
     Pt = V @ Tt[:3, :3].T + Tt[:3, 3]
     add = np.linalg.norm(Pe - Pt, axis=1).mean()
     adds = np.linalg.norm(Pe[:, None] - Pt[None], axis=2).min(axis=1).mean()
-    ang = Rotation.from_matrix(Te[:3, :3] @ Tt[:3, :3].T).magnitude()
-    return PoseError(float(1000 * np.linalg.norm(Te[:3, 3] - Tt[:3, 3])), float(np.degrees(ang)),
+    S = symmetry_rotations(model) if symmetric else np.eye(3)[None]
+    Re = Te[:3, :3] @ S                                               # R_e R_S
+    angles = Rotation.from_matrix(Re @ Tt[:3, :3].T).magnitude()
+    k = int(np.argmin(angles))
+    c = model.centre
+    t = Te[:3, :3] @ (c - S[k] @ c) + Te[:3, 3]                       # origin of T_est S
+    return PoseError(float(1000 * np.linalg.norm(t - Tt[:3, 3])), float(np.degrees(angles[k])),
                      float(1000 * add), float(1000 * adds))
