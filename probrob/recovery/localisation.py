@@ -2,7 +2,10 @@
 
 The pipeline of Blessing, Lanser, Zierl, sec. 2: extract the image lines, build the ranked
 hypotheses, and verify them in rank order (starting at ``first_hypothesis``, which the
-NEXT_HYPOTHESIS recovery operator advances): a hypothesis is verified when its refined pose
+NEXT_HYPOTHESIS recovery operator advances; ``n_verify`` of them, then on, up to
+``max_verify``, until one verifies with ``good_matched_fraction`` of the model matched, which
+then joins them): a
+hypothesis is verified when its refined pose
 maps at least ``min_matched_fraction`` of the visible model edge length onto image lines
 with an RMS line distance of at most ``max_rms_px``. Of the verified ones the best
 (largest matched fraction, then smallest RMS) is returned. Never raises on a bad image: the
@@ -87,7 +90,7 @@ class Localisation:
 
 def localise(image, K: ArrayLike, view_model: ViewModel, *, preprocessing: Preprocessing = Preprocessing(),
              interpretation: Interpretation = Interpretation(), first_hypothesis: int = 0, n_verify: int = 3,
-             min_matched_fraction: float = 0.6, max_rms_px: float = 1.5, min_explained_fraction: float = 0.6,
+             max_verify: int = 8, good_matched_fraction: float = 0.9, min_matched_fraction: float = 0.6, max_rms_px: float = 1.5, min_explained_fraction: float = 0.6,
              rival_adds_mm: float = 5.0, extra_views=(), check_flips: bool = True,
              region_tie: float | None = 50.0, up: ArrayLike | None = None,
              max_tilt_deg: float = 8.0) -> Localisation:
@@ -96,6 +99,11 @@ def localise(image, K: ArrayLike, view_model: ViewModel, *, preprocessing: Prepr
     ``K=None`` (a camera that was never calibrated) gives status UNCALIBRATED; an invalid
     matrix raises ``ValueError``. The image must be undistorted (or its lines, see
     :func:`probrob.recovery.lines.undistort_lines`).
+
+    ``n_verify`` hypotheses are refined and verified in rank order from ``first_hypothesis``;
+    when none of them verifies with a matched fraction of at least ``good_matched_fraction``,
+    the following ones too, up to ``max_verify`` in all, until one does, and only that one
+    joins the candidates.
 
     ``extra_views`` are ``(T_ci_c1, image_i)`` pairs for motion stereo: the lines of every
     further image join the refinement of each hypothesis.
@@ -140,19 +148,31 @@ def localise(image, K: ArrayLike, view_model: ViewModel, *, preprocessing: Prepr
     for T_ci_c1, im in extra_views:
         if check_image(im).ok:
             others.append((T_ci_c1, extract_lines(im, preprocessing)))
-    tried = []
-    for k in range(first_hypothesis, min(len(hyps), first_hypothesis + max(1, int(n_verify)))):
-        p = refine_pose(view_model.model, lines, K, hyps[k].T_camera_object, extra_views=others)
-        tried.append((k, p))
-
     def upright(p: PoseResult) -> bool:
         return up is None or float(p.T_camera_object[:3, 2] @ up) >= cos_tilt
-
 
     def passes(p: PoseResult) -> bool:
         return (upright(p) and p.success and p.matched_fraction >= min_matched_fraction and p.rms_px <= max_rms_px
                 and p.explained_fraction >= min_explained_fraction
                 and all(f >= min_matched_fraction for f in p.extra_matched_fractions))
+
+    def good(p: PoseResult) -> bool:
+        return passes(p) and p.matched_fraction >= good_matched_fraction
+
+    # the first n_verify in rank order; then on, up to max_verify, while no verified pose
+    # explains good_matched_fraction of the model (a rough pose from a view with another
+    # thin side face refines into a local minimum that still verifies, at 0.7). Of those
+    # further ones only a good one joins: when none is, the result is that of the first
+    # n_verify (the best attempt the indicators see does not change)
+    first = min(len(hyps), first_hypothesis + max(1, int(n_verify)))
+    tried = [(k, refine_pose(view_model.model, lines, K, hyps[k].T_camera_object, extra_views=others))
+             for k in range(first_hypothesis, first)]
+    if not any(good(p) for _, p in tried):
+        for k in range(first, min(len(hyps), first_hypothesis + int(max_verify))):
+            p = refine_pose(view_model.model, lines, K, hyps[k].T_camera_object, extra_views=others)
+            if good(p):
+                tried.append((k, p))
+                break
 
     # the face flips of the best candidate are verified against the same edges (a wedge seen
     # along its slope's normal fits the image nearly as well turned by 180 deg about it)
