@@ -46,7 +46,14 @@ Measured (2-core VM shared with other jobs), ``probrob compare recovery --runs 2
 --jobs 2`` (scene seeds 0..19; the pure layer was tuned on seeds 1000..1019 only):
 full error handling detects 99 % of the injected faults, raises no false alarm on the 20
 clean scenes and recovers 98 % of the faulty episodes (no error handling: 49 %, a wrong
-pose returned in 6 % of all episodes; full: 2 %).
+pose returned in 6 % of all episodes; full: 2 %); on commit c061120 the same, with 59 %
+success without error handling (wrong poses 4 %).
+
+On the PyBullet cell (2-core AMD EPYC VM, idle), ``probrob compare recovery --world
+worlds/recovery_cell.toml --runs 30 --seed 0 --jobs 2`` on commit c061120 (18 min 51 s):
+detection 100 % (240 / 240), no false alarm on the 30 clean scenes, recovery 99 %
+(238 / 240; no error handling 43 %), a wrong pose returned in 2.2 % of all episodes
+without error handling and 0.7 % with full error handling (docs/recovery.md).
 """
 
 from __future__ import annotations
