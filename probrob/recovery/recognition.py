@@ -238,17 +238,25 @@ def _labeling(ca, v_len, img_len, v_len_all, img_len_all, p: Interpretation):
     return t, rows, cols, cost[rows, cols], float(np.sqrt(model_cov * image_cov))
 
 
-def _match_view(view: ModelView, lines, img_phi, img_raw, theta, p: Interpretation):
+def _view_terms(view: ModelView):
+    """What :func:`_match_view` needs of a view whatever the image: raw lengths, angles and
+    the frame over all its lines (computed once per view, not once per image line group)."""
+    return (np.linalg.norm(view.lines[:, 1] - view.lines[:, 0], axis=1), _angles(view.lines),
+            _frame(view.lines))
+
+
+def _match_view(view: ModelView, view_terms, lines, img_phi, img_raw, img_frame, theta,
+                p: Interpretation):
     """One view against the image: (c_i, theta, scale, c_image, c_view, rows, cols, c_a).
 
-    First both sides are normalised over all their lines; then, ``p.realign_iterations``
-    times, over the lines of the current labeling only (theta searched within one grid
-    step of the current one), kept while c_i grows.
+    First both sides are normalised over all their lines (``view_terms`` from
+    :func:`_view_terms`, ``img_frame = _frame(lines)``, both shared by every call on the same
+    view / image lines); then, ``p.realign_iterations`` times, over the lines of the current
+    labeling only (theta searched within one grid step of the current one), kept while c_i
+    grows.
     """
-    v_raw = np.linalg.norm(view.lines[:, 1] - view.lines[:, 0], axis=1)
-    v_phi = _angles(view.lines)
-    v_mid, v_len, c_v, r_v = _frame(view.lines)
-    i_mid, i_len, c_i, r_i = _frame(lines)
+    v_raw, v_phi, (v_mid, v_len, c_v, r_v) = view_terms
+    i_mid, i_len, c_i, r_i = img_frame
     t, rows, cols, cas, conf = _labeling(_confidences(v_mid, v_phi, v_len, i_mid, img_phi, i_len, theta, p),
                                          v_len, i_len, v_raw, img_raw, p)
     best = (conf, float(theta[t]), r_i / r_v, c_i, c_v, rows, cols, cas)
@@ -347,12 +355,13 @@ def generate_hypotheses(image_lines: ArrayLike, K: ArrayLike, view_model: ViewMo
     img_raw = np.linalg.norm(lines[:, 1] - lines[:, 0], axis=1)
     theta = np.radians(np.arange(0.0, 360.0, params.roll_step_deg))
     candidates = []
+    views = [(view, _view_terms(view)) for view in view_model.views if len(view.lines) >= 3]
     for group in line_groups(pixels, params.group_gap_px, params.max_groups):
-        for view in view_model.views:
-            if len(view.lines) < 3:
-                continue
-            conf, th, scale, c_img, c_view, rows, cols, cas = _match_view(view, lines[group], img_phi[group],
-                                                                          img_raw[group], theta, params)
+        g_lines = lines[group]
+        g_frame = _frame(g_lines)
+        for view, terms in views:
+            conf, th, scale, c_img, c_view, rows, cols, cas = _match_view(
+                view, terms, g_lines, img_phi[group], img_raw[group], g_frame, theta, params)
             candidates.append((view, (conf, th, scale, c_img, c_view, rows, group[cols], cas)))
     candidates.sort(key=lambda c: -c[1][0])
     out: list[Hypothesis] = []
