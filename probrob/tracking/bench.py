@@ -18,8 +18,9 @@ camera), measured interleaved in the same run. Target of the issue: >= 10 steps/
   each against the whole step (ratio = step / stage).
 * ``rbpf_step_vs_reference`` -- the step on the default in-cache kernel path against the
   whole-array reference path (:class:`~probrob.tracking.rbpf.KernelPath`), same state.
-* ``histogram_blur`` -- the in-cache OpenCV blur of 100 histograms against the three
-  ``scipy.ndimage.correlate1d`` passes (:class:`~probrob.tracking.kernels.BlurMethod`).
+* ``histogram_blur`` -- the compiled (numba) blur of 100 histograms against the three
+  ``scipy.ndimage.correlate1d`` passes (:class:`~probrob.tracking.kernels.BlurMethod`);
+  ``histogram_blur_vs_opencv`` -- the same against the two-pass ``cv2.sepFilter2D`` blur.
 * ``codebook_build`` -- rendering the 2,664 viewpoint crops of the test object and encoding
   all 191,808 rotated crops (target <= 60 s per object), against encoding the same number of
   crops without the rotation; ``codebook_memory`` -- MB of one object's codebook (float32
@@ -49,7 +50,8 @@ from probrob.tracking.rotations import COARSE_GRID, FULL_GRID, RotationGrid
 from probrob.tracking.synthetic import approach_sequence, codebook_crops, molecule
 
 __all__ = ["BENCHMARKS", "STAGES", "bench_step_single_view", "bench_step_multi_view",
-           "bench_step_vs_reference", "bench_histogram_blur", "bench_codebook_build",
+           "bench_step_vs_reference", "bench_histogram_blur", "bench_histogram_blur_vs_opencv",
+           "bench_codebook_build",
            "bench_codebook_memory", "codebook_memory_mb", "measure_step"]
 
 N_PARTICLES = 100
@@ -222,8 +224,26 @@ def bench_histogram_blur(quick: bool = False) -> BenchmarkResult:
                                   method=K.BlurMethod.NDIMAGE), quick=quick, repeat=3)
     return BenchmarkResult(ours, "ms", "BlurMethod.NDIMAGE (three scipy.ndimage.correlate1d "
                            "passes over all rows)", theirs,
-                           f"BlurMethod.OPENCV (default) blur of {N_PARTICLES} histograms over "
+                           f"BlurMethod.NUMBA (default) blur of {N_PARTICLES} histograms over "
                            f"{grid.n_rotations} rotations, kernel of {k.size} taps, one thread")
+
+
+def bench_histogram_blur_vs_opencv(quick: bool = False) -> BenchmarkResult:
+    """The compiled plane-by-plane blur against the two-pass OpenCV one (the default until
+    numba came in), same histograms, one thread."""
+    grid = _grid(quick)
+    h = np.random.default_rng(2).dirichlet(np.ones(16), size=(N_PARTICLES,))
+    h = np.tile(h.astype(np.float32), (1, grid.n_rotations // 16))
+    h /= h.sum(axis=1, keepdims=True)
+    k = K.gaussian_kernel(0.7)
+    out = np.empty_like(h)
+    ours, theirs = time_pair(
+        lambda: K.blur_histograms(h, k, grid.shape, out=out, floor=1e-3),
+        lambda: K.blur_histograms(h, k, grid.shape, out=out, floor=1e-3,
+                                  method=K.BlurMethod.OPENCV), quick=quick, repeat=3)
+    return BenchmarkResult(ours, "ms", "BlurMethod.OPENCV (cv2.sepFilter2D, two passes)", theirs,
+                           f"BlurMethod.NUMBA blur of {N_PARTICLES} histograms over "
+                           f"{grid.n_rotations} rotations, one thread")
 
 
 def bench_codebook_build(quick: bool = False) -> BenchmarkResult:
@@ -263,6 +283,7 @@ BENCHMARKS = {
     **{f"rbpf_stage_{s}": _stage_bench(s) for s in STAGES},
     "rbpf_step_vs_reference": bench_step_vs_reference,
     "histogram_blur": bench_histogram_blur,
+    "histogram_blur_vs_opencv": bench_histogram_blur_vs_opencv,
     "codebook_build": bench_codebook_build,
     "codebook_memory": bench_codebook_memory,
 }

@@ -20,6 +20,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from probrob.tracking import jit as J
+
 __all__ = ["BlurMethod", "blur_work", "blur_histogram_into", "fused_bayes_rows",
            "MarginalAccumulator"]
 
@@ -27,6 +29,9 @@ __all__ = ["BlurMethod", "blur_work", "blur_histogram_into", "fused_bayes_rows",
 class BlurMethod(enum.Enum):
     """How :func:`~probrob.tracking.kernels.blur_histograms` convolves."""
 
+    NUMBA = ("numba-compiled, one histogram at a time, one elevation plane at a time (L1/L2): "
+             "the five input planes' elevation taps, then the azimuth and the scaled in-plane "
+             "taps, each plane written once (probrob.tracking.jit.blur_histogram)")
     OPENCV = ("cv2.sepFilter2D, one histogram at a time (in cache), two passes without "
               "padding: elevation (edge repeated) + in-plane, then azimuth, the bins next to "
               "the wrap-around recomputed from small gathered strips (OPENCV_PADDED on grids "
@@ -107,14 +112,15 @@ def blur_work(grid_shape: tuple[int, int, int], radius: int) -> NDArray[np.float
 def blur_histogram_into(h: NDArray[np.float32], out: NDArray[np.float32],
                         kernel: NDArray[np.float32], grid_shape: tuple[int, int, int],
                         work: NDArray[np.float32], *, floor: float = 0.0,
-                        method: BlurMethod = BlurMethod.OPENCV) -> None:
+                        method: BlurMethod = BlurMethod.NUMBA) -> None:
     """One histogram (n_rotations,) blurred along in-plane (wrap), azimuth (wrap) and
     elevation (edge repeated) into ``out``, renormalised, with the uniform floor:
 
         h' = (1 - floor) (h *_e k *_a k *_i k) / sum(.) + floor / n_rotations
 
     ``h``, ``out`` contiguous float32 (n_rotations,), ``out`` not overlapping ``h``;
-    ``work`` from :func:`blur_work`. ``OPENCV``: two ``cv2.sepFilter2D`` passes over the
+    ``work`` from :func:`blur_work` (not used by ``NUMBA``). ``NUMBA`` (default):
+    :func:`probrob.tracking.jit.blur_histogram`. ``OPENCV``: two ``cv2.sepFilter2D`` passes over the
     histogram and two over small strips about the wrap-around (see
     :func:`_blur_opencv_strips`). ``OPENCV_PADDED``: the elevation pass is one vertical
     ``cv2.sepFilter2D`` of the (n_elevation, n_azimuth n_inplane) image (edge repeated);
@@ -124,6 +130,11 @@ def blur_histogram_into(h: NDArray[np.float32], out: NDArray[np.float32],
     interior copied out. ``SHIFTED``: numpy shifted sums; the in-plane pass runs on the flat
     array and fixes the bins next to each viewpoint's first and last in-plane bin.
     """
+    if method is BlurMethod.NUMBA:
+        n_e, n_a, n_i = grid_shape
+        J.blur_histogram(h, out, np.ascontiguousarray(kernel, dtype=np.float32), n_e, n_a, n_i,
+                         float(floor))
+        return
     if method is BlurMethod.OPENCV and min(grid_shape[1:]) >= 4 * (kernel.size // 2):
         _blur_opencv_strips(h, out, kernel, grid_shape, work, floor)
         return
@@ -249,7 +260,6 @@ LOG_LIK_FLOOR = np.float32(-60.0)
 #: the observation disagree by more than 60 nats everywhere, the row counts as dead
 #: (likelihood zero, the prior kept, log eta = -inf), as it would if exp had underflowed.
 _DEAD_ETA = 2.0 * float(np.exp(np.float64(LOG_LIK_FLOOR)))
-_FLOOR = float(LOG_LIK_FLOOR)                  # cv2.max with a scalar: 2.5x np.maximum's speed
 
 
 def fused_bayes_rows(prior: NDArray[np.float32], similarities: Sequence[NDArray[np.float32]],
@@ -268,8 +278,10 @@ def fused_bayes_rows(prior: NDArray[np.float32], similarities: Sequence[NDArray[
     camera, :func:`~probrob.tracking.kernels.fuse_log_likelihoods` and
     :func:`~probrob.tracking.kernels.bayes_rows` (float32 rounding and
     :data:`LOG_LIK_FLOOR` aside), without the
-    (M, n_rotations) temporaries. With one camera and ``row_max`` (its rows' best
-    similarity) the best log-likelihood of each row is computed from it, saving a pass.
+    (M, n_rotations) temporaries, in two compiled passes over each row
+    (:mod:`probrob.tracking.jit`; three with several cameras). With one camera the best
+    log-likelihood of each row comes from its best similarity (``row_max``, else a max
+    over the row), so the likelihood, the product with the prior and eta'_m are one pass.
 
     Parameters
     ----------
@@ -283,7 +295,7 @@ def fused_bayes_rows(prior: NDArray[np.float32], similarities: Sequence[NDArray[
     s_max : sequence of float
         s^c_max per camera (the frame's best similarity, > 0).
     row_max : sequence of ndarray of shape (M,), optional
-        max_j s^c_mj per camera (used when there is one camera).
+        max_j s^c_mj per camera (used when there is one camera; computed if not given).
     out : ndarray of float32, shape (M, n_rotations), optional
         Where the posterior goes (default ``similarities[0]``).
     marginal : MarginalAccumulator, optional
@@ -310,39 +322,33 @@ def fused_bayes_rows(prior: NDArray[np.float32], similarities: Sequence[NDArray[
     scale = [np.float32(-0.5 / (sigma * top) ** 2) for top in s_max]
     tops = [np.float32(top) for top in s_max]
     log_eta = np.empty(M)
-    single = len(similarities) == 1
-    one = single and row_max is not None
+    one = len(similarities) == 1
     if one:                                                   # max_j of log L from max_j s
-        best = np.subtract(np.asarray(row_max[0], dtype=np.float32), tops[0])
+        top_s = s0.max(axis=1) if row_max is None else row_max[0]
+        best = np.subtract(np.asarray(top_s, dtype=np.float32), tops[0])
         np.square(best, out=best)
-        best *= scale[0]
-    extra = None
+        best *= scale[0]                                      # (scale < 0: rounding is monotone)
     for m in range(M):
-        L = np.subtract(s0[m], tops[0], out=post[m])          # s - s_max
-        np.square(L, out=L)                                   # (s / s_max - 1)^2 s_max^2
-        if single:                                            # log Phi - max log Phi, one pass
-            # (scale < 0 and float rounding is monotone: max_j fl(scale x_j) = fl(scale min_j x_j))
-            top = best[m] if one else scale[0] * L.min()
-            cv2.addWeighted(L, float(scale[0]), L, 0.0, -float(top), dst=L)
+        L = post[m]
+        if post is not s0:
+            L[:] = s0[m]
+        # two passes over the row (probrob.tracking.jit): l = exp(max(log L - best, -60))
+        # times the prior with eta'_m = sum, then / eta'_m with w_m P_m added to the marginal
+        if one:
+            top = best[m]
+            eta = J.likelihood_times_prior(L, prior[m], scale[0], tops[0], top, LOG_LIK_FLOOR)
         else:
-            L *= scale[0]                                     # log Phi
+            top = J.log_likelihood(L, scale[0], tops[0])      # log Phi of camera 0
             for c in range(1, len(similarities)):            # + log Phi of camera c
-                extra = np.subtract(similarities[c][m], tops[c], out=extra)
-                np.square(extra, out=extra)
-                extra *= scale[c]
-                L += extra
-            top = L.max()
-            L -= top                                          # log L - max log L
-        cv2.max(L, _FLOOR, dst=L)                             # no denormals (see above)
-        cv2.exp(L, dst=L)                                     # l_mj (2x np.exp's speed here,
-        #                                                       within 3e-7 relative of it)
-        eta = float(np.dot(L, prior[m]))                      # eta'_m = l . P^- (BLAS)
-        L *= prior[m]                                         # l P^-
+                top = J.add_log_likelihood(L, similarities[c][m], scale[c], tops[c])
+            eta = J.exp_times_prior(L, prior[m], np.float32(top), LOG_LIK_FLOOR)
         if eta > _DEAD_ETA:
-            L *= np.float32(1.0 / eta)                        # / eta'_m
             log_eta[m] = np.float64(top) + np.log(eta)
-            if marginal is not None:
-                marginal.add(L, marginal.log_prior_weights[m] + log_eta[m])
+            w = None if marginal is None else marginal.weight(marginal.log_prior_weights[m] +
+                                                              log_eta[m])
+            J.normalise_accumulate(L, np.float32(1.0 / eta),
+                                   marginal.acc if w is not None else L,
+                                   np.float32(0.0 if w is None else w), w is not None)
         else:                                                 # only the raised floor left:
             L[:] = prior[m] / prior[m].sum(dtype=np.float64)  # keep the prior
             log_eta[m] = -np.inf if eta >= 0 else np.nan      # (NaN stays NaN)
@@ -363,15 +369,21 @@ class MarginalAccumulator:
         self.log_max = -np.inf
         self.log_prior_weights = log_prior_weights
 
-    def add(self, row: NDArray[np.float32], log_w: float) -> None:
+    def weight(self, log_w: float) -> float | None:
+        """The factor of a row of log-weight ``log_w`` in ``acc`` (``acc`` rescaled first if
+        ``log_w`` is the new maximum); ``None`` for a weight that is not finite."""
         if not np.isfinite(log_w):
-            return
+            return None
         if log_w > self.log_max:                               # rescale to the new maximum
             if np.isfinite(self.log_max):
                 self.acc *= np.float32(np.exp(self.log_max - log_w))
             self.log_max = log_w
-        cv2.scaleAdd(row, float(np.exp(log_w - self.log_max)), self.acc,
-                     dst=self.acc)                              # acc += w row, one pass
+        return float(np.exp(log_w - self.log_max))
+
+    def add(self, row: NDArray[np.float32], log_w: float) -> None:
+        w = self.weight(log_w)
+        if w is not None:
+            cv2.scaleAdd(row, w, self.acc, dst=self.acc)        # acc += w row, one pass
 
     @staticmethod
     def combine(parts: Sequence["MarginalAccumulator"]) -> NDArray[np.float64] | None:

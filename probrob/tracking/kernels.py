@@ -243,7 +243,7 @@ def gaussian_kernel(sigma_bins: float, radius: int | None = None) -> NDArray[np.
 def blur_histograms(histograms: ArrayLike, kernel: ArrayLike, grid_shape: tuple[int, int, int],
                     *, out: NDArray[np.float32] | None = None,
                     scratch: NDArray[np.float32] | None = None, floor: float = 0.0,
-                    method: BlurMethod = BlurMethod.OPENCV) -> NDArray[np.float32]:
+                    method: BlurMethod = BlurMethod.NUMBA) -> NDArray[np.float32]:
     """Orientation motion noise: the histograms convolved with ``kernel`` along the three grid
     axes (PoseRBPF's 3-D Gaussian "rot_filter"), separable:
 
@@ -268,7 +268,8 @@ def blur_histograms(histograms: ArrayLike, kernel: ArrayLike, grid_shape: tuple[
     floor : float
         Fraction in [0, 1) of each row's mass spread uniformly after the blur.
     method : BlurMethod
-        ``OPENCV`` (default) or ``SHIFTED`` (numpy): one histogram at a time, in cache
+        ``NUMBA`` (default), ``OPENCV``, ``OPENCV_PADDED`` or ``SHIFTED`` (numpy): one
+        histogram at a time, in cache
         (:func:`~probrob.tracking.histograms.blur_histogram_into`); ``NDIMAGE``: three
         ``scipy.ndimage.correlate1d`` passes over every row at once. They agree to float32
         rounding (relative 1e-6).

@@ -11,6 +11,7 @@ def test_tracking_quick_document_shape():
     names = set(doc["benchmarks"])
     assert {"tracking.rbpf_step_single_view", "tracking.rbpf_step_multi_view",
             "tracking.rbpf_step_vs_reference", "tracking.histogram_blur",
+            "tracking.histogram_blur_vs_opencv",
             "tracking.codebook_build", "tracking.codebook_memory"} <= names
     assert {f"tracking.rbpf_stage_{s}" for s in STAGES} <= names and not doc["skipped"]
     for entry in doc["benchmarks"].values():

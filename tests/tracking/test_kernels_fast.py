@@ -120,3 +120,27 @@ def test_marginal_accumulated_in_the_row_loop_equals_the_weighted_sum(rng):
     np.testing.assert_allclose(K.MarginalAccumulator.combine(parts), want / want.sum(),
                                rtol=1e-5, atol=1e-12)
     assert K.MarginalAccumulator.combine([K.MarginalAccumulator(N, log_prior_w)]) is None
+
+
+def test_compiled_exp_matches_numpy_exp_on_the_clamped_range(rng):
+    from probrob.tracking import jit
+    x = np.concatenate([-rng.uniform(0, 87, 200_000), -rng.uniform(0, 1e-3, 1000),
+                        [0.0, -1e-30, -60.0, -87.0, -0.5 * np.log(2), -np.log(2)]]).astype(np.float32)
+    got = np.empty_like(x)
+    jit._exp_array(x, got)
+    want = np.exp(x.astype(np.float64))
+    np.testing.assert_allclose(got, want, rtol=3e-7, atol=0)
+    nan = np.array([np.nan], np.float32)
+    jit._exp_array(nan, nan)
+    assert np.isnan(nan[0])                                  # NaN stays NaN
+
+
+def test_fused_update_keeps_nan_similarities_nan(rng):
+    M, N = 3, 64
+    prior = rng.dirichlet(np.ones(N), size=M).astype(np.float32)
+    s = rng.uniform(0.0, 0.9, (M, N)).astype(np.float32)
+    s[1, 7] = np.nan
+    for sims in ([s.copy()], [s.copy(), s.copy()]):
+        log_eta = fused_bayes_rows(prior, sims, 0.05, [0.9] * len(sims),
+                                   row_max=[np.nanmax(s, axis=1)] * len(sims))
+        assert np.isnan(log_eta[1]) and np.all(np.isfinite(log_eta[[0, 2]]))
