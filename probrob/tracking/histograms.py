@@ -279,7 +279,7 @@ def fused_bayes_rows(prior: NDArray[np.float32], similarities: Sequence[NDArray[
     :func:`~probrob.tracking.kernels.bayes_rows` (float32 rounding and
     :data:`LOG_LIK_FLOOR` aside), without the
     (M, n_rotations) temporaries, in two compiled passes over each row
-    (:mod:`probrob.tracking.jit`; three with several cameras). With one camera the best
+    (:mod:`probrob.tracking.jit`; three with two cameras, one more per further camera). With one camera the best
     log-likelihood of each row comes from its best similarity (``row_max``, else a max
     over the row), so the likelihood, the product with the prior and eta'_m are one pass.
 
@@ -338,8 +338,9 @@ def fused_bayes_rows(prior: NDArray[np.float32], similarities: Sequence[NDArray[
             top = best[m]
             eta = J.likelihood_times_prior(L, prior[m], scale[0], tops[0], top, LOG_LIK_FLOOR)
         else:
-            top = J.log_likelihood(L, scale[0], tops[0])      # log Phi of camera 0
-            for c in range(1, len(similarities)):            # + log Phi of camera c
+            top = J.log_likelihood2(L, similarities[1][m], scale[0], tops[0], scale[1],
+                                    tops[1])                  # log Phi of cameras 0 and 1
+            for c in range(2, len(similarities)):            # + log Phi of camera c
                 top = J.add_log_likelihood(L, similarities[c][m], scale[c], tops[c])
             eta = J.exp_times_prior(L, prior[m], np.float32(top), LOG_LIK_FLOOR)
         if eta > _DEAD_ETA:

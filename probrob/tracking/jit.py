@@ -9,8 +9,8 @@ once per pass. These loops do several operations per pass instead:
   at a time: the plane's elevation sum of the five input planes, the azimuth taps and the
   in-plane taps run while the plane sits in L1/L2; the input is read once (plus the sums of
   its planes, for the normalisation), the output written once.
-* :func:`likelihood_times_prior` (one camera) or :func:`log_likelihood`,
-  :func:`add_log_likelihood` and :func:`exp_times_prior` (several), then
+* :func:`likelihood_times_prior` (one camera) or :func:`log_likelihood2` (two),
+  :func:`add_log_likelihood` (more) and :func:`exp_times_prior`, then
   :func:`normalise_accumulate` -- PoseRBPF's likelihood, the Bayes update and the marginal
   in two passes over a row instead of nine.
 
@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["blur_histogram", "exp_nonpositive", "likelihood_times_prior", "log_likelihood",
+__all__ = ["blur_histogram", "exp_nonpositive", "likelihood_times_prior", "log_likelihood2",
            "add_log_likelihood", "exp_times_prior", "normalise_accumulate"]
 
 #: LLVM fast-math flags: reassociation (vectorised sums), contraction (FMA), no signed zeros,
@@ -218,12 +218,14 @@ def likelihood_times_prior(L, prior, scale, top, best, lo):
 
 
 @njit(**_OPTS)
-def log_likelihood(L, scale, top):
-    """``L_j <- scale (L_j - top)^2`` in place (``L`` holding s_j); returns the maximum."""
+def log_likelihood2(L, s, scale0, top0, scale, top):
+    """``L_j <- scale0 (L_j - top0)^2 + scale (s_j - top)^2`` in place (``L`` holding camera
+    0's similarities, ``s`` camera 1's); returns the maximum. Two cameras in one pass."""
     best = -np.inf
     for j in range(L.size):
-        v = L[j] - top
-        x = scale * v * v
+        v = L[j] - top0
+        u = s[j] - top
+        x = scale0 * v * v + scale * u * u
         L[j] = x
         best = x if x > best else best
     return best

@@ -80,26 +80,6 @@ def _pool() -> ThreadPoolExecutor:
     return _POOL
 
 
-_LOOKUP_POOL: ThreadPoolExecutor | None = None
-
-
-def _in_background(fn, *args):
-    """``fn(*args)`` in the one lookup thread (a future; jobs run one after the other, in
-    order), or at once with one thread (a done future)."""
-    global _LOOKUP_POOL
-    if N_THREADS > 1:
-        if _LOOKUP_POOL is None:
-            _LOOKUP_POOL = ThreadPoolExecutor(max_workers=1, thread_name_prefix="probrob-lookup")
-        return _LOOKUP_POOL.submit(fn, *args)
-    from concurrent.futures import Future
-    done: Future = Future()
-    try:
-        done.set_result(fn(*args))
-    except Exception as exc:                                  # pragma: no cover
-        done.set_exception(exc)
-    return done
-
-
 def _parallel_rows(n: int, fn) -> None:
     """Call ``fn(rows)`` on ``N_THREADS`` contiguous slices of ``range(n)``, in threads."""
     global _POOL
@@ -110,6 +90,31 @@ def _parallel_rows(n: int, fn) -> None:
         return
     for future in [_pool().submit(fn, part) for part in parts]:
         future.result()
+
+
+#: Bins per call of the rotation lookup inside a scoring thread (a multiple of SCORE_BLOCK:
+#: numpy's per-call overhead is then a few per cent of the lookup's work).
+LOOKUP_CHUNK = 16384
+
+
+class _SourceBins:
+    """``src[j]``: the codebook row that camera c sees for reference-grid bin j,
+    ``nearest(left R_j right)``. Either known (``src``; ``None`` with no ``left``: the
+    identity) or computed chunk by chunk by the scoring threads (:meth:`chunk`) into
+    ``full``, which the filter caches afterwards (``key``)."""
+
+    def __init__(self, grid, src: np.ndarray | None = None, left: np.ndarray | None = None,
+                 right: np.ndarray | None = None, key: tuple | None = None):
+        self.grid, self.src, self.left, self.right, self.key = grid, src, left, right, key
+        self.full = None if left is None else np.empty(grid.n_rotations, np.intp)
+
+    def chunk(self, start: int, stop: int) -> np.ndarray | None:
+        """``src[start:stop]`` (``None``: the identity); computes it if it is not known."""
+        if self.left is None:
+            return None if self.src is None else self.src[start:stop]
+        out = self.full[start:stop]
+        out[:] = self.grid.nearest_of_products(self.left, self.right, start=start, stop=stop)
+        return out
 
 
 class KernelPath(enum.Enum):
@@ -254,25 +259,28 @@ class MultiViewRBPF(Estimator):
         n = np.rint(Rotation.from_matrix(R).as_rotvec() / q)
         return Rotation.from_rotvec(n * q).as_matrix(), tuple(int(v) for v in n)
 
-    def _bin_lookup(self, left: np.ndarray, right: np.ndarray | None = None
-                    ) -> np.ndarray | None:
-        """src[k] = nearest(left' R_k right'), the bin that a map R -> left R right sends
-        onto bin k (a gather); ``None`` when both are within a quarter bin of the identity.
-        Cached per quarter-bin quantised (left, right)."""
+    def _bin_lookup(self, left: np.ndarray, right: np.ndarray | None = None) -> _SourceBins:
+        """The source bins src[k] = nearest(left' R_k right'), the bin that a map R -> left R
+        right sends onto bin k (a gather): the identity when both are within a quarter bin
+        of the identity, a cached array per quarter-bin quantised (left, right), else to be
+        computed by the scoring threads (and cached by :meth:`_remember_lookup`)."""
         grid = self.codebook.grid
         right = np.eye(3) if right is None else right
         if (Rotation.from_matrix(left).magnitude() < 0.25 * grid.step_rad
                 and Rotation.from_matrix(right).magnitude() < 0.25 * grid.step_rad):
-            return None
+            return _SourceBins(grid)
         (L, kl), (R, kr) = self._quantized(left), self._quantized(right)
         key = kl + kr
         src = self._lookup_cache.get(key)
-        if src is None:
-            src = grid.nearest_of_products(L.T, R.T)
+        if src is not None:
+            return _SourceBins(grid, src)
+        return _SourceBins(grid, left=L.T, right=R.T, key=key)
+
+    def _remember_lookup(self, lookup: _SourceBins) -> None:
+        if lookup.full is not None:
             if len(self._lookup_cache) >= 16:
                 self._lookup_cache.pop(next(iter(self._lookup_cache)))
-            self._lookup_cache[key] = src
-        return src
+            self._lookup_cache[lookup.key] = lookup.full
 
     def _predict(self, control: Any) -> RBPFBelief:
         with _one_blas_thread():
@@ -399,16 +407,16 @@ class MultiViewRBPF(Estimator):
         return [c for c in checked if bool(c[0].sees_object)]
 
     def _camera_lookup(self, b: RBPFBelief, T_cr_c) -> tuple:
-        """Camera c's particles ``p`` (M, 3) and the future of its codebook rows' source bins
-        (the lookup runs in the lookup thread while the crops are cut and encoded)."""
+        """Camera c's particles ``p`` (M, 3) and its codebook rows' source bins
+        (:class:`_SourceBins`; computed, if not cached, by the scoring threads)."""
         T_c_cr = np.linalg.inv(T_cr_c)
         p = b.translations @ T_c_cr[:3, :3].T + T_c_cr[:3, 3]     # particles in camera c
         # codebook rows seen by camera c: R^c_o = R_ray' R^c_cr R^cr_o(j) (allocentric)
         # bin j stands for F_L R_j F_R (pending motion), so A = R_ray' R^c_cr F_L
         A = ray_rotation(b.weights @ p).T @ T_c_cr[:3, :3] @ b.frame_left
-        # the rows' source bins src[j] = nearest(A R_j F_R) (None: the identity); the scoring
-        # threads gather c[src] block by block
-        return p, _in_background(self._bin_lookup, A.T, b.frame_right.T)
+        # the rows' source bins src[j] = nearest(A R_j F_R); the scoring threads look them
+        # up and gather c[src] block by block
+        return p, self._bin_lookup(A.T, b.frame_right.T)
 
     def _camera_codes(self, p: np.ndarray, image, K_cam) -> np.ndarray:
         """f(Z_t(T_m)): the crops about camera c's particles, encoded, (M, d)."""
@@ -416,41 +424,52 @@ class MultiViewRBPF(Estimator):
         crops = crop_at(image, centers, sides, self.encoder.crop_shape[:2])
         return self.encoder.encode(crops)
 
-    def _camera_similarity(self, codes: np.ndarray, lookup, out: np.ndarray,
+    def _camera_similarity(self, codes: np.ndarray, lookup: _SourceBins, out: np.ndarray,
                            row_max: np.ndarray, timings: dict) -> np.ndarray:
         """Cosine similarities s_mj of camera c's crop embeddings with the codebook rows that
         camera c sees for every reference-grid bin j into ``out`` (M, N) float32, and each
         row's best into ``row_max`` (M,).
 
-        :func:`K.cosine_similarity` by blocks of :data:`SCORE_BLOCK` bins, the blocks split
-        over the threads: each gathers its codebook rows ``c[src[j]]`` (1 MB, in cache),
-        multiplies, and takes the block's best per row while the block is in cache (no
-        49 MB gathered codebook written and read back, no second pass over ``out``)."""
-        t1 = time.perf_counter()
-        src = lookup.result()                                    # None: the identity
-        t2 = time.perf_counter()
+        :func:`K.cosine_similarity` by blocks of :data:`SCORE_BLOCK` bins, the bins split
+        over the threads: each looks up its bins' source rows ``src[j]`` (by
+        :data:`LOOKUP_CHUNK`, unless cached), gathers the codebook rows ``c[src[j]]`` (1 MB,
+        in cache), multiplies, and takes the block's best per row while the block is in
+        cache (no 49 MB gathered codebook written and read back, no second pass over
+        ``out``). ``timings``: ``lookup_ms`` the longest thread's lookup time, ``scoring_ms``
+        the rest of the wall time."""
+        t0 = time.perf_counter()
         emb = self.codebook.embeddings                           # unit rows
         f = K.normalize_rows(codes, "codes")
         N, M = emb.shape[0], f.shape[0]
         tops: list = []
+        lookup_s: list = []
 
         def score(cols: slice) -> None:                          # bins in parallel (BLAS x1)
             block = np.empty((min(SCORE_BLOCK, cols.stop - cols.start), emb.shape[1]),
                              np.float32)
             top, part = np.full(M, -np.inf, np.float32), np.empty(M, np.float32)
-            for j0 in range(cols.start, cols.stop, SCORE_BLOCK):
-                j1 = min(j0 + SCORE_BLOCK, cols.stop)
-                c = (emb[j0:j1] if src is None else      # c[nearest(A R_j F_R)]
-                     np.take(emb, src[j0:j1], axis=0, out=block[:j1 - j0], mode="clip"))
-                o = out[:, j0:j1]
-                np.matmul(f, c.T, out=o)                         # s = f c' (unit rows)
-                np.maximum(top, o.max(axis=1, out=part), out=top)  # max_j s_mj
+            spent = 0.0
+            for a in range(cols.start, cols.stop, LOOKUP_CHUNK):
+                b = min(a + LOOKUP_CHUNK, cols.stop)
+                t = time.perf_counter()
+                src = lookup.chunk(a, b)                         # None: the identity
+                spent += time.perf_counter() - t
+                for j0 in range(a, b, SCORE_BLOCK):
+                    j1 = min(j0 + SCORE_BLOCK, b)
+                    c = (emb[j0:j1] if src is None else          # c[nearest(A R_j F_R)]
+                         np.take(emb, src[j0 - a:j1 - a], axis=0, out=block[:j1 - j0],
+                                 mode="clip"))
+                    o = out[:, j0:j1]
+                    np.matmul(f, c.T, out=o)                     # s = f c' (unit rows)
+                    np.maximum(top, o.max(axis=1, out=part), out=top)  # max_j s_mj
             tops.append(top)
+            lookup_s.append(spent)
 
         _parallel_rows(N, score)
         np.max(tops, axis=0, out=row_max)                        # max over the threads
-        t3 = time.perf_counter()
-        for key, dt in (("lookup_ms", t2 - t1), ("scoring_ms", t3 - t2)):
+        self._remember_lookup(lookup)
+        wall, looked = time.perf_counter() - t0, max(lookup_s)
+        for key, dt in (("lookup_ms", looked), ("scoring_ms", wall - looked)):
             timings[key] = timings.get(key, 0.0) + 1e3 * dt
         return out
 
@@ -469,24 +488,17 @@ class MultiViewRBPF(Estimator):
                               {"observed": False, "cameras_used": ()}, b.frame_left,
                               b.frame_right)
         # camera 0's similarities become the posterior (a fresh array, kept by the belief);
-        # the others go to reused work arrays
-        # every camera's lookup queued first (the lookup thread), crops cut and encoded
-        # meanwhile; then each camera's scoring once its rows are there ("lookup_ms": the
-        # time left to wait for them)
+        # the others go to reused work arrays. Each camera's crops are cut and encoded, then
+        # its bins are looked up and scored by the scoring threads
         t0 = time.perf_counter()
         lookups = [self._camera_lookup(b, T) for _, _, _, T in views]
-        codes = []
-        try:
-            codes = [self._camera_codes(p, img, Kc) for (p, _), (_, img, Kc, _) in
-                     zip(lookups, views)]
-        finally:                                                  # never leave a lookup running
-            for _, future in lookups[len(codes):]:
-                future.result()
+        codes = [self._camera_codes(p, img, Kc) for (p, _), (_, img, Kc, _) in
+                 zip(lookups, views)]
         timings["crop_encode_ms"] = 1e3 * (time.perf_counter() - t0)
         row_max = [np.empty(b.n, np.float32) for _ in views]
-        sims = [self._camera_similarity(c, future, self._fresh_histograms() if i == 0
+        sims = [self._camera_similarity(c, lookup, self._fresh_histograms() if i == 0
                                         else self._buffer(f"sim{i}", b.n), row_max[i], timings)
-                for i, (c, (_, future)) in enumerate(zip(codes, lookups))]
+                for i, (c, (_, lookup)) in enumerate(zip(codes, lookups))]
         t0 = time.perf_counter()
         if not all(np.all(np.isfinite(r)) for r in row_max):
             raise ValueError("observation: NaN or inf cosine similarities (the crops' "

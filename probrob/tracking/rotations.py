@@ -273,9 +273,11 @@ class RotationGrid:
         flat += i                                  # (e * n_azimuth + a) * n_inplane + i
         return flat.astype(np.intp)
 
-    def nearest_of_products(self, left: ArrayLike, right: ArrayLike | None = None
-                            ) -> NDArray[np.intp]:
-        """``nearest(left R_k right)`` for every grid rotation k, shape (n_rotations,).
+    def nearest_of_products(self, left: ArrayLike, right: ArrayLike | None = None, *,
+                            start: int = 0, stop: int | None = None) -> NDArray[np.intp]:
+        """``nearest(left R_k right)`` for every grid rotation k, shape (n_rotations,), or for
+        k in ``start .. stop - 1`` only (shape (stop - start,); the same bins as the slice
+        of the whole: each k's bin depends on R_k alone).
 
         Only rows 0 and 2 of the products are formed, elementwise in float32 over the stored
         matrix entries (no batched 3x3 products); a rotation within 1e-5 rad of a bin border
@@ -290,9 +292,14 @@ class RotationGrid:
                                  f"shape {X.shape}")
         if Rm is not None and np.array_equal(Rm, np.eye(3, dtype=np.float32)):
             Rm = None
-        out = np.empty(self.n_rotations, np.intp)
-        for start in range(0, self.n_rotations, _CHUNK):       # blocks in cache
-            s = slice(start, start + _CHUNK)
+        stop = self.n_rotations if stop is None else stop
+        if not (isinstance(start, (int, np.integer)) and isinstance(stop, (int, np.integer))
+                and 0 <= start <= stop <= self.n_rotations):
+            raise ValueError(f"start, stop: expected 0 <= start <= stop <= "
+                             f"{self.n_rotations}, got {start!r}, {stop!r}")
+        out = np.empty(stop - start, np.intp)
+        for a in range(start, stop, _CHUNK):                    # blocks in cache
+            s = slice(a, min(a + _CHUNK, stop))
             m = [[col[s] for col in row] for row in self._matrix_entries]   # M[s, k, l]
             rows = []
             for r in (0, 2):                                  # rows 0 and 2 of left M right
@@ -302,7 +309,7 @@ class RotationGrid:
                     u = [_combine(Rm[0, j], u[0], Rm[1, j], u[1], Rm[2, j], u[2])
                          for j in range(3)]
                 rows.append(tuple(u))
-            out[s] = self._nearest_from_entries(rows[0], rows[1])
+            out[s.start - start:s.stop - start] = self._nearest_from_entries(rows[0], rows[1])
         return out
 
     @cached_property

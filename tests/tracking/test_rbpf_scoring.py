@@ -1,8 +1,6 @@
 """The blocked scoring of MultiViewRBPF (gather, matmul and row maxima per block of bins,
 blocks over threads) against the gathered codebook's cosine similarities in one product."""
 
-from concurrent.futures import Future
-
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -10,6 +8,7 @@ from scipy.spatial.transform import Rotation
 from probrob.tracking import MultiViewRBPF, PCAEncoder, RotationGrid, build_codebook
 from probrob.tracking import kernels as K
 from probrob.tracking import rbpf as rbpf_module
+from probrob.tracking.rbpf import _SourceBins
 from probrob.tracking.codebook import inplane_crops
 from probrob.tracking.synthetic import codebook_crops, molecule
 
@@ -28,28 +27,29 @@ def rng():
     return np.random.default_rng(17)
 
 
-def _done(value) -> Future:
-    f: Future = Future()
-    f.set_result(value)
-    return f
-
-
 @pytest.mark.parametrize("block", [4096, 100, 7])
 def test_blocked_scoring_equals_one_product_with_the_gathered_codebook(model, rng, monkeypatch,
                                                                         block):
     codebook, encoder = model
     monkeypatch.setattr(rbpf_module, "SCORE_BLOCK", block)
+    monkeypatch.setattr(rbpf_module, "LOOKUP_CHUNK", 3 * block)   # several lookups a thread
     f = MultiViewRBPF(codebook, encoder, n_particles=9)
     grid = codebook.grid
     codes = rng.normal(size=(9, codebook.embeddings.shape[1])).astype(np.float32)
     L, R = Rotation.random(2, rng=rng).as_matrix()
-    for src in (grid.nearest_of_products(L, R), None):
-        book = codebook.embeddings if src is None else codebook.embeddings[src]
+    src = grid.nearest_of_products(L, R)
+    for lookup in (_SourceBins(grid, src), _SourceBins(grid, left=L, right=R, key=(1,)),
+                   _SourceBins(grid)):
+        book = codebook.embeddings if lookup.key is None and lookup.src is None \
+            else codebook.embeddings[src]
         want = K.cosine_similarity(codes, book)                 # normalises both
         out = np.full((9, grid.n_rotations), np.nan, np.float32)
         row_max = np.empty(9, np.float32)
         timings: dict = {}
-        f._camera_similarity(codes, _done(src), out, row_max, timings)
+        f._lookup_cache = {}
+        f._camera_similarity(codes, lookup, out, row_max, timings)
         np.testing.assert_allclose(out, want, rtol=0, atol=2e-6)
         np.testing.assert_array_equal(row_max, out.max(axis=1))
         assert set(timings) == {"lookup_ms", "scoring_ms"}
+        if lookup.key is not None:                              # looked up by the threads,
+            np.testing.assert_array_equal(f._lookup_cache[(1,)], src)   # then cached
