@@ -14,8 +14,10 @@ from __future__ import annotations
 
 import contextlib
 import enum
+import itertools
 import os
 import sys
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Sequence
@@ -92,15 +94,25 @@ def _parallel_rows(n: int, fn) -> None:
         future.result()
 
 
-#: Bins per call of the rotation lookup inside a scoring thread (a multiple of SCORE_BLOCK:
-#: numpy's per-call overhead is then a few per cent of the lookup's work).
+def _parallel_workers(fn) -> None:
+    """Call ``fn(worker)`` for ``worker`` in ``range(N_THREADS)``, in threads."""
+    if N_THREADS == 1:
+        fn(0)
+        return
+    for future in [_pool().submit(fn, w) for w in range(N_THREADS)]:
+        future.result()
+
+
+#: Bins per chunk of the scoring: the rotation lookup runs chunk by chunk ahead of the
+#: scoring (a multiple of SCORE_BLOCK; numpy's per-call overhead is then a few per cent of
+#: the lookup's work).
 LOOKUP_CHUNK = 16384
 
 
 class _SourceBins:
     """``src[j]``: the codebook row that camera c sees for reference-grid bin j,
     ``nearest(left R_j right)``. Either known (``src``; ``None`` with no ``left``: the
-    identity) or computed chunk by chunk by the scoring threads (:meth:`chunk`) into
+    identity) or computed chunk by chunk by the first scoring thread (:meth:`chunk`) into
     ``full``, which the filter caches afterwards (``key``)."""
 
     def __init__(self, grid, src: np.ndarray | None = None, left: np.ndarray | None = None,
@@ -108,13 +120,17 @@ class _SourceBins:
         self.grid, self.src, self.left, self.right, self.key = grid, src, left, right, key
         self.full = None if left is None else np.empty(grid.n_rotations, np.intp)
 
-    def chunk(self, start: int, stop: int) -> np.ndarray | None:
-        """``src[start:stop]`` (``None``: the identity); computes it if it is not known."""
-        if self.left is None:
-            return None if self.src is None else self.src[start:stop]
-        out = self.full[start:stop]
-        out[:] = self.grid.nearest_of_products(self.left, self.right, start=start, stop=stop)
-        return out
+    def chunk(self, start: int, stop: int) -> None:
+        """Compute ``src[start:stop]`` into ``full`` (when it is not known)."""
+        if self.left is not None:
+            self.full[start:stop] = self.grid.nearest_of_products(self.left, self.right,
+                                                                  start=start, stop=stop)
+
+    def chunk_done(self, start: int, stop: int) -> np.ndarray | None:
+        """``src[start:stop]`` once known (``None``: the identity)."""
+        if self.left is not None:
+            return self.full[start:stop]
+        return None if self.src is None else self.src[start:stop]
 
 
 class KernelPath(enum.Enum):
@@ -430,30 +446,54 @@ class MultiViewRBPF(Estimator):
         camera c sees for every reference-grid bin j into ``out`` (M, N) float32, and each
         row's best into ``row_max`` (M,).
 
-        :func:`K.cosine_similarity` by blocks of :data:`SCORE_BLOCK` bins, the bins split
-        over the threads: each looks up its bins' source rows ``src[j]`` (by
-        :data:`LOOKUP_CHUNK`, unless cached), gathers the codebook rows ``c[src[j]]`` (1 MB,
-        in cache), multiplies, and takes the block's best per row while the block is in
-        cache (no 49 MB gathered codebook written and read back, no second pass over
-        ``out``). ``timings``: ``lookup_ms`` the longest thread's lookup time, ``scoring_ms``
-        the rest of the wall time."""
+        :func:`K.cosine_similarity` by chunks of :data:`LOOKUP_CHUNK` bins that the threads
+        take in turn: the first thread looks up every chunk's source rows ``src[j]`` first
+        (unless cached), in order, while the others score the chunks already looked up; a
+        chunk is scored by blocks of :data:`SCORE_BLOCK` bins: the codebook rows
+        ``c[src[j]]`` gathered (1 MB, in cache), multiplied, and the block's best per row
+        taken while the block is in cache (no 49 MB gathered codebook written and read
+        back, no second pass over ``out``). ``timings``: ``lookup_ms`` the lookup's time,
+        ``scoring_ms`` the rest of the wall time."""
         t0 = time.perf_counter()
         emb = self.codebook.embeddings                           # unit rows
         f = K.normalize_rows(codes, "codes")
         N, M = emb.shape[0], f.shape[0]
+        chunks = [(a, min(a + LOOKUP_CHUNK, N)) for a in range(0, N, LOOKUP_CHUNK)]
+        ready = [threading.Event() for _ in chunks]
+        failed: list = []
+        if lookup.full is None:                                  # cached, or the identity
+            for event in ready:
+                event.set()
+        next_chunk = itertools.count()                           # shared; next() is atomic
         tops: list = []
-        lookup_s: list = []
+        lookup_s = [0.0]
 
-        def score(cols: slice) -> None:                          # bins in parallel (BLAS x1)
-            block = np.empty((min(SCORE_BLOCK, cols.stop - cols.start), emb.shape[1]),
-                             np.float32)
+        def look() -> None:                                      # the chunks' source bins,
+            t = time.perf_counter()                              # in order, ahead of the
+            try:                                                 # scoring (one thread: numpy's
+                for (a, b), event in zip(chunks, ready):        # trig in two threads is slower
+                    lookup.chunk(a, b)                           # than in one here)
+                    event.set()
+            except BaseException as exc:
+                failed.append(exc)
+                for event in ready:
+                    event.set()
+                raise
+            finally:
+                lookup_s[0] = time.perf_counter() - t
+
+        def score(worker: int) -> None:                          # chunks in parallel (BLAS x1)
+            if worker == 0 and lookup.full is not None:
+                look()
+            block = np.empty((min(SCORE_BLOCK, N), emb.shape[1]), np.float32)
             top, part = np.full(M, -np.inf, np.float32), np.empty(M, np.float32)
-            spent = 0.0
-            for a in range(cols.start, cols.stop, LOOKUP_CHUNK):
-                b = min(a + LOOKUP_CHUNK, cols.stop)
-                t = time.perf_counter()
-                src = lookup.chunk(a, b)                         # None: the identity
-                spent += time.perf_counter() - t
+            tops.append(top)
+            while (i := next(next_chunk)) < len(chunks):
+                ready[i].wait()
+                if failed:
+                    return
+                a, b = chunks[i]
+                src = lookup.chunk_done(a, b)                    # None: the identity
                 for j0 in range(a, b, SCORE_BLOCK):
                     j1 = min(j0 + SCORE_BLOCK, b)
                     c = (emb[j0:j1] if src is None else          # c[nearest(A R_j F_R)]
@@ -462,13 +502,11 @@ class MultiViewRBPF(Estimator):
                     o = out[:, j0:j1]
                     np.matmul(f, c.T, out=o)                     # s = f c' (unit rows)
                     np.maximum(top, o.max(axis=1, out=part), out=top)  # max_j s_mj
-            tops.append(top)
-            lookup_s.append(spent)
 
-        _parallel_rows(N, score)
+        _parallel_workers(score)
         np.max(tops, axis=0, out=row_max)                        # max over the threads
         self._remember_lookup(lookup)
-        wall, looked = time.perf_counter() - t0, max(lookup_s)
+        wall, looked = time.perf_counter() - t0, lookup_s[0]
         for key, dt in (("lookup_ms", looked), ("scoring_ms", wall - looked)):
             timings[key] = timings.get(key, 0.0) + 1e3 * dt
         return out
