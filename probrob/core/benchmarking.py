@@ -64,11 +64,15 @@ def time_call(fn: Callable[[], object], *, quick: bool = False, repeat: int = 5)
 
 
 def time_pair(fn: Callable[[], object], baseline: Callable[[], object], *, quick: bool = False,
-              repeat: int = 7) -> tuple[float, float]:
+              repeat: int = 7, settle: float = 0.0) -> tuple[float, float]:
     """Best times (ms per call) of ``fn`` and ``baseline``, measured interleaved.
 
     The repetitions alternate between the two (A B A B ...), so that a burst of load on a
     shared machine hits both rather than one; each side keeps its best repetition.
+    ``settle`` seconds of sleep (untimed) before every batch keep one side's after-effects
+    off the other: OpenBLAS's worker threads spin for a while after a multi-threaded call
+    (measured: the filter step right after a two-thread matmul took 108-112 ms and 200 ms
+    of CPU, after 0.2 s of sleep 67-86 ms and 105-118 ms).
     """
     timers = [timeit.Timer(fn), timeit.Timer(baseline)]
     if quick:
@@ -78,6 +82,8 @@ def time_pair(fn: Callable[[], object], baseline: Callable[[], object], *, quick
     best = [float("inf"), float("inf")]
     for _ in range(repeat):
         for i, (timer, number) in enumerate(zip(timers, numbers)):
+            if settle > 0:
+                time.sleep(settle)
             best[i] = min(best[i], timer.timeit(number) / number)
     return 1e3 * best[0], 1e3 * best[1]
 

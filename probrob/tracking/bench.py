@@ -152,7 +152,8 @@ def measure_step(quick: bool = False, multi_view: bool = False) -> dict:
 
     record: list = []
     step = _stepper(f, control, observation, record)
-    step_ms, matmul_ms = time_pair(step, scoring, quick=quick, repeat=3 if quick else 7)
+    step_ms, matmul_ms = time_pair(step, scoring, quick=quick, repeat=3 if quick else 7,
+                                   settle=0.0 if quick else 0.25)   # BLAS threads idle again
     stages = {s: float(np.median([r.get(f"{s}_ms", 0.0) for r in record])) for s in STAGES}
     totals = [r["step_ms"] for r in record]
     return {"step_ms": step_ms, "matmul_ms": matmul_ms, "step_median_ms": float(np.median(totals)),
