@@ -14,9 +14,10 @@ same code path, :class:`~probrob.tracking.MultiViewRBPF`):
   (PoseRBPF's encoder, :class:`~probrob.tracking.DenoisingAutoencoder`, trained on
   augmented renders of the object, weights cached as ``.npz``) in place of PCA: options
   :data:`~probrob.sim.tracking.DAE_OPTIONS` (``--fast``: the small
-  :data:`~probrob.sim.tracking.DAE_FAST_OPTIONS`, trained in seconds). Measured
-  (``--runs 16 --seed 22``, 6 of the 8 objects drawn): final ADD-S multi view 8.6 mm with
-  PCA vs 12.9 mm with the DAE, single view 19.0 vs 46.7 mm; PCA stays the default. The DAE
+  :data:`~probrob.sim.tracking.DAE_FAST_OPTIONS`, trained in seconds). Measured on the 10
+  degree grid (``--runs 16 --seed 22``, 6 of the 8 objects drawn): final ADD-S multi view
+  8.6 mm with PCA vs 12.9 mm with the DAE, single view 19.0 vs 46.7 mm; PCA stays the
+  default. The DAE
   code is steadier under augmentation (clean vs augmented render cosine 0.68 vs 0.14) but
   ranks the true rotation of real scene crops lower (median rank 53 vs 16 of 24,624) and
   separates misplaced crops less (best similarity at 2-5 cm offsets 0.90 vs 0.82 of the
@@ -24,8 +25,9 @@ same code path, :class:`~probrob.tracking.MultiViewRBPF`):
 
 Runs: each run tracks one object, ``objects[scenario_seed % 8]`` (the run's seed chooses;
 ``--world tracking_table:duck,mug`` restricts the pool, ``--fast`` uses duck and cube, 4
-steps, the 15 degree grid and 20 particles; the full comparison 12 steps, the 10 degree grid,
-100 particles; M = 50 locks the three-camera filter into a wrong mode more often).
+steps, the 15 degree grid and 20 particles; the full comparison 12 steps, the paper's 5 degree
+grid (191,808 rotations; 1 min 22 s for ``--runs 16 --jobs 2`` on 2 cores, codebooks
+included), 100 particles; M = 50 locks the three-camera filter into a wrong mode more often).
 
 Metrics per run (errors of ``T^{cr_t}_o`` in the robot camera frame, over the steps
 ``0..n``): ``translation_error_{final,mean}_mm``, ``orientation_error_{final,mean}_deg``
@@ -66,7 +68,7 @@ __all__ = ["TrackingRBPF", "make_tracking", "multi_view", "single_view", "multi_
 
 FAST_OBJECTS = ("duck", "cube")
 #: Scenario and filter settings of the full and the fast comparison.
-SETTINGS = {False: {"n_steps": 12, "step_deg": 10.0, "n_particles": 100, "dae": "full"},
+SETTINGS = {False: {"n_steps": 12, "step_deg": 5.0, "n_particles": 100, "dae": "full"},
             True: {"n_steps": 4, "step_deg": 15.0, "n_particles": 20, "dae": "fast"}}
 TRANSLATION_CONVERGED_MM = 30.0
 ORIENTATION_CONVERGED_DEG = 30.0
