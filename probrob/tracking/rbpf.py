@@ -90,8 +90,16 @@ def _parallel_rows(n: int, fn) -> None:
     if len(parts) == 1:
         fn(parts[0])
         return
-    for future in [_pool().submit(fn, part) for part in parts]:
-        future.result()
+    _wait_all([_pool().submit(fn, part) for part in parts])
+
+
+def _wait_all(futures) -> None:
+    """Wait for every future, then raise the first one's exception, if any (no thread is
+    left running when the caller sees the error)."""
+    errors = [f.exception() for f in futures]
+    for err in errors:
+        if err is not None:
+            raise err
 
 
 def _parallel_workers(fn) -> None:
@@ -99,8 +107,7 @@ def _parallel_workers(fn) -> None:
     if N_THREADS == 1:
         fn(0)
         return
-    for future in [_pool().submit(fn, w) for w in range(N_THREADS)]:
-        future.result()
+    _wait_all([_pool().submit(fn, w) for w in range(N_THREADS)])
 
 
 #: Bins per chunk of the scoring: the rotation lookup runs chunk by chunk ahead of the

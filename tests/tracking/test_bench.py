@@ -34,3 +34,19 @@ def test_quick_step_measurement_has_every_stage():
     assert set(m["stages_ms"]) == set(STAGES)
     assert all(v >= 0 for v in m["stages_ms"].values()) and m["stages_ms"]["blur"] > 0
     assert m["step_ms"] > 0 and m["matmul_ms"] > 0 and np.isfinite(m["load_average"])
+
+
+def test_time_pair_settle_sleeps_outside_the_timed_batches():
+    """settle: the sleep between batches keeps OpenBLAS's spinning workers off the other side,
+    and is not counted in either side's time."""
+    import time
+
+    from probrob.core.benchmarking import time_pair
+    calls = []
+    t0 = time.perf_counter()
+    ours, theirs = time_pair(lambda: calls.append("a"), lambda: calls.append("b"), quick=True,
+                             settle=0.05)
+    elapsed = time.perf_counter() - t0
+    assert calls == ["a", "b"] * 3                        # quick: 3 interleaved repetitions
+    assert elapsed >= 6 * 0.05                            # a sleep before each of 6 batches
+    assert ours < 10 and theirs < 10                      # ms: the sleeps are not timed

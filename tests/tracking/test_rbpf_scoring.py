@@ -53,3 +53,35 @@ def test_blocked_scoring_equals_one_product_with_the_gathered_codebook(model, rn
         assert set(timings) == {"lookup_ms", "scoring_ms"}
         if lookup.key is not None:                              # looked up by the threads,
             np.testing.assert_array_equal(f._lookup_cache[(1,)], src)   # then cached
+
+
+def test_a_failing_lookup_raises_and_leaves_no_thread_waiting(model, rng, monkeypatch):
+    """The first thread looks up the chunks the others score: if the lookup fails, the error
+    reaches the caller and the scoring threads stop instead of waiting for the chunk."""
+    codebook, encoder = model
+    monkeypatch.setattr(rbpf_module, "SCORE_BLOCK", 50)
+    monkeypatch.setattr(rbpf_module, "LOOKUP_CHUNK", 100)
+    f = MultiViewRBPF(codebook, encoder, n_particles=9)
+    grid = codebook.grid
+    codes = rng.normal(size=(9, codebook.embeddings.shape[1])).astype(np.float32)
+    L, R = Rotation.random(2, rng=rng).as_matrix()
+    lookup = _SourceBins(grid, left=L, right=R, key=(2,))
+    calls = []
+
+    def failing(start, stop):
+        calls.append(start)
+        if len(calls) == 3:
+            raise RuntimeError("lookup failed")
+        lookup.full[start:stop] = grid.nearest_of_products(L, R, start=start, stop=stop)
+
+    monkeypatch.setattr(lookup, "chunk", failing)
+    f._lookup_cache = {}
+    out = np.empty((9, grid.n_rotations), np.float32)
+    with pytest.raises(RuntimeError, match="lookup failed"):
+        f._camera_similarity(codes, lookup, out, np.empty(9, np.float32), {})
+    assert (2,) not in f._lookup_cache                           # a half-done lookup is not kept
+    # the pool is free again: the next scoring runs to the end
+    good = _SourceBins(grid, left=L, right=R, key=(3,))
+    row_max = np.empty(9, np.float32)
+    f._camera_similarity(codes, good, out, row_max, {})
+    np.testing.assert_array_equal(f._lookup_cache[(3,)], grid.nearest_of_products(L, R))

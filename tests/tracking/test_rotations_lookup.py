@@ -105,3 +105,18 @@ def test_nearest_keeps_the_input_shape():
         assert one.shape == () and int(one) == stacked[k]
         assert COARSE_GRID.nearest(Rs[k]).shape == ()
     assert COARSE_GRID.nearest(Rs.as_matrix().reshape(2, 3, 3, 3)).shape == (2, 3)
+
+
+def test_lookup_of_a_range_of_bins_is_the_slice_of_the_whole(rng):
+    """start / stop (the scoring threads look up chunk by chunk): the same bins as the slice
+    of the whole lookup, chunk edges inside and across the blocked loop's blocks."""
+    g = RotationGrid(5.0)
+    L, R = Rotation.random(2, rng=rng).as_matrix()
+    whole = g.nearest_of_products(L, R)
+    for start, stop in [(0, 7), (16_000, 16_500), (5, 40_000), (g.n_rotations - 3, g.n_rotations),
+                        (100, 100)]:
+        np.testing.assert_array_equal(g.nearest_of_products(L, R, start=start, stop=stop),
+                                      whole[start:stop])
+    for bad in [(-1, 5), (5, 4), (0, g.n_rotations + 1), (0.5, 3)]:
+        with pytest.raises(ValueError, match="start, stop"):
+            g.nearest_of_products(L, R, start=bad[0], stop=bad[1])
