@@ -14,7 +14,6 @@ background is 0.
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import json
 import os
@@ -29,6 +28,7 @@ from sklearn.neural_network import MLPRegressor
 
 from probrob.core.seeding import RNGLike, as_generator
 from probrob.tracking.kernels import normalize_rows
+from probrob.tracking.threads import one_blas_thread
 
 __all__ = ["CropAugmenter", "PCAEncoder", "DenoisingAutoencoder", "check_crops"]
 
@@ -122,18 +122,6 @@ class CropAugmenter:
         return np.clip(x, 0.0, 1.0).astype(np.float32)
 
 
-def _one_blas_thread():
-    """BLAS on one thread (threadpoolctl): multi-threaded BLAS sums in a thread-count
-    dependent order, so a PCA fitted in the main process, in a joblib worker (fewer threads)
-    or under another engineer's load would differ by ~1e-6 -- and the first fit is cached
-    and shared. A no-op without threadpoolctl."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:                                      # pragma: no cover
-        return contextlib.nullcontext()
-    return threadpool_limits(limits=1, user_api="blas")
-
-
 def _fingerprint(kind: str, *arrays: NDArray) -> str:
     h = hashlib.sha1(kind.encode())
     for a in arrays:
@@ -182,7 +170,7 @@ class PCAEncoder:
         seed = int(as_generator(rng).integers(2**31 - 1))
         pca = PCA(n_components=d, svd_solver="randomized" if d < 0.8 * min(x.shape[0],
                   np.prod(x.shape[1:])) else "full", random_state=seed)
-        with _one_blas_thread():            # same sums, so same fit, whatever the thread count
+        with one_blas_thread():             # same sums, so same fit, whatever the thread count
             pca.fit(x.reshape(x.shape[0], -1))
         self._set_pca(pca, tuple(x.shape[1:]))
         return self

@@ -12,14 +12,11 @@ The single-view PoseRBPF baseline is the same filter with ``cameras=("robot",)``
 
 from __future__ import annotations
 
-import contextlib
 import enum
 import itertools
-import os
 import sys
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Sequence
 
 import numpy as np
@@ -29,6 +26,7 @@ from probrob.core.estimator import Estimate, Estimator
 from probrob.core.resampling import systematic_resample
 from probrob.core.weights import normalize_log_weights
 from probrob.tracking import kernels as K
+from probrob.tracking import threads as T
 from probrob.tracking.belief import RBPFBelief
 from probrob.tracking.codebook import Codebook
 from probrob.tracking.crops import crop_at, crop_boxes, ray_rotation
@@ -37,10 +35,6 @@ from probrob.tracking.observations import (TranslationPrior, check_control, chec
 
 __all__ = ["MultiViewRBPF", "KernelPath"]
 
-#: Threads for the row-parallel parts (histogram blur, likelihood and Bayes update); numpy's
-#: ufuncs and scipy.ndimage release the GIL, so rows run truly in parallel.
-N_THREADS = max(1, min(2, os.cpu_count() or 1))
-_POOL: ThreadPoolExecutor | None = None
 #: Codebook bins per block of the scoring (4,096 x d = 64 floats: 1 MB gathered rows, a
 #: 1.6 MB block of similarities; 4,096-8,192 measured best, 20 % less CPU than whole rows).
 SCORE_BLOCK = 4096
@@ -55,59 +49,6 @@ class _BinMatrices:
 
     def __getitem__(self, index) -> np.ndarray:
         return self._belief.bin_matrices(index)
-
-
-_BLAS: Any = None
-
-
-def _one_blas_thread():
-    """A context in which BLAS runs single-threaded (threadpoolctl): the filter splits its
-    matrix products over its own threads instead. OpenBLAS's idle workers otherwise spin
-    after every call and take a core from the blur and update threads that follow (on 2
-    cores, measured 22 % slower steps). A no-op without threadpoolctl."""
-    global _BLAS
-    if _BLAS is None:
-        try:
-            from threadpoolctl import ThreadpoolController
-            _BLAS = ThreadpoolController()
-        except ImportError:                                  # pragma: no cover
-            _BLAS = False
-    return _BLAS.limit(limits=1, user_api="blas") if _BLAS else contextlib.nullcontext()
-
-
-def _pool() -> ThreadPoolExecutor:
-    global _POOL
-    if _POOL is None:
-        _POOL = ThreadPoolExecutor(max_workers=N_THREADS, thread_name_prefix="probrob-rbpf")
-    return _POOL
-
-
-def _parallel_rows(n: int, fn) -> None:
-    """Call ``fn(rows)`` on ``N_THREADS`` contiguous slices of ``range(n)``, in threads."""
-    global _POOL
-    bounds = np.linspace(0, n, min(N_THREADS, n) + 1).astype(int)
-    parts = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
-    if len(parts) == 1:
-        fn(parts[0])
-        return
-    _wait_all([_pool().submit(fn, part) for part in parts])
-
-
-def _wait_all(futures) -> None:
-    """Wait for every future, then raise the first one's exception, if any (no thread is
-    left running when the caller sees the error)."""
-    errors = [f.exception() for f in futures]
-    for err in errors:
-        if err is not None:
-            raise err
-
-
-def _parallel_workers(fn) -> None:
-    """Call ``fn(worker)`` for ``worker`` in ``range(N_THREADS)``, in threads."""
-    if N_THREADS == 1:
-        fn(0)
-        return
-    _wait_all([_pool().submit(fn, w) for w in range(N_THREADS)])
 
 
 #: Bins per chunk of the scoring: the rotation lookup runs chunk by chunk ahead of the
@@ -306,7 +247,7 @@ class MultiViewRBPF(Estimator):
             self._lookup_cache[lookup.key] = lookup.full
 
     def _predict(self, control: Any) -> RBPFBelief:
-        with _one_blas_thread():
+        with T.one_blas_thread():
             return self._predict_body(control)
 
     def _predict_body(self, control: Any) -> RBPFBelief:
@@ -358,11 +299,11 @@ class MultiViewRBPF(Estimator):
         direct = bool(np.all(order == np.arange(M)))
         out = self._fresh_histograms()
         work = self._scratch.get("blur_work")
-        if work is None or work.shape[0] != N_THREADS:
+        if work is None or work.shape[0] != T.N_THREADS:
             work = self._scratch["blur_work"] = np.stack(
-                [K.blur_work(grid.shape, self._kernel.size // 2) for _ in range(N_THREADS)])
+                [K.blur_work(grid.shape, self._kernel.size // 2) for _ in range(T.N_THREADS)])
         eps = float(self.histogram_floor)
-        slots = iter(range(N_THREADS))
+        slots = iter(range(T.N_THREADS))
 
         def blur(groups: slice) -> None:                       # groups in parallel (GIL-free)
             w = work[next(slots)]
@@ -376,7 +317,7 @@ class MultiViewRBPF(Estimator):
                     else:
                         out[order[starts[g] + 1:starts[g] + counts[g]]] = out[first]
 
-        _parallel_rows(parents.size, blur)
+        T.parallel_rows(parents.size, blur)
         return out
 
     def _blur_offspring_whole(self, histograms: np.ndarray, idx: np.ndarray) -> np.ndarray:
@@ -393,7 +334,7 @@ class MultiViewRBPF(Estimator):
                               scratch=scratch[rows], floor=float(self.histogram_floor),
                               method=K.BlurMethod.NDIMAGE)
 
-        _parallel_rows(U, blur)
+        T.parallel_rows(U, blur)
         return np.take(blurred, inverse.reshape(-1), axis=0)
 
     def _fresh_histograms(self) -> np.ndarray:
@@ -510,7 +451,7 @@ class MultiViewRBPF(Estimator):
                     np.matmul(f, c.T, out=o)                     # s = f c' (unit rows)
                     np.maximum(top, o.max(axis=1, out=part), out=top)  # max_j s_mj
 
-        _parallel_workers(score)
+        T.parallel_workers(score)
         np.max(tops, axis=0, out=row_max)                        # max over the threads
         self._remember_lookup(lookup)
         wall, looked = time.perf_counter() - t0, lookup_s[0]
@@ -519,7 +460,7 @@ class MultiViewRBPF(Estimator):
         return out
 
     def _update(self, observation: Any) -> RBPFBelief:
-        with _one_blas_thread():
+        with T.one_blas_thread():
             return self._update_body(observation)
 
     def _update_body(self, observation: Any) -> RBPFBelief:
@@ -582,7 +523,7 @@ class MultiViewRBPF(Estimator):
             with np.errstate(divide="ignore"):
                 log_eta[rows] = top[:, 0].astype(np.float64) + np.log(eta_rows)
 
-        _parallel_rows(b.n, bayes if self.kernel_path is KernelPath.IN_CACHE else bayes_whole)
+        T.parallel_rows(b.n, bayes if self.kernel_path is KernelPath.IN_CACHE else bayes_whole)
         post = sims[0]
         if np.any(np.isnan(log_eta)) or not np.any(np.isfinite(log_eta)):
             raise ValueError("observation: all-zero likelihood under every particle's "
