@@ -12,8 +12,8 @@ camera), measured interleaved in the same run. Target of the issue: >= 10 steps/
 * ``rbpf_stage_<stage>`` -- the breakdown of the single-view step (median over the timed
   steps, from :attr:`MultiViewRBPF.timings_`): ``resample``, ``blur`` (orientation motion
   noise), ``crop_encode``, ``lookup`` (the source bins of the codebook rows each camera
-  sees, looked up by the scoring threads: the longest thread's share), ``scoring`` (gather of those rows, matmul and best similarities, by
-  blocks in cache), ``update`` (likelihood + Bayes + normalise), ``expectation``
+  sees, looked up by the calling thread while the pool's thread scores), ``scoring`` (the
+  rest: gather of those rows, matmul and best similarities, by blocks in cache), ``update`` (likelihood + Bayes + normalise), ``expectation``
   (marginal, orientation expectation, temporal fusion), ``estimate`` (``estimate()``),
   each against the whole step (ratio = step / stage).
 * ``rbpf_step_vs_reference`` -- the step on the default in-cache kernel path against the

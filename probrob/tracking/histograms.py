@@ -120,8 +120,8 @@ def blur_histogram_into(h: NDArray[np.float32], out: NDArray[np.float32],
 
     ``h``, ``out`` contiguous float32 (n_rotations,), ``out`` not overlapping ``h``;
     ``work`` from :func:`blur_work` (not used by ``NUMBA``). ``NUMBA`` (default):
-    :func:`probrob.tracking.jit.blur_histogram`. ``OPENCV``: two ``cv2.sepFilter2D`` passes over the
-    histogram and two over small strips about the wrap-around (see
+    :func:`probrob.tracking.jit.blur_histogram`. ``OPENCV``: two ``cv2.sepFilter2D`` passes
+    over the histogram and two over small strips about the wrap-around (see
     :func:`_blur_opencv_strips`). ``OPENCV_PADDED``: the elevation pass is one vertical
     ``cv2.sepFilter2D`` of the (n_elevation, n_azimuth n_inplane) image (edge repeated);
     its planes are padded by r bins of wrap-around in azimuth and in-plane and stacked into
@@ -279,9 +279,10 @@ def fused_bayes_rows(prior: NDArray[np.float32], similarities: Sequence[NDArray[
     :func:`~probrob.tracking.kernels.bayes_rows` (float32 rounding and
     :data:`LOG_LIK_FLOOR` aside), without the
     (M, n_rotations) temporaries, in two compiled passes over each row
-    (:mod:`probrob.tracking.jit`; three with two cameras, one more per further camera). With one camera the best
-    log-likelihood of each row comes from its best similarity (``row_max``, else a max
-    over the row), so the likelihood, the product with the prior and eta'_m are one pass.
+    (:mod:`probrob.tracking.jit`; three with two cameras, one more per further camera).
+    With one camera the best log-likelihood of each row comes from its best similarity
+    (``row_max``, else a max over the row), so the likelihood, the product with the prior
+    and eta'_m are one pass.
 
     Parameters
     ----------

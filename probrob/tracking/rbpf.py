@@ -60,7 +60,7 @@ LOOKUP_CHUNK = 16384
 class _SourceBins:
     """``src[j]``: the codebook row that camera c sees for reference-grid bin j,
     ``nearest(left R_j right)``. Either known (``src``; ``None`` with no ``left``: the
-    identity) or computed chunk by chunk by the first scoring thread (:meth:`chunk`) into
+    identity) or computed chunk by chunk by the calling thread (:meth:`chunk`) into
     ``full``, which the filter caches afterwards (``key``)."""
 
     def __init__(self, grid, src: np.ndarray | None = None, left: np.ndarray | None = None,
@@ -395,8 +395,9 @@ class MultiViewRBPF(Estimator):
         row's best into ``row_max`` (M,).
 
         :func:`K.cosine_similarity` by chunks of :data:`LOOKUP_CHUNK` bins that the threads
-        take in turn: the first thread looks up every chunk's source rows ``src[j]`` first
-        (unless cached), in order, while the others score the chunks already looked up; a
+        take in turn: the calling thread looks up every chunk's source rows ``src[j]`` first
+        (unless cached), in order, while the pool's threads score the chunks already looked
+        up (:func:`probrob.tracking.threads.with_helpers`); a
         chunk is scored by blocks of :data:`SCORE_BLOCK` bins: the codebook rows
         ``c[src[j]]`` gathered (1 MB, in cache), multiplied, and the block's best per row
         taken while the block is in cache (no 49 MB gathered codebook written and read
@@ -430,9 +431,7 @@ class MultiViewRBPF(Estimator):
             finally:
                 lookup_s[0] = time.perf_counter() - t
 
-        def score(worker: int) -> None:                          # chunks in parallel (BLAS x1)
-            if worker == 0 and lookup.full is not None:
-                look()
+        def score() -> None:                                     # chunks in parallel (BLAS x1)
             block = np.empty((min(SCORE_BLOCK, N), emb.shape[1]), np.float32)
             top, part = np.full(M, -np.inf, np.float32), np.empty(M, np.float32)
             tops.append(top)
@@ -451,7 +450,12 @@ class MultiViewRBPF(Estimator):
                     np.matmul(f, c.T, out=o)                     # s = f c' (unit rows)
                     np.maximum(top, o.max(axis=1, out=part), out=top)  # max_j s_mj
 
-        T.parallel_workers(score)
+        def look_then_score() -> None:                           # the calling thread
+            if lookup.full is not None:
+                look()
+            score()
+
+        T.with_helpers(look_then_score, score)
         np.max(tops, axis=0, out=row_max)                        # max over the threads
         self._remember_lookup(lookup)
         wall, looked = time.perf_counter() - t0, lookup_s[0]

@@ -14,7 +14,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-__all__ = ["N_THREADS", "one_blas_thread", "parallel_rows", "parallel_workers", "wait_all"]
+__all__ = ["N_THREADS", "one_blas_thread", "parallel_rows", "with_helpers", "wait_all"]
 
 #: Threads for the parallel parts of a step (histogram blur, scoring, likelihood and Bayes
 #: update); set it to 1 to run the filter on one thread.
@@ -65,9 +65,15 @@ def parallel_rows(n: int, fn: Callable[[slice], None]) -> None:
     wait_all([_pool().submit(fn, part) for part in parts])
 
 
-def parallel_workers(fn: Callable[[int], None]) -> None:
-    """Call ``fn(worker)`` for ``worker`` in ``range(N_THREADS)``, in threads."""
-    if N_THREADS == 1:
-        fn(0)
-        return
-    wait_all([_pool().submit(fn, w) for w in range(N_THREADS)])
+def with_helpers(main: Callable[[], None], helper: Callable[[], None]) -> None:
+    """Run ``main()`` in the calling thread and ``helper()`` in ``N_THREADS - 1`` pool
+    threads at once; wait for all of them (also when one fails), then raise the first error.
+
+    A helper may wait for something ``main`` does (the scoring threads wait for the chunks
+    the caller looks up): the caller's thread is never queued behind the pool, so two
+    filters stepping in two threads of their own share the pool without a deadlock."""
+    futures = [_pool().submit(helper) for _ in range(N_THREADS - 1)]
+    try:
+        main()
+    finally:
+        wait_all(futures)

@@ -124,8 +124,9 @@ def test_marginal_accumulated_in_the_row_loop_equals_the_weighted_sum(rng):
 
 def test_compiled_exp_matches_numpy_exp_on_the_clamped_range(rng):
     from probrob.tracking import jit
+    edges = [0.0, -1e-30, -60.0, -87.0, -0.5 * np.log(2), -np.log(2)]
     x = np.concatenate([-rng.uniform(0, 87, 200_000), -rng.uniform(0, 1e-3, 1000),
-                        [0.0, -1e-30, -60.0, -87.0, -0.5 * np.log(2), -np.log(2)]]).astype(np.float32)
+                        edges]).astype(np.float32)
     got = np.empty_like(x)
     jit._exp_array(x, got)
     want = np.exp(x.astype(np.float64))

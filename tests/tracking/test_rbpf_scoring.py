@@ -85,3 +85,38 @@ def test_a_failing_lookup_raises_and_leaves_no_thread_waiting(model, rng, monkey
     row_max = np.empty(9, np.float32)
     f._camera_similarity(codes, good, out, row_max, {})
     np.testing.assert_array_equal(f._lookup_cache[(3,)], grid.nearest_of_products(L, R))
+
+
+def test_two_filters_scoring_in_two_threads_at_once_finish_with_the_same_similarities(model,
+                                                                                      rng):
+    """The pool's scoring threads wait for the chunks their caller looks up; two callers at
+    once share the pool without waiting on each other (no deadlock) and get what one gets."""
+    import threading
+
+    codebook, encoder = model
+    grid = codebook.grid
+    codes = rng.normal(size=(9, codebook.embeddings.shape[1])).astype(np.float32)
+    L, R = Rotation.random(2, rng=rng).as_matrix()
+    want = K.cosine_similarity(codes, codebook.embeddings[grid.nearest_of_products(L, R)])
+    results, errors = {}, []
+
+    def run(name):
+        try:
+            f = MultiViewRBPF(codebook, encoder, n_particles=9)
+            f._lookup_cache = {}
+            for _ in range(5):
+                out = np.empty((9, grid.n_rotations), np.float32)
+                lookup = _SourceBins(grid, left=L, right=R, key=(name,))
+                f._camera_similarity(codes, lookup, out, np.empty(9, np.float32), {})
+            results[name] = out
+        except Exception as exc:                              # pragma: no cover
+            errors.append(exc)
+
+    threads = [threading.Thread(target=run, args=(k,)) for k in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=60)
+    assert not any(t.is_alive() for t in threads) and not errors
+    for out in results.values():
+        np.testing.assert_allclose(out, want, rtol=0, atol=2e-6)
