@@ -363,7 +363,8 @@ class MarginalAccumulator:
         acc = sum_m exp(log w_m - g) P_m,   g = max_m log w_m so far
 
     ``log_prior_weights`` (M,) are the rows' log w^-_m (any offset). Combine the
-    accumulators of several threads with :meth:`combine`.
+    accumulators of several threads with :meth:`combine`; :meth:`weight` gives a row's factor
+    (the row is added by :func:`probrob.tracking.jit.normalise_accumulate`).
     """
 
     def __init__(self, n_rotations: int, log_prior_weights: NDArray[np.float64]):
@@ -381,11 +382,6 @@ class MarginalAccumulator:
                 self.acc *= np.float32(np.exp(self.log_max - log_w))
             self.log_max = log_w
         return float(np.exp(log_w - self.log_max))
-
-    def add(self, row: NDArray[np.float32], log_w: float) -> None:
-        w = self.weight(log_w)
-        if w is not None:
-            cv2.scaleAdd(row, w, self.acc, dst=self.acc)        # acc += w row, one pass
 
     @staticmethod
     def combine(parts: Sequence["MarginalAccumulator"]) -> NDArray[np.float64] | None:

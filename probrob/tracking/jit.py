@@ -141,18 +141,17 @@ def blur_histogram(h, out, k, n_e, n_a, n_i, floor):
     ksum = 0.0
     for q in range(nk):
         ksum += k[q]
+    c = np.zeros(n_e)                                         # taps landing on plane e
+    for e in range(n_e):
+        for q in range(nk):
+            c[min(max(e + q - r, 0), n_e - 1)] += k[q]
     total = 0.0
     for e in range(n_e):                                      # sum of plane e, float32 lanes
         s = np.float32(0.0)
         he = h[e * P:(e + 1) * P]
         for j in range(P):
             s += he[j]
-        c = 0.0                                               # taps landing on plane e
-        for ee in range(n_e):
-            for q in range(nk):
-                if min(max(ee + q - r, 0), n_e - 1) == e:
-                    c += k[q]
-        total += c * s
+        total += c[e] * s
     total *= ksum * ksum
     scale = (1.0 - floor) / total
     d = np.float32(floor / N)

@@ -293,7 +293,7 @@ def blur_histograms(histograms: ArrayLike, kernel: ArrayLike, grid_shape: tuple[
     method = BlurMethod(method)
     result = np.empty(h.shape, np.float32) if out is None else out
     if method is not BlurMethod.NDIMAGE:
-        work = blur_work(grid_shape, k.size // 2)
+        work = None if method is BlurMethod.NUMBA else blur_work(grid_shape, k.size // 2)
         for m in range(h.shape[0]):
             blur_histogram_into(h[m], result[m], k, grid_shape, work, floor=floor,
                                 method=method)
