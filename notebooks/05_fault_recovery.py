@@ -1,56 +1,47 @@
-"""Write notebooks/05_fault_recovery.ipynb (issue 6 teaching; run: python notebooks/_build_05_recovery.py).
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
 
-Lecture 5, vision fault detection and recovery (Blessing, Lanser, Zierl, *Vision-based
-handling with a mobile robot*, ``shared/seeds/003``). The cells use probrob's public API
-only (``probrob.recovery``); ``md``, ``code`` and ``build`` come from
-``notebooks/_build_notebooks.py``, loaded by file path.
-"""
+# %% [markdown]
+# # Lecture 5: vision fault detection and recovery with controlled camera moves
+#
+# A mobile manipulator has to grasp a workpiece from a toolbox. Its only sensor for the
+# workpiece is a camera in the gripper. The pose of the part comes from one image and a CAD
+# model, and a lot can spoil that image: a reflection, a blurred image, low light, a part that
+# is not where it was expected, an occluder. S. Blessing, S. Lanser and C. Zierl, *Vision-based
+# handling with a mobile robot* (`shared/seeds/003`), add an **error-handling unit** to the
+# recognition: fault **indicators** check every image and the localisation result, a
+# **decision** says whether the pose is reliable enough to grasp, and a **recovery planner**
+# picks recovery **operators** (next hypothesis, other preprocessing or interpretation
+# parameters, other exposure or focus, a controlled camera move, or a report to the external
+# error handling). The loop repeats until the pose is reliable or nothing is left to try
+# (the paper's Figs. 2, 7 and 9).
+#
+# This notebook walks through the whole system with `probrob.recovery`:
+#
+# 1. calibration: intrinsics from a circle grid, hand-eye calibration (five OpenCV methods);
+# 2. recognition: 320 views on a tessellated Gaussian sphere, hypotheses, a refined 6-DoF pose;
+# 3. each fault and its indicator;
+# 4. the closed recovery loop on one episode, image by image;
+# 5. no error handling, indicators only and full recovery compared on the same episodes.
+#
+# The images come from the synthetic perception `probrob.recovery.synthetic` (a flat-shaded
+# z-buffer renderer with the faults injected), so the truth is exact. The chapter
+# `docs/recovery.md` has the equations; the exercises `blur_indicator` and `recovery_decision`
+# let you write the blur indicator and the decision yourself. Set `PROBROB_FAST=1` for a short
+# run (the test suite does).
 
-from __future__ import annotations
-
-import importlib.util
-from pathlib import Path
-
-HERE = Path(__file__).resolve().parent
-_spec = importlib.util.spec_from_file_location("_build_notebooks", HERE / "_build_notebooks.py")
-_builders = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(_builders)
-md, code, build = _builders.md, _builders.code, _builders.build
-
-
-def fault_recovery_cells():
-    """Cells of notebooks/05_fault_recovery.ipynb."""
-    return [
-        md(r"""
-# Lecture 5: vision fault detection and recovery with controlled camera moves
-
-A mobile manipulator has to grasp a workpiece from a toolbox. Its only sensor for the
-workpiece is a camera in the gripper. The pose of the part comes from one image and a CAD
-model, and a lot can spoil that image: a reflection, a blurred image, low light, a part that
-is not where it was expected, an occluder. S. Blessing, S. Lanser and C. Zierl, *Vision-based
-handling with a mobile robot* (`shared/seeds/003`), add an **error-handling unit** to the
-recognition: fault **indicators** check every image and the localisation result, a
-**decision** says whether the pose is reliable enough to grasp, and a **recovery planner**
-picks recovery **operators** (next hypothesis, other preprocessing or interpretation
-parameters, other exposure or focus, a controlled camera move, or a report to the external
-error handling). The loop repeats until the pose is reliable or nothing is left to try
-(the paper's Figs. 2, 7 and 9).
-
-This notebook walks through the whole system with `probrob.recovery`:
-
-1. calibration: intrinsics from a circle grid, hand-eye calibration (five OpenCV methods);
-2. recognition: 320 views on a tessellated Gaussian sphere, hypotheses, a refined 6-DoF pose;
-3. each fault and its indicator;
-4. the closed recovery loop on one episode, image by image;
-5. no error handling, indicators only and full recovery compared on the same episodes.
-
-The images come from the synthetic perception `probrob.recovery.synthetic` (a flat-shaded
-z-buffer renderer with the faults injected), so the truth is exact. The chapter
-`docs/recovery.md` has the equations; the exercises `blur_indicator` and `recovery_decision`
-let you write the blur indicator and the decision yourself. Set `PROBROB_FAST=1` for a short
-run (the test suite does).
-"""),
-        code(r"""
+# %%
 import os
 import time
 
@@ -80,25 +71,26 @@ def table(header, rows):
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
     display(Markdown("\n".join(lines)))
-"""),
-        md(r"""
-## 1. Calibration
 
-### Internal parameters from a circle grid
 
-The paper's camera model is the pinhole with radial distortion (Tsai): focal length, scale
-factors, image centre and a distortion coefficient. OpenCV's model is the same with more
-terms: `K = [[f_x, 0, c_x], [0, f_y, c_y], [0, 0, 1]]` and the distortion
-`(k_1, k_2, p_1, p_2, k_3)`. The **calibration table** carries a grid of dark circular marks;
-the mark centres are found in each image (`cv2.findCirclesGrid`) and one least-squares fit
-over all K views (`cv2.calibrateCamera`) minimises the distance between the projected mark
-centres and the found ones, estimating the table pose of every view on the way: only the
-table itself must be known.
+# %% [markdown]
+# ## 1. Calibration
+#
+# ### Internal parameters from a circle grid
+#
+# The paper's camera model is the pinhole with radial distortion (Tsai): focal length, scale
+# factors, image centre and a distortion coefficient. OpenCV's model is the same with more
+# terms: `K = [[f_x, 0, c_x], [0, f_y, c_y], [0, 0, 1]]` and the distortion
+# `(k_1, k_2, p_1, p_2, k_3)`. The **calibration table** carries a grid of dark circular marks;
+# the mark centres are found in each image (`cv2.findCirclesGrid`) and one least-squares fit
+# over all K views (`cv2.calibrateCamera`) minimises the distance between the projected mark
+# centres and the found ones, estimating the table pose of every view on the way: only the
+# table itself must be known.
+#
+# `render_grid_view` draws the table as a distorted camera with noise sees it (every pixel's
+# ray is undistorted and meets the table plane); `find_grid` finds the marks.
 
-`render_grid_view` draws the table as a distorted camera with noise sees it (every pixel's
-ray is undistorted and meets the table plane); `find_grid` finds the marks.
-"""),
-        code(r"""
+# %%
 from scipy.spatial.transform import Rotation
 
 from probrob.core.se3 import make_transform
@@ -119,21 +111,21 @@ ax.plot(marks[:grid.cols, 0], marks[:grid.cols, 1], "y-", linewidth=1)      # th
 ax.set_title(f"{grid.cols} x {grid.rows} circle grid, distorted view, {len(marks)} centres found", fontsize=9)
 ax.set_xticks([]); ax.set_yticks([])
 plt.show()
-"""),
-        md(r"""
-### The calibration chain: the manipulator moves to the viewpoints itself
 
-The table is mounted on the robot, so the arm can move the camera to K viewpoints on its own
-(`calibration_viewpoints`: positions on a cap above the table, closed-form IK of the
-IRB 120). `calibration_chain` renders the K views, calibrates the intrinsics, and feeds the
-table poses found on the way, with the known flange poses, to the **hand-eye** calibration:
-the camera pose X on the flange solves `A_k X = X B_k` for the relative moves A of the
-flange and B of the camera (the paper minimises the line-of-sight distances of the marks
-instead; OpenCV's `calibrateHandEye` offers five closed-form solvers). Everything is scored
-against the renderer's true K, distortion and X: the **mapping error** is the largest
-pixel distance between the true and the estimated camera's image of the same ray.
-"""),
-        code(r"""
+# %% [markdown]
+# ### The calibration chain: the manipulator moves to the viewpoints itself
+#
+# The table is mounted on the robot, so the arm can move the camera to K viewpoints on its own
+# (`calibration_viewpoints`: positions on a cap above the table, closed-form IK of the
+# IRB 120). `calibration_chain` renders the K views, calibrates the intrinsics, and feeds the
+# table poses found on the way, with the known flange poses, to the **hand-eye** calibration:
+# the camera pose X on the flange solves `A_k X = X B_k` for the relative moves A of the
+# flange and B of the camera (the paper minimises the line-of-sight distances of the marks
+# instead; OpenCV's `calibrateHandEye` offers five closed-form solvers). Everything is scored
+# against the renderer's true K, distortion and X: the **mapping error** is the largest
+# pixel distance between the true and the estimated camera's image of the same ray.
+
+# %%
 chain = rc.calibration_chain(N_CALIB_VIEWS, rng=SEED)
 s = chain.intrinsics
 table(["views used", "reprojection RMS (px)", "focal error (px)", "principal point error (px)",
@@ -142,13 +134,13 @@ table(["views used", "reprojection RMS (px)", "focal error (px)", "principal poi
         f"{s.principal_point_error_px:.3f}", f"{s.mapping_error_px:.3f} / {s.max_mapping_error_px:.3f}"]])
 table(["hand-eye method", "rotation error (deg)", "translation error (mm)"],
       [[m.name, f"{e.rotation_error_deg:.4f}", f"{e.translation_error_mm:.3f}"] for m, e in chain.hand_eye.items()])
-"""),
-        md(r"""
-How do the five solvers cope with worse table poses? `synthetic_hand_eye_data` perturbs the
-camera-to-table poses by a Gaussian error (the error of the external parameters of a
-calibration) and `compare_hand_eye_methods` scores every method on the same views.
-"""),
-        code(r"""
+
+# %% [markdown]
+# How do the five solvers cope with worse table poses? `synthetic_hand_eye_data` perturbs the
+# camera-to-table poses by a Gaussian error (the error of the external parameters of a
+# calibration) and `compare_hand_eye_methods` scores every method on the same views.
+
+# %%
 from probrob.recovery.evaluation import DEFAULT_TABLE_CENTRE
 
 T_base_table = make_transform(Rotation.from_euler("x", np.pi), DEFAULT_TABLE_CENTRE)
@@ -161,19 +153,19 @@ for t_std, r_std in levels:
     rows.append([f"{1e3 * t_std:.1f} mm, {r_std:.2f} deg"] +
                 [f"{e.rotation_error_deg:.2f} deg / {e.translation_error_mm:.1f} mm" for e in scores.values()])
 table(["table pose noise"] + [m.name for m in rc.HandEyeMethod], rows)
-"""),
-        md(r"""
-## 2. Recognition and localisation
 
-### 320 views on a tessellated Gaussian sphere
+# %% [markdown]
+# ## 2. Recognition and localisation
+#
+# ### 320 views on a tessellated Gaussian sphere
+#
+# Each workpiece is a polyhedron (a CAD-like boundary representation, `probrob.recovery.models`).
+# Offline, it is seen from the centre of every triangle of an icosahedron subdivided twice
+# (20 x 4^2 = 320 triangles); each view stores the visible edges, hidden lines removed, as 2-D
+# lines in normalised image coordinates. A part lying on the table is never seen from below,
+# so only the views of the upper hemisphere are kept.
 
-Each workpiece is a polyhedron (a CAD-like boundary representation, `probrob.recovery.models`).
-Offline, it is seen from the centre of every triangle of an icosahedron subdivided twice
-(20 x 4^2 = 320 triangles); each view stores the visible edges, hidden lines removed, as 2-D
-lines in normalised image coordinates. A part lying on the table is never seen from below,
-so only the views of the upper hemisphere are kept.
-"""),
-        code(r"""
+# %%
 vertices, faces = rc.icosphere(2)
 directions = rc.view_directions(2)
 vm = rc.build_view_model(rc.wedge())
@@ -195,19 +187,19 @@ for k, v in enumerate(vm.views[::max(1, len(vm.views) // 4)][:4]):
     ax.set_title(f"view {v.index}: {len(v.lines)} edges", fontsize=8)
 fig.tight_layout()
 plt.show()
-"""),
-        md(r"""
-### From image lines to a pose
 
-`localise` runs the recognition of the paper's section 2: extract the image lines (LSD, or
-Canny and Hough), build **associations** (image line, model line, view, confidence) by a
-geometric comparison of the normalised lines, rank the view **hypotheses**, and verify them
-in rank order: each is refined to a full 6-DoF pose by weighted least squares on the
-line distances (after Lowe), re-associating the edges after every solve. A hypothesis is
-verified when enough of the visible model edge length is matched with a small RMS distance;
-the pose comes with its covariance.
-"""),
-        code(r"""
+# %% [markdown]
+# ### From image lines to a pose
+#
+# `localise` runs the recognition of the paper's section 2: extract the image lines (LSD, or
+# Canny and Hough), build **associations** (image line, model line, view, confidence) by a
+# geometric comparison of the normalised lines, rank the view **hypotheses**, and verify them
+# in rank order: each is refined to a full 6-DoF pose by weighted least squares on the
+# line distances (after Lowe), re-associating the edges after every solve. A hypothesis is
+# verified when enough of the visible model edge length is matched with a small RMS distance;
+# the pose comes with its covariance.
+
+# %%
 from probrob.recovery.render import add_noise, render_model
 from probrob.recovery.views import project_edges, visible_edges
 
@@ -240,14 +232,14 @@ for ax in axes:
     ax.set_xticks([]); ax.set_yticks([])
 fig.tight_layout()
 plt.show()
-"""),
-        md(r"""
-`recognition_trials` repeats this from random viewpoints of the upper hemisphere (distance,
-roll and the part's offset from the optical axis drawn at random) and counts the
-localisation statuses; a trial succeeds when ADD-S, the mean closest-vertex distance (fair
-to symmetric parts), is within the gripper's 5 mm.
-"""),
-        code(r"""
+
+# %% [markdown]
+# `recognition_trials` repeats this from random viewpoints of the upper hemisphere (distance,
+# roll and the part's offset from the optical axis drawn at random) and counts the
+# localisation statuses; a trial succeeds when ADD-S, the mean closest-vertex distance (fair
+# to symmetric parts), is within the gripper's 5 mm.
+
+# %%
 rows = []
 for name in PARTS:
     t = time.perf_counter()
@@ -258,19 +250,19 @@ for name in PARTS:
     rows.append([name, len(model_name.views), f"{build_s:.2f}", trials.n_trials, statuses,
                  f"{trials.success_rate:.0%}", f"{trials.median_adds_mm:.2f}"])
 table(["workpiece", "views", "model build (s)", "trials", "statuses", "within 5 mm", "median ADD-S (mm)"], rows)
-"""),
-        md(r"""
-## 3. The faults and their indicators
 
-The synthetic perception injects the faults of the paper's Fig. 6, each tied to the physics
-that clears it (`probrob.recovery.synthetic`): a specular **reflection** on the part (seen
-from the first viewpoint only), **blur** (the focus set 0.2 m off), **low light** (low
-contrast) and **dark** (a black image), the **wrong part** of the image (the part lies
-15 cm from where it is expected), and an **occluder** in front of half the part.
-`decide` runs every indicator on the first image of each scene and the localisation made
-from it. The thresholds are `Thresholds()`:
-"""),
-        code(r"""
+# %% [markdown]
+# ## 3. The faults and their indicators
+#
+# The synthetic perception injects the faults of the paper's Fig. 6, each tied to the physics
+# that clears it (`probrob.recovery.synthetic`): a specular **reflection** on the part (seen
+# from the first viewpoint only), **blur** (the focus set 0.2 m off), **low light** (low
+# contrast) and **dark** (a black image), the **wrong part** of the image (the part lies
+# 15 cm from where it is expected), and an **occluder** in front of half the part.
+# `decide` runs every indicator on the first image of each scene and the localisation made
+# from it. The thresholds are `Thresholds()`:
+
+# %%
 th = rc.Thresholds()
 print(th)
 FAULT_OF = {f: rc.synthetic.EXPECTED_FAULT[f] for f in rc.InjectedFault}
@@ -294,20 +286,20 @@ for ax in axes.flat[len(cases):]:
     ax.set_axis_off()
 fig.tight_layout()
 plt.show()
-"""),
-        md(r"""
-The indicator that should fire for each injection, its value and threshold on that image
-(the yellow box is the expected region, where the image indicators look):
 
-* reflection: area of the largest saturated blob (px), faulty at or above the threshold;
-* blur: the edge sharpness, median over the strong edge pixels of |grad g| / (local range),
-  faulty below (about 0.5 for a sharp step, 1 / (sigma sqrt(2 pi)) for a blurred one);
-* contrast: p99 - p1 of the grey values (grey levels), faulty below;
-* wrong image part: fraction of the image line length inside the expected region, faulty below;
-* hidden object: fraction of the visible model edge length that the pose matched, faulty below;
-* bad image: the image check (black, saturated, NaN, wrong size) before any indicator.
-"""),
-        code(r"""
+# %% [markdown]
+# The indicator that should fire for each injection, its value and threshold on that image
+# (the yellow box is the expected region, where the image indicators look):
+#
+# * reflection: area of the largest saturated blob (px), faulty at or above the threshold;
+# * blur: the edge sharpness, median over the strong edge pixels of |grad g| / (local range),
+#   faulty below (about 0.5 for a sharp step, 1 / (sigma sqrt(2 pi)) for a blurred one);
+# * contrast: p99 - p1 of the grey values (grey levels), faulty below;
+# * wrong image part: fraction of the image line length inside the expected region, faulty below;
+# * hidden object: fraction of the visible model edge length that the pose matched, faulty below;
+# * bad image: the image check (black, saturated, NaN, wrong size) before any indicator.
+
+# %%
 rows = []
 for fault in rc.InjectedFault:
     d = rc.decide(first_obs[fault], th)
@@ -317,15 +309,15 @@ for fault in rc.InjectedFault:
 d_clean = rc.decide(first_obs[None], th)
 rows.append(["none", "-", "-", "-", "-", ", ".join(f.value for f in d_clean.faults) or "reliable"])
 table(["injected", "indicator", "value", "threshold", "fired", "all faults of the decision"], rows)
-"""),
-        md(r"""
-The blur indicator has three measures (`BlurMeasure`). The normalised variance of the
-Laplacian and the gradient energy are the classic focus measures; both fall with the blur,
-but they also fall when the part fills less of the region, and the Laplacian levels off at
-the noise floor. The edge sharpness measures the edge width itself. Below, the same view
-defocused by a growing Gaussian (the exercise `blur_indicator` asks you to write all three):
-"""),
-        code(r"""
+
+# %% [markdown]
+# The blur indicator has three measures (`BlurMeasure`). The normalised variance of the
+# Laplacian and the gradient energy are the classic focus measures; both fall with the blur,
+# but they also fall when the part fills less of the region, and the Laplacian levels off at
+# the noise floor. The edge sharpness measures the edge width itself. Below, the same view
+# defocused by a growing Gaussian (the exercise `blur_indicator` asks you to write all three):
+
+# %%
 from probrob.recovery.render import blur
 
 from probrob.recovery.camera import project
@@ -347,36 +339,37 @@ for ax, measure in zip(axes, rc.BlurMeasure):
 axes[0].legend(fontsize=7)
 fig.tight_layout()
 plt.show()
-"""),
-        md(r"""
-Compare the curves: the normalised measures depend on where you look (the expected region
-or the whole, mostly flat image) and on the noise. Once the edges are gone, the Laplacian
-measures the noise (its floor is about 20 sigma_noise^2 / var g), so with more noise it may
-never fall below a threshold set for less; the edge sharpness measures the edge width and
-changes little with either. That is why it is the library's default, and why a threshold
-belongs to a measure *and* to the region it is computed on.
-"""),
-        md(r"""
-## 4. The closed loop on one episode
 
-`run_recovery(perception, request)` is the paper's Fig. 2 loop: perceive, decide, and if
-the pose is not reliable ask `plan_recovery` for a plan and execute its first action, until
-the pose is reliable, the planner has nothing left but a report to the external error
-handling, or the action budget is spent. Each operator has a finite ladder of settings
-(`RecoveryLimits`: focus offsets, exposure steps, viewpoints, hypotheses), so the loop
-always ends and says how. The planner's table (fault -> operators in order of preference):
-"""),
-        code(r"""
+# %% [markdown]
+# Compare the curves: the normalised measures depend on where you look (the expected region
+# or the whole, mostly flat image) and on the noise. Once the edges are gone, the Laplacian
+# measures the noise (its floor is about 20 sigma_noise^2 / var g), so with more noise it may
+# never fall below a threshold set for less; the edge sharpness measures the edge width and
+# changes little with either. That is why it is the library's default, and why a threshold
+# belongs to a measure *and* to the region it is computed on.
+
+# %% [markdown]
+# ## 4. The closed loop on one episode
+#
+# `run_recovery(perception, request)` is the paper's Fig. 2 loop: perceive, decide, and if
+# the pose is not reliable ask `plan_recovery` for a plan and execute its first action, until
+# the pose is reliable, the planner has nothing left but a report to the external error
+# handling, or the action budget is spent. Each operator has a finite ladder of settings
+# (`RecoveryLimits`: focus offsets, exposure steps, viewpoints, hypotheses), so the loop
+# always ends and says how. The planner's table (fault -> operators in order of preference):
+
+# %%
 print(rc.planner.__doc__.split("Fault -> operators, in order of preference:")[1])
 print(rc.RecoveryLimits())
-"""),
-        md(r"""
-A small wrapper around the perception keeps every image the loop takes (it changes
-nothing), so we can look at the images before and after each action. `show_episode` runs
-the loop on one scene, lists every image with its request, decision and the action taken
-next, and draws the images (the pose, in green, once it is reliable).
-"""),
-        code(r"""
+
+
+# %% [markdown]
+# A small wrapper around the perception keeps every image the loop takes (it changes
+# nothing), so we can look at the images before and after each action. `show_episode` runs
+# the loop on one scene, lists every image with its request, decision and the action taken
+# next, and draws the images (the pose, in green, once it is reliable).
+
+# %%
 class Recording:
     # the perception, unchanged; remembers every request and observation
     def __init__(self, perception):
@@ -421,29 +414,30 @@ def show_episode(faults, seed=SEED):
         print(f"returned pose after {len(outcome.actions)} action(s), {outcome.n_camera_moves} camera move(s): "
               f"{e.translation_mm:.2f} mm, {e.rotation_deg:.2f} deg, ADD-S {e.adds_mm:.2f} mm")
     return scene, outcome
-"""),
-        md(r"""
-First a scene with two faults at once: a reflection and a blurred image, both seen from
-the first viewpoint only.
-"""),
-        code(r"""
+
+
+# %% [markdown]
+# First a scene with two faults at once: a reflection and a blurred image, both seen from
+# the first viewpoint only.
+
+# %%
 scene, outcome = show_episode((rc.InjectedFault.REFLECTION, rc.InjectedFault.BLUR))
-"""),
-        md(r"""
-Then blur alone: no move is planned for it; the camera sweeps its focus along the ladder
-`RecoveryLimits.focus_offsets` until the edges are sharp enough. The ladder alternates
-around the initial focus (+0.1 m, -0.1 m, +0.2 m, ...): one blurred image does not tell in
-which direction the focus is off.
-"""),
-        code(r"""
+
+# %% [markdown]
+# Then blur alone: no move is planned for it; the camera sweeps its focus along the ladder
+# `RecoveryLimits.focus_offsets` until the edges are sharp enough. The ladder alternates
+# around the initial focus (+0.1 m, -0.1 m, +0.2 m, ...): one blurred image does not tell in
+# which direction the focus is off.
+
+# %%
 _ = show_episode((rc.InjectedFault.BLUR,))
-"""),
-        md(r"""
-The same scene under the other two levels of error handling: **NONE** takes the first
-verified pose unchecked (the recognition alone), **INDICATORS** checks the first image and
-reports a fault to the external error handling but does not try to clear it.
-"""),
-        code(r"""
+
+# %% [markdown]
+# The same scene under the other two levels of error handling: **NONE** takes the first
+# verified pose unchecked (the recognition alone), **INDICATORS** checks the first image and
+# reports a fault to the external error handling but does not try to clear it.
+
+# %%
 rows = []
 for mode in rc.ErrorHandling:
     p = rc.SyntheticPerception(scene)
@@ -452,37 +446,37 @@ for mode in rc.ErrorHandling:
     rows.append([mode.value, out.stop.value, len(out.actions), out.n_camera_moves,
                  "no pose" if e is None else f"{e.adds_mm:.1f}"])
 table(["error handling", "stop", "actions", "camera moves", "ADD-S of the returned pose (mm)"], rows)
-"""),
-        md(r"""
-The loop only sees the `Perception` protocol: a request in, an image, its localisation and
-the context out. The PyBullet world of the simulation layer
-(`probrob.sim.recovery_perception`: the IRB 120 on its mobile platform, the calibration
-table on the robot, a toolbox, a lamp with specular highlights, occluders) implements the
-same protocol, so the same loop runs there unchanged. It is not run here: it calibrates
-the camera in the world first and renders each image with defocus and highlights, which
-takes far longer than the fast mode allows. To try it:
 
-```python
-from probrob.sim.recovery_perception import SimPerceptionFactory
+# %% [markdown]
+# The loop only sees the `Perception` protocol: a request in, an image, its localisation and
+# the context out. The PyBullet world of the simulation layer
+# (`probrob.sim.recovery_perception`: the IRB 120 on its mobile platform, the calibration
+# table on the robot, a toolbox, a lamp with specular highlights, occluders) implements the
+# same protocol, so the same loop runs there unchanged. It is not run here: it calibrates
+# the camera in the world first and renders each image with defocus and highlights, which
+# takes far longer than the fast mode allows. To try it:
+#
+# ```python
+# from probrob.sim.recovery_perception import SimPerceptionFactory
+#
+# with SimPerceptionFactory() as factory:             # builds the world and calibrates it
+#     vm_world = rc.build_view_model(rc.WORKPIECES[factory.workpiece]())
+#     perception, request = factory(vm_world, [rc.InjectedFault.REFLECTION], 0)
+#     outcome = rc.run_recovery(perception, request, mode=rc.ErrorHandling.FULL)
+# ```
 
-with SimPerceptionFactory() as factory:             # builds the world and calibrates it
-    vm_world = rc.build_view_model(rc.WORKPIECES[factory.workpiece]())
-    perception, request = factory(vm_world, [rc.InjectedFault.REFLECTION], 0)
-    outcome = rc.run_recovery(perception, request, mode=rc.ErrorHandling.FULL)
-```
-"""),
-        md(r"""
-## 5. The three levels compared
+# %% [markdown]
+# ## 5. The three levels compared
+#
+# `run_episodes` runs every fault set (none, each fault alone, two combinations; in fast mode
+# only five of them) on the same scenes under the three levels, and `summarise` gives the issue's metrics: **detection rate**
+# (the first decision flags a fault) on faulty episodes and **false alarms** on clean ones,
+# **success** (a pose returned and within 5 mm ADD-S of the truth), actions and camera moves.
+# The issue's targets: at least 95 % of injected faults detected, at least 90 % of faulty
+# episodes recovered, at most 5 % false alarms. In fast mode there is one scene per fault set,
+# so the rates below are single episodes, not estimates.
 
-`run_episodes` runs every fault set (none, each fault alone, two combinations; in fast mode
-only five of them) on the same scenes under the three levels, and `summarise` gives the issue's metrics: **detection rate**
-(the first decision flags a fault) on faulty episodes and **false alarms** on clean ones,
-**success** (a pose returned and within 5 mm ADD-S of the truth), actions and camera moves.
-The issue's targets: at least 95 % of injected faults detected, at least 90 % of faulty
-episodes recovered, at most 5 % false alarms. In fast mode there is one scene per fault set,
-so the rates below are single episodes, not estimates.
-"""),
-        code(r"""
+# %%
 t = time.perf_counter()
 records = rc.run_episodes(vm, FAULT_SETS, runs=RUNS, rng=SEED)
 summary = rc.summarise(records)
@@ -500,8 +494,8 @@ display(Markdown(
     f"**{summary['detection_rate']:.0%}** (target >= 95 %), false alarms on clean ones "
     f"**{summary['false_alarm_rate']:.0%}** (target <= 5 %), faulty episodes recovered under full "
     f"error handling **{summary['recovery_rate']:.0%}** (target >= 90 %)."))
-"""),
-        code(r"""
+
+# %%
 names = list(summary["faults"])
 x = np.arange(len(names))
 fig, ax = plt.subplots(figsize=(11, 3.4))
@@ -514,33 +508,27 @@ ax.set_ylim(0, 1.05)
 ax.legend(fontsize=8, title="error handling", title_fontsize=8)
 fig.tight_layout()
 plt.show()
-"""),
-        md(r"""
-Read the table with its failure modes in mind. Without error handling a fault either stops
-the recognition (no pose: a failure, but an honest one) or, worse, yields a **wrong pose
-that is accepted**, which the robot would try to grasp. Indicators alone turn many of those
-into reports: safer, but the robot still does not grasp. Full recovery clears the fault
-with the operator the planner picks (a move for a reflection, a focus sweep for blur, more
-exposure for low light) and then grasps. A fault no indicator catches on the first image
-(an occluder that leaves a plausible but wrong pose, say) passes straight through every
-level: detection is the bottleneck. `probrob compare recovery` runs the same comparison
-with more episodes and writes the JSON document, the table and the figures; the numbers of
-a full run are in `docs/recovery.md`, with the command and the machine.
 
-## Exercises
+# %% [markdown]
+# Read the table with its failure modes in mind. Without error handling a fault either stops
+# the recognition (no pose: a failure, but an honest one) or, worse, yields a **wrong pose
+# that is accepted**, which the robot would try to grasp. Indicators alone turn many of those
+# into reports: safer, but the robot still does not grasp. Full recovery clears the fault
+# with the operator the planner picks (a move for a reflection, a focus sweep for blur, more
+# exposure for low light) and then grasps. A fault no indicator catches on the first image
+# (an occluder that leaves a plausible but wrong pose, say) passes straight through every
+# level: detection is the bottleneck. `probrob compare recovery` runs the same comparison
+# with more episodes and writes the JSON document, the table and the figures; the numbers of
+# a full run are in `docs/recovery.md`, with the command and the machine.
+#
+# ## Exercises
+#
+# * `probrob exercise start blur_indicator mywork/`: the blur indicator of section 3, all
+#   three measures on the expected region, graded against `probrob.recovery.indicators`,
+#   OpenCV's Laplacian, `scipy.ndimage` and `np.gradient`;
+# * `probrob exercise start recovery_decision mywork/`: the decision of section 4, reliable
+#   to grasp or the list of faults, graded against `probrob.recovery.planner.decide` on
+#   observations of the synthetic perception.
 
-* `probrob exercise start blur_indicator mywork/`: the blur indicator of section 3, all
-  three measures on the expected region, graded against `probrob.recovery.indicators`,
-  OpenCV's Laplacian, `scipy.ndimage` and `np.gradient`;
-* `probrob exercise start recovery_decision mywork/`: the decision of section 4, reliable
-  to grasp or the list of faults, graded against `probrob.recovery.planner.decide` on
-  observations of the synthetic perception.
-"""),
-        code(r"""
+# %%
 print(f"notebook ran in {time.perf_counter() - T0:.0f} s (FAST={FAST})")
-"""),
-    ]
-
-
-if __name__ == "__main__":
-    build(fault_recovery_cells(), HERE / "05_fault_recovery.ipynb")

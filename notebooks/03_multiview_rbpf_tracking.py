@@ -1,63 +1,46 @@
-"""Write notebooks/03_multiview_rbpf_tracking.ipynb (issue 4, "Teaching") from the cells below.
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
 
-Run: ``python notebooks/_build_03_tracking.py``. The helpers ``md``, ``code`` and ``build``
-come from ``notebooks/_build_notebooks.py`` (imported by file path, so that this file
-works from any directory); as there, the notebook is generated, committed without outputs
-and executed by ``tests/test_notebooks.py`` with ``PROBROB_FAST=1``. Every cell uses
-probrob's public API only: no algorithm is defined in the notebook.
-"""
+# %% [markdown]
+# # Lecture 3: multi-view object pose tracking with a Rao-Blackwellised particle filter
+#
+# A mobile robot drives towards a table to grasp an object. Its camera sees the object from
+# far away first, small and from one side; two stationary cameras on the far side of the
+# table see it too. How well does the robot know the object's **pose** -- its position *and*
+# its orientation -- and how sure is it? L. Naik, T. M. Iversen, A. Kramberger, J. Wilm and
+# N. Krüger, *Multi-view object pose distribution tracking for pre-grasp planning on mobile
+# robots* (ICRA 2022) extend PoseRBPF (X. Deng et al., T-RO 2021) to fuse the external
+# cameras. The belief over the pose is factored (Rao-Blackwellisation):
+#
+# $$
+# P(T_t, R_t \mid Z_{1:t}) = P(T_t \mid Z_{1:t})\; P(R_t \mid T_t, Z_{1:t})
+# $$
+#
+# * $P(T_t \mid Z_{1:t})$: $M$ **translation particles** $T_m$ with weights $w_m$;
+# * $P(R_t \mid T_t, Z_{1:t})$: for every particle a **histogram** over a grid of rotations
+#   of SO(3), updated in closed form by comparing image crops with a **codebook** of
+#   rendered views.
+#
+# This notebook goes through the pieces one by one: the codebook (section 1), the
+# likelihood (section 2), the filter on one episode, single- against multi-view (section 3),
+# the histograms over SO(3) (section 4), and the comparison over many episodes (section 5).
+# The equations are in the docs chapter (`docs/tracking.md`); everything below uses
+# probrob's public API (`probrob.tracking`, `probrob.sim.tracking`,
+# `probrob.experiments`). Set `PROBROB_FAST=1` for a short run on a coarse grid (the test
+# suite does).
 
-from __future__ import annotations
-
-import importlib.util
-from pathlib import Path
-
-HERE = Path(__file__).resolve().parent
-
-
-def _builders():
-    spec = importlib.util.spec_from_file_location("probrob_build_notebooks",
-                                                  HERE / "_build_notebooks.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.md, module.code, module.build
-
-
-md, code, build = _builders()
-
-
-def tracking_cells():
-    """Cells of notebooks/03_multiview_rbpf_tracking.ipynb (issue 4: Naik et al., ICRA 2022)."""
-    return [
-        md(r"""
-# Lecture 3: multi-view object pose tracking with a Rao-Blackwellised particle filter
-
-A mobile robot drives towards a table to grasp an object. Its camera sees the object from
-far away first, small and from one side; two stationary cameras on the far side of the
-table see it too. How well does the robot know the object's **pose** -- its position *and*
-its orientation -- and how sure is it? L. Naik, T. M. Iversen, A. Kramberger, J. Wilm and
-N. Krüger, *Multi-view object pose distribution tracking for pre-grasp planning on mobile
-robots* (ICRA 2022) extend PoseRBPF (X. Deng et al., T-RO 2021) to fuse the external
-cameras. The belief over the pose is factored (Rao-Blackwellisation):
-
-$$
-P(T_t, R_t \mid Z_{1:t}) = P(T_t \mid Z_{1:t})\; P(R_t \mid T_t, Z_{1:t})
-$$
-
-* $P(T_t \mid Z_{1:t})$: $M$ **translation particles** $T_m$ with weights $w_m$;
-* $P(R_t \mid T_t, Z_{1:t})$: for every particle a **histogram** over a grid of rotations
-  of SO(3), updated in closed form by comparing image crops with a **codebook** of
-  rendered views.
-
-This notebook goes through the pieces one by one: the codebook (section 1), the
-likelihood (section 2), the filter on one episode, single- against multi-view (section 3),
-the histograms over SO(3) (section 4), and the comparison over many episodes (section 5).
-The equations are in the docs chapter (`docs/tracking.md`); everything below uses
-probrob's public API (`probrob.tracking`, `probrob.sim.tracking`,
-`probrob.experiments`). Set `PROBROB_FAST=1` for a short run on a coarse grid (the test
-suite does).
-"""),
-        code(r"""
+# %%
 import os
 
 import matplotlib.pyplot as plt
@@ -74,20 +57,20 @@ N_STEPS = 4 if FAST else 12          # steps of the approach after the first fra
 RUNS = 2 if FAST else 16             # episodes of the comparison in section 5
 print(f"FAST={FAST}: {STEP_DEG:g} degree grid, M = {N_PARTICLES}, {N_STEPS} steps, "
       f"{RUNS} comparison runs")
-"""),
-        md(r"""
-## 0. The scene
 
-`TrackingScenario` reads `worlds/tracking_table.toml`: eight objects from `pybullet_data`
-on a table, a mobile robot whose camera approaches one of them, and two stationary
-external cameras with known poses. Every step the robot drives closer and each camera
-renders a grey image in which only the tracked object's pixels are kept (the
-segmentation stands in for an instance segmenter). The robot knows its own motion only
-from noisy odometry, so the external cameras' poses *in the robot camera's frame*,
-$T^{cr_t}_{ce}$, are noisy too. The truth is only in `info`; the prior, one Gaussian per
-camera that detects the object in the first frame, comes from the detections.
-"""),
-        code(r"""
+# %% [markdown]
+# ## 0. The scene
+#
+# `TrackingScenario` reads `worlds/tracking_table.toml`: eight objects from `pybullet_data`
+# on a table, a mobile robot whose camera approaches one of them, and two stationary
+# external cameras with known poses. Every step the robot drives closer and each camera
+# renders a grey image in which only the tracked object's pixels are kept (the
+# segmentation stands in for an instance segmenter). The robot knows its own motion only
+# from noisy odometry, so the external cameras' poses *in the robot camera's frame*,
+# $T^{cr_t}_{ce}$, are noisy too. The truth is only in `info`; the prior, one Gaussian per
+# camera that detects the object in the first frame, comes from the detections.
+
+# %%
 from probrob.sim.tracking import TrackingScenario
 from probrob.tracking import FULL_GRID, RotationGrid
 
@@ -115,23 +98,23 @@ for ax, view in zip(axes, observation.views):
 fig.suptitle(f"step 0: the {OBJECT} from the three cameras (orange: the crop about the true position)")
 fig.tight_layout()
 plt.show()
-"""),
-        md(r"""
-## 1. The orientation grid and the codebook
 
-PoseRBPF discretises SO(3) by **viewpoints** on a sphere around the object (elevation
-$\times$ azimuth) times **in-plane** rotations of the camera about its optical axis. At 5°
-that is $37 \times 72 \times 72 = 191{,}808$ rotations, but only the $37 \times 72 = 2{,}664$
-viewpoints need rendering: an in-plane rotation is a rotation of the crop
-(`rotate_crop`). The object is rendered alone from every viewpoint at a fixed distance
-$T_0$, cropped to a fixed size, and every crop (and each of its in-plane rotations) is
-encoded by an **encoder** $f$ into an embedding: the **codebook** has one unit-length row
-$c_j = f(Z(R^j, T_0))$ per grid rotation $R^j$. The paper's encoder is a de-noising
-auto-encoder; here it is PCA fitted on augmented renders (noise, occlusion, small shifts),
-the simpler option. Codebooks are cached on disk (`.npz`), keyed by object, grid and
-encoder.
-"""),
-        code(r"""
+# %% [markdown]
+# ## 1. The orientation grid and the codebook
+#
+# PoseRBPF discretises SO(3) by **viewpoints** on a sphere around the object (elevation
+# $\times$ azimuth) times **in-plane** rotations of the camera about its optical axis. At 5°
+# that is $37 \times 72 \times 72 = 191{,}808$ rotations, but only the $37 \times 72 = 2{,}664$
+# viewpoints need rendering: an in-plane rotation is a rotation of the crop
+# (`rotate_crop`). The object is rendered alone from every viewpoint at a fixed distance
+# $T_0$, cropped to a fixed size, and every crop (and each of its in-plane rotations) is
+# encoded by an **encoder** $f$ into an embedding: the **codebook** has one unit-length row
+# $c_j = f(Z(R^j, T_0))$ per grid rotation $R^j$. The paper's encoder is a de-noising
+# auto-encoder; here it is PCA fitted on augmented renders (noise, occlusion, small shifts),
+# the simpler option. Codebooks are cached on disk (`.npz`), keyed by object, grid and
+# encoder.
+
+# %%
 from probrob.sim.tracking import render_view_crops
 
 codebook, encoder = scenario.codebook()              # rendered once, then read from the cache
@@ -158,16 +141,16 @@ for r, e in enumerate(elev_rows):
 fig.suptitle("rendered viewpoints (in-plane 0), the codebook's input")
 fig.tight_layout()
 plt.show()
-"""),
-        md(r"""
-One viewpoint's in-plane bins are rotations of its crop; the encoder's first principal
-components ("eigen-crops") are what a code measures. Below right, the cosine similarity
-between the codebook rows of the viewpoints of one elevation ring (in-plane 0): nearby
-azimuths look alike (the bright band along the diagonal), and bright spots far from it are
-viewpoints that look alike although they are far apart -- the ambiguities the filter
-has to carry as several modes.
-"""),
-        code(r"""
+
+# %% [markdown]
+# One viewpoint's in-plane bins are rotations of its crop; the encoder's first principal
+# components ("eigen-crops") are what a code measures. Below right, the cosine similarity
+# between the codebook rows of the viewpoints of one elevation ring (in-plane 0): nearby
+# azimuths look alike (the bright band along the diagonal), and bright spots far from it are
+# viewpoints that look alike although they are far apart -- the ambiguities the filter
+# has to carry as several modes.
+
+# %%
 from probrob.tracking import rotate_crop
 from probrob.tracking.kernels import cosine_similarity
 
@@ -195,36 +178,36 @@ ax.set_xlabel("azimuth (deg)"); ax.set_ylabel("azimuth (deg)")
 ax.set_title("cosine similarity of codebook rows, one elevation ring", fontsize=9)
 fig.colorbar(im, ax=ax)
 plt.show()
-"""),
-        md(r"""
-## 2. The likelihood: cosine similarity, the mapping $\Phi$ and the sum over the codebook
 
-For a translation particle $T_m$, the filter crops the image about the particle's
-projection (a square of `crop_size_m` at the particle's distance, scaled to the crop size)
-and encodes it, $f_m = f(Z_t(T_m))$. Its **cosine similarity** with every codebook row,
+# %% [markdown]
+# ## 2. The likelihood: cosine similarity, the mapping $\Phi$ and the sum over the codebook
+#
+# For a translation particle $T_m$, the filter crops the image about the particle's
+# projection (a square of `crop_size_m` at the particle's distance, scaled to the crop size)
+# and encodes it, $f_m = f(Z_t(T_m))$. Its **cosine similarity** with every codebook row,
+#
+# $$
+# s_{mj} = \frac{f_m \cdot c_j}{\lVert f_m\rVert\,\lVert c_j\rVert},
+# $$
+#
+# is one float32 matrix product for all particles and rotations. PoseRBPF maps it to a
+# likelihood of the rotation,
+# $P(R^j \mid T_m, Z_t) = \Phi(s_{mj}) = \exp\!\big(-(s_{mj}/s_{\max} - 1)^2 / (2\sigma^2)\big)$,
+# with $s_{\max}$ the best similarity of the frame and $\sigma = 0.05$, and the likelihood of
+# the crop given the translation alone is the **sum over the codebook**,
+# $P(Z_t \mid T_m) \propto \sum_j P(R^j \mid T_m, Z_t)$. With several cameras the
+# likelihoods multiply (each camera's codebook rows are looked up for the orientation the
+# object shows *that* camera).
+#
+# First, how distinctive are the codes? We take crops of known grid rotations, spoil them
+# (`CropAugmenter`) and compare each with the whole codebook: its similarity to its own row
+# against all the others, and how far the most similar row's rotation is from the truth.
+# Twice: with pixel noise and a slightly misplaced crop only (what the filter's crops look
+# like here), and with a change of light and an occluding patch as well. PCA codes are not
+# made for the second case; the paper's de-noising auto-encoder is trained for it
+# (`DenoisingAutoencoder`, the `*_dae` estimators of the comparison).
 
-$$
-s_{mj} = \frac{f_m \cdot c_j}{\lVert f_m\rVert\,\lVert c_j\rVert},
-$$
-
-is one float32 matrix product for all particles and rotations. PoseRBPF maps it to a
-likelihood of the rotation,
-$P(R^j \mid T_m, Z_t) = \Phi(s_{mj}) = \exp\!\big(-(s_{mj}/s_{\max} - 1)^2 / (2\sigma^2)\big)$,
-with $s_{\max}$ the best similarity of the frame and $\sigma = 0.05$, and the likelihood of
-the crop given the translation alone is the **sum over the codebook**,
-$P(Z_t \mid T_m) \propto \sum_j P(R^j \mid T_m, Z_t)$. With several cameras the
-likelihoods multiply (each camera's codebook rows are looked up for the orientation the
-object shows *that* camera).
-
-First, how distinctive are the codes? We take crops of known grid rotations, spoil them
-(`CropAugmenter`) and compare each with the whole codebook: its similarity to its own row
-against all the others, and how far the most similar row's rotation is from the truth.
-Twice: with pixel noise and a slightly misplaced crop only (what the filter's crops look
-like here), and with a change of light and an occluding patch as well. PCA codes are not
-made for the second case; the paper's de-noising auto-encoder is trained for it
-(`DenoisingAutoencoder`, the `*_dae` estimators of the comparison).
-"""),
-        code(r"""
+# %%
 from probrob.tracking import CropAugmenter
 
 rng = np.random.default_rng(SEED)
@@ -263,21 +246,21 @@ ax1.set_xlabel("angle between the most similar row and the truth (deg)"); ax1.le
 ax1.set_title("right, a neighbour, or an ambiguity", fontsize=9)
 fig.tight_layout()
 plt.show()
-"""),
-        md(r"""
-A miss by one bin costs little: the blur and the next frames fix it. Misses far away --
-often near 180°, a view from the other side whose grey silhouette, turned, looks much the
-same -- are why the orientation belief must be a histogram that can hold several modes, and
-why one frame is not enough.
 
-Now the real thing: the robot camera's crop about the object's true position in the first
-frame. The codebook renders sit on the optical axis; an object off the axis shows the
-camera a rotated view (by the rotation of the viewing ray, `ray_rotation`), so the grid
-rotation the crop should match is $R_{\text{ray}}^\top R^{cr}_o$. Below, the similarity and
-the likelihood $\Phi$ over the viewpoints (elevation $\times$ azimuth) at the true in-plane
-bin: the likelihood keeps only the few viewpoints whose similarity is near the best.
-"""),
-        code(r"""
+# %% [markdown]
+# A miss by one bin costs little: the blur and the next frames fix it. Misses far away --
+# often near 180°, a view from the other side whose grey silhouette, turned, looks much the
+# same -- are why the orientation belief must be a histogram that can hold several modes, and
+# why one frame is not enough.
+#
+# Now the real thing: the robot camera's crop about the object's true position in the first
+# frame. The codebook renders sit on the optical axis; an object off the axis shows the
+# camera a rotated view (by the rotation of the viewing ray, `ray_rotation`), so the grid
+# rotation the crop should match is $R_{\text{ray}}^\top R^{cr}_o$. Below, the similarity and
+# the likelihood $\Phi$ over the viewpoints (elevation $\times$ azimuth) at the true in-plane
+# bin: the likelihood keeps only the few viewpoints whose similarity is near the best.
+
+# %%
 from probrob.tracking.crops import crop_at, crop_boxes, ray_rotation
 from probrob.tracking.kernels import observation_likelihood, rotation_likelihood
 
@@ -315,33 +298,33 @@ for ax, values, title in ((axes[1], s, "cosine similarity s_j"),
     fig.colorbar(im, ax=ax)
 fig.tight_layout()
 plt.show()
-"""),
-        md(r"""
-## 3. The filter on one episode: single view against multi-view
 
-`MultiViewRBPF` is the whole filter; the comparison's `TrackingRBPF` is the same with two
-additions for bookkeeping (its state also carries the spreads, and an update whose fused
-likelihood underflows is retried with a wider $\sigma$). One step:
+# %% [markdown]
+# ## 3. The filter on one episode: single view against multi-view
+#
+# `MultiViewRBPF` is the whole filter; the comparison's `TrackingRBPF` is the same with two
+# additions for bookkeeping (its state also carries the spreads, and an update whose fused
+# likelihood underflows is retried with a wider $\sigma$). One step:
+#
+# 1. **resample** the translation particles by their weights (low variance), then
+#    **propagate** them through the transform chains of the slides: a particle that came
+#    from the robot camera by $T^{cr_t}_{o_t} = T^{cr_t}_{cr_{t-1}}\, T^{cr_{t-1}}_{o_{t-1}}$
+#    (odometry), one that came from an external camera through that camera's known pose,
+#    plus Gaussian noise; the histograms are moved with the camera's rotation and **blurred**
+#    (orientation motion noise);
+# 2. **update**: every particle's crops in every camera that sees the object give
+#    $P(R^j \mid T_m, Z_t)$ (product over cameras); each histogram is multiplied by it and
+#    renormalised, and the normaliser $\eta_m = \sum_j P(R^j \mid T_m, Z_t)\,P_m(R^j)$ -- the
+#    **marginal** of the particle's histogram -- is its new weight;
+# 3. **estimate**: $E(T_t)$ is the weighted mean when the Henze-Zirkler test finds the
+#    particles unimodal, else the best particle; $E(R_t)$ comes from the $L$ best bins of
+#    $\sum_m w_m P_m(R)$ (a quaternion average if unimodal), fused with the previous estimate.
+#
+# The single-view baseline (PoseRBPF) is the same class with `cameras=("robot",)`: same code
+# path, the robot camera only, its prior the robot camera's component. Both run on the same
+# recorded episode.
 
-1. **resample** the translation particles by their weights (low variance), then
-   **propagate** them through the transform chains of the slides: a particle that came
-   from the robot camera by $T^{cr_t}_{o_t} = T^{cr_t}_{cr_{t-1}}\, T^{cr_{t-1}}_{o_{t-1}}$
-   (odometry), one that came from an external camera through that camera's known pose,
-   plus Gaussian noise; the histograms are moved with the camera's rotation and **blurred**
-   (orientation motion noise);
-2. **update**: every particle's crops in every camera that sees the object give
-   $P(R^j \mid T_m, Z_t)$ (product over cameras); each histogram is multiplied by it and
-   renormalised, and the normaliser $\eta_m = \sum_j P(R^j \mid T_m, Z_t)\,P_m(R^j)$ -- the
-   **marginal** of the particle's histogram -- is its new weight;
-3. **estimate**: $E(T_t)$ is the weighted mean when the Henze-Zirkler test finds the
-   particles unimodal, else the best particle; $E(R_t)$ comes from the $L$ best bins of
-   $\sum_m w_m P_m(R)$ (a quaternion average if unimodal), fused with the previous estimate.
-
-The single-view baseline (PoseRBPF) is the same class with `cameras=("robot",)`: same code
-path, the robot camera only, its prior the robot camera's component. Both run on the same
-recorded episode.
-"""),
-        code(r"""
+# %%
 from probrob.experiments.tracking import LOGLIK_FLOOR, TrackingRBPF, pose_errors
 
 episode = [(None, observation, info)] + [scenario.step() for _ in range(N_STEPS)]
@@ -373,8 +356,8 @@ for k in range(len(episode)):
                 f"{sv['t_err'][k]:.1f} | {mv['r_err'][k]:.1f} / {sv['r_err'][k]:.1f} | "
                 f"{inf['translation_unimodal']} | {inf.get('fusion_case', '-')} |")
 display(Markdown("\n".join(rows)))
-"""),
-        code(r"""
+
+# %%
 fig, axes = plt.subplots(1, 5, figsize=(17, 3.2), sharex=True)
 panels = [("t_err", "translation error (mm)"), ("r_err", "orientation error (deg)"),
           ("t_spread", "translation spread (mm)"), ("r_spread", "orientation spread (deg)"),
@@ -388,28 +371,28 @@ axes[4].axhline(0.0, color="0.5", lw=0.8)            # 0: as likely as under a u
 fig.suptitle(f"one approach to the {OBJECT} (seed {SEED}): robot camera only against all three cameras")
 fig.tight_layout()
 plt.show()
-"""),
-        md(r"""
-The uncertainty panels are the estimate's own spreads: the square root of the trace of the
-translation covariance of the particles, and of the covariance of the heaviest orientation
-bins about the estimate. The last panel is the paper's "log likelihood of the ground-truth
-orientation": the log of the histogram's mass at the true rotation's bin plus $\log N$, so
-0 means "no better than a uniform histogram" (floored at -30 as in the comparison). A
-filter can be wrong *and* sure -- a small spread with a large error -- which this panel
-shows and the error panels do not.
 
-## 4. The orientation histograms over SO(3), as slices
+# %% [markdown]
+# The uncertainty panels are the estimate's own spreads: the square root of the trace of the
+# translation covariance of the particles, and of the covariance of the heaviest orientation
+# bins about the estimate. The last panel is the paper's "log likelihood of the ground-truth
+# orientation": the log of the histogram's mass at the true rotation's bin plus $\log N$, so
+# 0 means "no better than a uniform histogram" (floored at -30 as in the comparison). A
+# filter can be wrong *and* sure -- a small spread with a large error -- which this panel
+# shows and the error panels do not.
+#
+# ## 4. The orientation histograms over SO(3), as slices
+#
+# The belief over orientation is $R_{i,j,k,t} = \sum_m w_m P_m(R_{i,j,k})$, a 3-D histogram
+# (elevation $\times$ azimuth $\times$ in-plane). We cut it at the in-plane bin of its
+# maximum and show elevation against azimuth (log scale), and the in-plane marginal summed
+# over the viewpoints, for the first frame and the last, both filters (cyan: the bin that
+# stands for the true orientation, `RBPFBelief.bin_of`; a cross where the true bin lies
+# in another in-plane slice). On the right, the translation
+# particles seen from above (x right, z forward in the robot camera's frame), coloured by
+# weight.
 
-The belief over orientation is $R_{i,j,k,t} = \sum_m w_m P_m(R_{i,j,k})$, a 3-D histogram
-(elevation $\times$ azimuth $\times$ in-plane). We cut it at the in-plane bin of its
-maximum and show elevation against azimuth (log scale), and the in-plane marginal summed
-over the viewpoints, for the first frame and the last, both filters (cyan: the bin that
-stands for the true orientation, `RBPFBelief.bin_of`; a cross where the true bin lies
-in another in-plane slice). On the right, the translation
-particles seen from above (x right, z forward in the robot camera's frame), coloured by
-weight.
-"""),
-        code(r"""
+# %%
 fig, axes = plt.subplots(4, 3, figsize=(13, 12), gridspec_kw={"width_ratios": [1.3, 1, 0.9]})
 row = 0
 for name in runs:
@@ -442,22 +425,22 @@ for name in runs:
         row += 1
 fig.tight_layout()
 plt.show()
-"""),
-        md(r"""
-## 5. The comparison: `probrob compare tracking`
 
-One episode says little: the comparison runs both filters on the same recorded episodes,
-one object per run (the run's seed chooses it), and reports per object the final errors,
-ADD and ADD-S (the mean distance of the model's points under the estimated and the true
-pose; ADD-S takes the nearest point, so it forgives symmetries), the log-likelihood of the
-true orientation, the spreads and the steps to converge (translation within 30 mm and
-orientation within 30° from then on). Its last line lists the runs in which the single view
-ends with the lower ADD-S: the paper saw such cases too, when the robot camera's view is
-much better than the external ones. The same on the command line:
-`probrob compare tracking --runs 16 --seed 0`; the docs chapter has the full run with its
-machine.
-"""),
-        code(r"""
+# %% [markdown]
+# ## 5. The comparison: `probrob compare tracking`
+#
+# One episode says little: the comparison runs both filters on the same recorded episodes,
+# one object per run (the run's seed chooses it), and reports per object the final errors,
+# ADD and ADD-S (the mean distance of the model's points under the estimated and the true
+# pose; ADD-S takes the nearest point, so it forgives symmetries), the log-likelihood of the
+# true orientation, the spreads and the steps to converge (translation within 30 mm and
+# orientation within 30° from then on). Its last line lists the runs in which the single view
+# ends with the lower ADD-S: the paper saw such cases too, when the robot camera's view is
+# much better than the external ones. The same on the command line:
+# `probrob compare tracking --runs 16 --seed 0`; the docs chapter has the full run with its
+# machine.
+
+# %%
 from probrob.experiments import compare, summary_line
 from probrob.experiments.tracking import tracking_table
 from probrob.viz.tracking import add_bars, errors_over_time
@@ -465,32 +448,26 @@ from probrob.viz.tracking import add_bars, errors_over_time
 doc = compare("tracking", runs=RUNS, seed=0, jobs=1, fast=FAST)
 print(summary_line(doc))
 display(Markdown(tracking_table(doc)))
-"""),
-        code(r"""
+
+# %%
 display(errors_over_time(doc))
 display(add_bars(doc))
 scenario.close()
-"""),
-        md(r"""
-## 6. Where to go next
 
-* Write the kernels yourself, then rerun section 2 with yours (import them in place of
-  `probrob.tracking.kernels`'):
-  `probrob exercise start cosine_codebook_likelihood mywork/` (the cosine similarity, the
-  mapping $\Phi$ and the sum over the codebook of section 2),
-  `probrob exercise start marginal_resampling mywork/` (the histogram update whose
-  normaliser weighs a particle, and the low-variance resampling by those marginals) and
-  `probrob exercise start translation_expectation mywork/` (the Henze-Zirkler switched
-  translation estimate); `probrob exercise check ...` grades them.
-* The paper's grid: `RotationGrid(5.0)` (191,808 rotations; the codebook takes a while to
-  build the first time, then comes from the cache). `probrob bench tracking` times one
-  filter step on it against the machine's own float32 matrix-multiply rate.
-* A harder object: `OBJECT = "mug"` (its handle is hidden from some sides) or a nearly
-  symmetric one, `"cube"` or `"soccerball"`, whose orientation error is large while ADD-S
-  stays small.
-"""),
-    ]
-
-
-if __name__ == "__main__":
-    build(tracking_cells(), HERE / "03_multiview_rbpf_tracking.ipynb")
+# %% [markdown]
+# ## 6. Where to go next
+#
+# * Write the kernels yourself, then rerun section 2 with yours (import them in place of
+#   `probrob.tracking.kernels`'):
+#   `probrob exercise start cosine_codebook_likelihood mywork/` (the cosine similarity, the
+#   mapping $\Phi$ and the sum over the codebook of section 2),
+#   `probrob exercise start marginal_resampling mywork/` (the histogram update whose
+#   normaliser weighs a particle, and the low-variance resampling by those marginals) and
+#   `probrob exercise start translation_expectation mywork/` (the Henze-Zirkler switched
+#   translation estimate); `probrob exercise check ...` grades them.
+# * The paper's grid: `RotationGrid(5.0)` (191,808 rotations; the codebook takes a while to
+#   build the first time, then comes from the cache). `probrob bench tracking` times one
+#   filter step on it against the machine's own float32 matrix-multiply rate.
+# * A harder object: `OBJECT = "mug"` (its handle is hidden from some sides) or a nearly
+#   symmetric one, `"cube"` or `"soccerball"`, whose orientation error is large while ADD-S
+#   stays small.
