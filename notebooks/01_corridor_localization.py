@@ -62,16 +62,11 @@ print(corridor_map)
 print(odometry_noise)
 print(detector_model)
 
-
 # %%
-def shade_doors(ax, corridor_map, **kw):
-    # the map as the robot knows it: one grey band per door
-    for c in corridor_map.door_centers:
-        ax.axvspan(c - corridor_map.door_width / 2, c + corridor_map.door_width / 2,
-                   color="0.85", zorder=0, **kw)
+from probrob.viz import shade_doors
 
 fig, ax = plt.subplots(figsize=(10, 1.6))
-shade_doors(ax, corridor_map)
+shade_doors(ax, corridor_map.door_centers, corridor_map.door_width)   # the map as the robot knows it
 ax.set_xlim(0, corridor_map.length)
 ax.set_yticks([])
 ax.set_xlabel("x along the corridor (m)")
@@ -171,7 +166,7 @@ colors = {"grid": "C0", "particle": "C1", "kalman": "C2"}
 xlim = (0.0, corridor_map.length)
 fig, axes = plt.subplots(len(SNAP_STEPS), 1, figsize=(10, 1.9 * len(SNAP_STEPS)), sharex=True)
 for ax, t in zip(axes, SNAP_STEPS):
-    shade_doors(ax, corridor_map)
+    shade_doors(ax, corridor_map.door_centers, corridor_map.door_width)
     for name in filters:
         draw_snapshot(ax, snaps[name][t], color=colors[name], label=name, xlim=xlim)
     ax.axvline(episode.truths[t], color="k", linestyle="--", linewidth=1, label="truth")

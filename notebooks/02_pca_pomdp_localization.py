@@ -73,41 +73,7 @@ print(forward_model)
 print(transitions)
 
 # %%
-from matplotlib.patches import Wedge
-
-from probrob.viz.localization import cell_grid, draw_floor_plan
-
-
-def draw_room(ax, floor_plan):
-    # the floor plan (walls and furniture, grid lines), with axes in metres
-    draw_floor_plan(ax, floor_plan)
-    rows, cols, size = floor_plan["rows"], floor_plan["cols"], floor_plan["cell_size_m"]
-    ax.set_xlim(-0.3, cols * size + 0.3)
-    ax.set_ylim(-0.3, rows * size + 0.3)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-
-
-def draw_state_values(ax, space, values, cmap="viridis", vmin=None, vmax=None):
-    # one wedge per state: in its cell, pointing along its heading, coloured by values[s]
-    norm = plt.Normalize(np.nanmin(values) if vmin is None else vmin,
-                         np.nanmax(values) if vmax is None else vmax)
-    colors = plt.get_cmap(cmap)(norm(values))
-    half = 180.0 / space.n_orientations
-    for s, (x, y, heading) in enumerate(space.centers):
-        deg = np.degrees(heading)
-        ax.add_patch(Wedge((x, y), 0.45 * space.cell_size, deg - half, deg + half,
-                           facecolor=colors[s], edgecolor="white", lw=0.4, zorder=3))
-    return plt.cm.ScalarMappable(norm=norm, cmap=cmap)
-
-
-def draw_pose(ax, pose, color="red", label="truth"):
-    x, y, heading = pose
-    ax.annotate("", xy=(x + 0.4 * np.cos(heading), y + 0.4 * np.sin(heading)), xytext=(x, y),
-                arrowprops=dict(arrowstyle="->", color=color, lw=2), zorder=5)
-    ax.plot([x], [y], "o", color=color, ms=5, label=label, zorder=5)
-
+from probrob.viz.localization import cell_grid, draw_pose, draw_room, draw_state_values
 
 fig, ax = plt.subplots(figsize=(8, 4.4))
 draw_room(ax, floor_plan)
@@ -294,11 +260,11 @@ fig, (ax_raster, ax_cells) = plt.subplots(2, 1, figsize=(11, 5.6), sharex=True,
 ax_raster.imshow(wrong, aspect="auto", cmap="Greys", interpolation="nearest")
 ax_raster.set_yticks(range(len(names)), names)
 ax_raster.set_title("wrong state estimates (black) per step")
-cell = lambda s: space.rows_of[s] * space.cols + space.cols_of[s]
+cell = space.rows_of * space.cols + space.cols_of          # the cell index of each state
 steps = np.arange(truth.size)
-ax_cells.plot(steps, cell(truth), "k-", lw=3, alpha=0.3, label="truth")
+ax_cells.plot(steps, cell[truth], "k-", lw=3, alpha=0.3, label="truth")
 for name, style in (("nearest", "C0."), ("pomdp", "C4-"), ("pomdp_2cam", "C5--")):
-    ax_cells.plot(steps, cell(estimates[name]), style, label=name)
+    ax_cells.plot(steps, cell[estimates[name]], style, label=name)
 ax_cells.set_ylabel("cell index (row-major)")
 ax_cells.set_xlabel("step")
 ax_cells.legend(fontsize=8, ncol=4)

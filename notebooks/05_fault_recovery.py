@@ -50,6 +50,7 @@ import numpy as np
 from IPython.display import Markdown, display
 
 import probrob.recovery as rc
+from probrob.viz.notebook import show_table
 
 FAST = os.environ.get("PROBROB_FAST", "0") == "1"
 SEED = 5
@@ -64,14 +65,6 @@ if FAST:                                             # none, three faults, one c
 T0 = time.perf_counter()
 print(f"FAST={FAST}: {N_CALIB_VIEWS} calibration views, {N_TRIALS} recognition trials on {PARTS}, "
       f"{RUNS} scene(s) per fault set, {len(FAULT_SETS)} fault sets")
-
-
-def table(header, rows):
-    # a markdown table from a header and rows of already formatted cells
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
-    display(Markdown("\n".join(lines)))
-
 
 # %% [markdown]
 # ## 1. Calibration
@@ -128,12 +121,12 @@ plt.show()
 # %%
 chain = rc.calibration_chain(N_CALIB_VIEWS, rng=SEED)
 s = chain.intrinsics
-table(["views used", "reprojection RMS (px)", "focal error (px)", "principal point error (px)",
-       "mapping error mean / max (px)"],
-      [[chain.n_views_used, f"{chain.rms_px:.3f}", f"{s.focal_error_px:.3f}",
-        f"{s.principal_point_error_px:.3f}", f"{s.mapping_error_px:.3f} / {s.max_mapping_error_px:.3f}"]])
-table(["hand-eye method", "rotation error (deg)", "translation error (mm)"],
-      [[m.name, f"{e.rotation_error_deg:.4f}", f"{e.translation_error_mm:.3f}"] for m, e in chain.hand_eye.items()])
+show_table(["views used", "reprojection RMS (px)", "focal error (px)", "principal point error (px)",
+            "mapping error mean / max (px)"],
+           [[chain.n_views_used, f"{chain.rms_px:.3f}", f"{s.focal_error_px:.3f}",
+             f"{s.principal_point_error_px:.3f}", f"{s.mapping_error_px:.3f} / {s.max_mapping_error_px:.3f}"]])
+show_table(["hand-eye method", "rotation error (deg)", "translation error (mm)"],
+           [[m.name, f"{e.rotation_error_deg:.4f}", f"{e.translation_error_mm:.3f}"] for m, e in chain.hand_eye.items()])
 
 # %% [markdown]
 # How do the five solvers cope with worse table poses? `synthetic_hand_eye_data` perturbs the
@@ -152,7 +145,7 @@ for t_std, r_std in levels:
     scores = rc.compare_hand_eye_methods(data)
     rows.append([f"{1e3 * t_std:.1f} mm, {r_std:.2f} deg"] +
                 [f"{e.rotation_error_deg:.2f} deg / {e.translation_error_mm:.1f} mm" for e in scores.values()])
-table(["table pose noise"] + [m.name for m in rc.HandEyeMethod], rows)
+show_table(["table pose noise"] + [m.name for m in rc.HandEyeMethod], rows)
 
 # %% [markdown]
 # ## 2. Recognition and localisation
@@ -201,7 +194,7 @@ plt.show()
 
 # %%
 from probrob.recovery.render import add_noise, render_model
-from probrob.recovery.views import project_edges, visible_edges
+from probrob.viz.recovery import draw_model_edges
 
 T_true = rc.view_pose(vm.model, [0.6, -0.5, 0.8], 0.55, roll=0.4)
 image = add_noise(render_model(vm.model, T_true, DEFAULT_K, (640, 480)), 2.0, SEED)
@@ -211,14 +204,6 @@ err = rc.pose_error(loc.T_camera_object, T_true, vm.model)
 print(f"pose error: {err.translation_mm:.2f} mm, {err.rotation_deg:.2f} deg (ADD-S {err.adds_mm:.2f} mm); "
       f"matched {loc.pose.matched_fraction:.0%} of the visible edges, RMS {loc.pose.rms_px:.2f} px")
 
-
-def draw_pose(ax, model, T, K, **kw):
-    # the model's visible edges projected with the pose T
-    segs, _ = visible_edges(model, T)
-    for (u0, v0), (u1, v1) in project_edges(segs, T, K):
-        ax.plot([u0, u1], [v0, v1], **kw)
-
-
 fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
 axes[0].imshow(image, cmap="gray", vmin=0, vmax=255); axes[0].set_title("image", fontsize=9)
 axes[1].imshow(image, cmap="gray", vmin=0, vmax=255, alpha=0.4)
@@ -226,7 +211,7 @@ for (u0, v0), (u1, v1) in loc.lines:
     axes[1].plot([u0, u1], [v0, v1], "c-", linewidth=1.5)
 axes[1].set_title(f"{len(loc.lines)} extracted lines", fontsize=9)
 axes[2].imshow(image, cmap="gray", vmin=0, vmax=255)
-draw_pose(axes[2], vm.model, loc.T_camera_object, DEFAULT_K, color="lime", linewidth=1)
+draw_model_edges(axes[2], vm.model, loc.T_camera_object, DEFAULT_K, color="lime", linewidth=1)
 axes[2].set_title("refined pose, projected", fontsize=9)
 for ax in axes:
     ax.set_xticks([]); ax.set_yticks([])
@@ -249,7 +234,7 @@ for name in PARTS:
     statuses = ", ".join(f"{k} {v}" for k, v in trials.status.items() if v)
     rows.append([name, len(model_name.views), f"{build_s:.2f}", trials.n_trials, statuses,
                  f"{trials.success_rate:.0%}", f"{trials.median_adds_mm:.2f}"])
-table(["workpiece", "views", "model build (s)", "trials", "statuses", "within 5 mm", "median ADD-S (mm)"], rows)
+show_table(["workpiece", "views", "model build (s)", "trials", "statuses", "within 5 mm", "median ADD-S (mm)"], rows)
 
 # %% [markdown]
 # ## 3. The faults and their indicators
@@ -308,7 +293,7 @@ for fault in rc.InjectedFault:
                  "yes" if r.faulty else "**no**", ", ".join(f.value for f in d.faults) or "-"])
 d_clean = rc.decide(first_obs[None], th)
 rows.append(["none", "-", "-", "-", "-", ", ".join(f.value for f in d_clean.faults) or "reliable"])
-table(["injected", "indicator", "value", "threshold", "fired", "all faults of the decision"], rows)
+show_table(["injected", "indicator", "value", "threshold", "fired", "all faults of the decision"], rows)
 
 # %% [markdown]
 # The blur indicator has three measures (`BlurMeasure`). The normalised variance of the
@@ -362,7 +347,6 @@ plt.show()
 print(rc.planner.__doc__.split("Fault -> operators, in order of preference:")[1])
 print(rc.RecoveryLimits())
 
-
 # %% [markdown]
 # A small wrapper around the perception keeps every image the loop takes (it changes
 # nothing), so we can look at the images before and after each action. `show_episode` runs
@@ -370,6 +354,9 @@ print(rc.RecoveryLimits())
 # next, and draws the images (the pose, in green, once it is reliable).
 
 # %%
+from probrob.viz.recovery import episode_figure, episode_table
+
+
 class Recording:
     # the perception, unchanged; remembers every request and observation
     def __init__(self, perception):
@@ -386,29 +373,9 @@ def show_episode(faults, seed=SEED):
     perception = Recording(rc.SyntheticPerception(scene))
     outcome = rc.run_recovery(perception, scene.initial_request(), mode=rc.ErrorHandling.FULL)
     print(outcome.stop.value, "-", outcome.message)
-    steps = []
-    for k, ((req, obs), d) in enumerate(zip(perception.log, outcome.decisions)):
-        action = outcome.actions[k] if k < len(outcome.actions) else None
-        steps.append([k, f"viewpoint {req.viewpoint}, focus {req.camera.focus:.2f} m, "
-                         f"exposure x{req.camera.exposure:g}",
-                      "reliable" if d.reliable else ", ".join(f.value for f in d.faults),
-                      "-" if action is None else f"{action.operator.value}: {action.detail}"])
-    table(["image", "request", "decision", "next action"], steps)
-    n = len(perception.log)
-    cols = min(n, 4)
-    rows = (n + cols - 1) // cols
-    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.0 * rows), squeeze=False)
-    for ax in axes.flat:
-        ax.set_axis_off()
-    for k, ((req, obs), d) in enumerate(zip(perception.log, outcome.decisions)):
-        ax = axes.flat[k]
-        ax.imshow(obs.image, cmap="gray", vmin=0, vmax=255)
-        if d.reliable:
-            draw_pose(ax, vm.model, obs.localisation.T_camera_object, scene.K, color="lime", linewidth=1)
-        title = "reliable" if d.reliable else ", ".join(f.value for f in d.faults)
-        ax.set_title(f"image {k}: {title}", fontsize=7)
-    fig.tight_layout()
-    plt.show()
+    requests, observations = zip(*perception.log)
+    display(Markdown(episode_table(requests, outcome)))
+    display(episode_figure(observations, outcome, vm.model, scene.K))
     if outcome.success:
         e = rc.pose_error(outcome.T_camera_object, perception.perception.truth, vm.model)
         print(f"returned pose after {len(outcome.actions)} action(s), {outcome.n_camera_moves} camera move(s): "
@@ -445,7 +412,7 @@ for mode in rc.ErrorHandling:
     e = None if out.T_camera_object is None else rc.pose_error(out.T_camera_object, p.truth, vm.model)
     rows.append([mode.value, out.stop.value, len(out.actions), out.n_camera_moves,
                  "no pose" if e is None else f"{e.adds_mm:.1f}"])
-table(["error handling", "stop", "actions", "camera moves", "ADD-S of the returned pose (mm)"], rows)
+show_table(["error handling", "stop", "actions", "camera moves", "ADD-S of the returned pose (mm)"], rows)
 
 # %% [markdown]
 # The loop only sees the `Perception` protocol: a request in, an image, its localisation and
@@ -487,8 +454,8 @@ for name, by_mode in summary["faults"].items():
     rows.append([name, by_mode["full"]["episodes"], f"{ind['detection_rate']:.0%}", f"{ind['identification_rate']:.0%}",
                  f"{none['success_rate']:.0%}", f"{full['success_rate']:.0%}", f"{full['mean_actions']:.1f}",
                  f"{full['mean_camera_moves']:.1f}", f"{full['mean_adds_mm']:.2f}"])
-table(["faults", "scenes", "detected", "identified", "success NONE", "success FULL", "actions (FULL)",
-       "camera moves (FULL)", "ADD-S FULL (mm)"], rows)
+show_table(["faults", "scenes", "detected", "identified", "success NONE", "success FULL", "actions (FULL)",
+            "camera moves (FULL)", "ADD-S FULL (mm)"], rows)
 display(Markdown(
     f"{len(records)} episodes in {elapsed:.0f} s. Detection rate on faulty episodes "
     f"**{summary['detection_rate']:.0%}** (target >= 95 %), false alarms on clean ones "

@@ -43,23 +43,14 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import Markdown, display
 
-from probrob.core.metrics import position_error, rotation_angle_error
 from probrob.core.se3 import exp_se3, invert
+from probrob.experiments.cooperative import relative_pose_errors
 
 FAST = os.environ.get("PROBROB_FAST", "0") == "1"
 SEED = 4
 WIDTH, HEIGHT = 320, 240             # Kinect-like depth at half resolution (ORB needs it)
 N_TRIALS = 3 if FAST else 12         # random starts per method and magnitude in section 5
 print(f"FAST={FAST}: {N_TRIALS} starts per method and magnitude")
-
-
-def pose_errors(T, T_true):
-    # (location error in mm, orientation error in degrees) of an estimated camera pose
-    if T is None:
-        return np.nan, np.nan
-    return (1e3 * position_error(T[:3, 3], T_true[:3, 3]),
-            np.degrees(rotation_angle_error(T[:3, :3], T_true[:3, :3])))
-
 
 # %% [markdown]
 # ## 1. The room and the robots' views
@@ -222,7 +213,7 @@ def recording_update(M, p, q, n, x, w):
 
 result = BidirectionalICP(gauss_newton_update=recording_update).align(frame_a, frame_b, M_start, rng=SEED)
 print(result)
-history = [pose_errors(M, M_true) for M in [M_start] + steps]
+history = [relative_pose_errors(M, M_true) for M in [M_start] + steps]
 
 fig, (ax_t, ax_r) = plt.subplots(1, 2, figsize=(11, 3.3))
 ax_t.semilogy([h[0] for h in history], "o-", label="location error (mm)")
@@ -260,11 +251,11 @@ METHODS = {"BidirectionalICP": BidirectionalICP, "ForwardICP": ForwardICP,
            "PointToPointICP": PointToPointICP}
 lines = ["| method | location error (mm) | orientation error (deg) | iterations | stopped because |",
          "|---|---|---|---|---|"]
-e = pose_errors(ransac.T, M_true)
+e = relative_pose_errors(ransac.T, M_true)
 lines.append(f"| RANSAC only | {e[0]:.1f} | {e[1]:.2f} | - | {ransac.reason} |")
 for name, method in METHODS.items():
     r = method().align(frame_a, frame_b, ransac.T, rng=SEED)
-    e = pose_errors(r.T, M_true)
+    e = relative_pose_errors(r.T, M_true)
     lines.append(f"| {name} | {e[0]:.1f} | {e[1]:.2f} | {r.iterations} | {r.reason.value} |")
 display(Markdown("\n".join(lines)))
 
@@ -287,7 +278,7 @@ for t_m, r_deg in MAGNITUDES:
         xi = np.r_[t_m * d / np.linalg.norm(d), np.deg2rad(r_deg) * a / np.linalg.norm(a)]
         starts.append(exp_se3(xi) @ M_true)
     for name, method in METHODS.items():
-        errs = [pose_errors(method().align(frame_a, frame_b, T0, rng=k).T, M_true)
+        errs = [relative_pose_errors(method().align(frame_a, frame_b, T0, rng=k).T, M_true)
                 for k, T0 in enumerate(starts)]
         success[name].append(np.mean([t < 5.0 and r < 0.2 for t, r in errs]))
 
@@ -379,7 +370,7 @@ lines = ["| method | robot | location error (mm) | orientation error (deg) |", "
 for name, res in team.items():
     for i, T in sorted(res.poses.poses.items()):
         if i != res.tree.root:
-            e = pose_errors(T, truth[i])
+            e = relative_pose_errors(T, truth[i])
             lines.append(f"| {name} | {i} | {e[0]:.1f} | {e[1]:.3f} |")
     for i in res.poses.disconnected:
         lines.append(f"| {name} | {i} | disconnected | disconnected |")

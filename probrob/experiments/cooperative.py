@@ -29,10 +29,11 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from probrob.core.metrics import position_error, rotation_angle_error
 from probrob.experiments.episode import EpisodeResult
 from probrob.experiments.registry import ScenarioSpec, register_scenario
 
-__all__ = ["make_cooperative", "cooperative_metrics", "team_errors", "paper_table",
+__all__ = ["make_cooperative", "cooperative_metrics", "team_errors", "relative_pose_errors", "paper_table",
            "METHODS", "PAPER_TABLE", "FAST_MAX_ROBOTS"]
 
 FAST_MAX_ROBOTS = 3
@@ -120,6 +121,25 @@ def team_errors(state: np.ndarray, truth: np.ndarray, n_present: int) -> dict[st
     ang = (Rotation.from_rotvec(tru[:, 3:]).inv() * Rotation.from_rotvec(est[:, 3:])).magnitude()
     return {"robots": robots, "location_mm": 1e3 * loc, "orientation_deg": np.degrees(ang),
             "relative_pct": 100.0 * loc / np.linalg.norm(tru[:, :3], axis=1)}
+
+
+def relative_pose_errors(T: np.ndarray | None, T_true: np.ndarray) -> tuple[float, float]:
+    """Location error (mm) and orientation error (degrees) of one estimated pose.
+
+    ``|t - t_true|`` and the geodesic angle ``|log(R_true^T R)|``, the paper's two errors of
+    a relative pose ``M_ab`` (4 x 4); ``(nan, nan)`` when ``T`` is ``None`` (no pose
+    returned, e.g. a failed ICP or a disconnected robot).
+    """
+    T_true = np.asarray(T_true, dtype=np.float64)
+    if T_true.shape != (4, 4):
+        raise ValueError(f"T_true: expected a 4 x 4 transform, got shape {T_true.shape}")
+    if T is None:
+        return math.nan, math.nan
+    T = np.asarray(T, dtype=np.float64)
+    if T.shape != (4, 4):
+        raise ValueError(f"T: expected a 4 x 4 transform or None, got shape {T.shape}")
+    return (1e3 * position_error(T[:3, 3], T_true[:3, 3]),
+            math.degrees(rotation_angle_error(T[:3, :3], T_true[:3, :3])))
 
 
 def dataset_key(name: str) -> str:

@@ -125,12 +125,34 @@ def draw_snapshot(ax: Any, snap: dict, *, color: str, label: str, xlim: tuple[fl
         ax.plot(x, pdf, style, color=color, linewidth=2.4, alpha=0.8, label=f"{label} ({'Gaussian' if kind == 'gaussian' else 'moments'})")
 
 
+def shade_doors(ax: Any, door_centers: Sequence[float], door_width: float) -> list[Any]:
+    """One grey band per door, ``[c - w/2, c + w/2]`` along x, behind everything else.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    door_centers : sequence of float
+        Door centres along the corridor (m), as ``CorridorMap.door_centers``.
+    door_width : float
+        Width of every door (m), positive.
+
+    Returns
+    -------
+    list of matplotlib.patches.Rectangle
+        The bands, in the order of ``door_centers``.
+    """
+    width = float(door_width)
+    if not (np.isfinite(width) and width > 0):
+        raise ValueError(f"door_width: expected a positive width in metres, got {door_width!r}")
+    centers = np.asarray(door_centers, dtype=np.float64).reshape(-1)
+    return [ax.axvspan(c - width / 2, c + width / 2, color="0.85", zorder=0) for c in centers]
+
+
 def draw_landmarks(ax: Any, doc: dict) -> None:
     """Shade the doors (or any ``door_centers``/``door_width`` the scenario describes)."""
     info = doc.get("scenario_info") or {}
-    width = info.get("door_width")
-    for c in info.get("door_centers", []) if width else []:
-        ax.axvspan(c - width / 2, c + width / 2, color="0.85", zorder=0)
+    if info.get("door_width"):
+        shade_doors(ax, info.get("door_centers", []), info["door_width"])
 
 
 def draw_belief_panel(ax: Any, doc: dict, step: int, xlim: tuple[float, float]) -> None:

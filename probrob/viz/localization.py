@@ -8,6 +8,10 @@
   drawn on the floor plan (``scenario_info["map"]``) with the true pose and the estimate,
   one panel per method, as a GIF.
 
+The drawing primitives :func:`draw_floor_plan`, :func:`draw_room`, :func:`draw_state_values`
+and :func:`draw_pose` take plain values (the floor plan of ``map_description()``, a state
+space, a pose), so the notebook draws live episodes with them too.
+
 Needs the ``cell_mass`` snapshots of :func:`probrob.experiments.localization.cell_snapshot`
 and the scenario facts of ``describe_localization``. matplotlib is imported inside the
 functions.
@@ -21,6 +25,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from probrob.viz.figures import _save, as_array, estimator_colors, pick_steps
 
@@ -152,6 +157,69 @@ def draw_floor_plan(ax: Any, map_info: dict) -> None:
     lines = [[(0, r * cs), (cols * cs, r * cs)] for r in range(rows + 1)] + \
             [[(c * cs, 0), (c * cs, rows * cs)] for c in range(cols + 1)]
     ax.add_collection(LineCollection(lines, colors="0.8", linewidths=0.3, zorder=4))
+
+
+def draw_room(ax: Any, map_info: dict) -> None:
+    """:func:`draw_floor_plan` on axes in metres: the whole grid with a margin, equal aspect."""
+    draw_floor_plan(ax, map_info)
+    rows, cols, size = int(map_info["rows"]), int(map_info["cols"]), float(map_info["cell_size_m"])
+    ax.set_xlim(-0.3, cols * size + 0.3)
+    ax.set_ylim(-0.3, rows * size + 0.3)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+
+
+def draw_state_values(ax: Any, space: Any, values: ArrayLike, *, cmap: str = "viridis",
+                      vmin: float | None = None, vmax: float | None = None) -> Any:
+    """One wedge per state, in its cell and pointing along its heading, coloured by its value.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    space : GridStateSpace
+        The states (``centers``, ``cell_size``, ``n_orientations``), e.g.
+        ``LocalizationScenario.state_space``.
+    values : array_like of shape (n_states,)
+        A value per state (a distance, a likelihood, a belief); NaN is left out of the
+        colour range.
+    cmap : str, default "viridis"
+    vmin, vmax : float, optional
+        The colour range (default: the finite values' minimum and maximum).
+
+    Returns
+    -------
+    matplotlib.cm.ScalarMappable
+        For a colour bar.
+    """
+    import matplotlib
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+    from matplotlib.patches import Wedge
+
+    v = np.asarray(values, dtype=np.float64)
+    if v.shape != (space.n_states,):
+        raise ValueError(f"values: expected shape ({space.n_states},), one per state, got {v.shape}")
+    norm = Normalize(np.nanmin(v) if vmin is None else vmin, np.nanmax(v) if vmax is None else vmax)
+    colors = matplotlib.colormaps[cmap](norm(v))
+    half = 180.0 / space.n_orientations                  # each wedge spans one heading bin
+    for s, (x, y, heading) in enumerate(space.centers):
+        deg = math.degrees(heading)
+        ax.add_patch(Wedge((x, y), 0.45 * space.cell_size, deg - half, deg + half,
+                           facecolor=colors[s], edgecolor="white", lw=0.4, zorder=3))
+    return ScalarMappable(norm=norm, cmap=cmap)
+
+
+def draw_pose(ax: Any, pose: ArrayLike, *, color: str = "red", label: str = "truth",
+              length: float = 0.4) -> None:
+    """A pose ``(x, y, heading)`` as a dot with an arrow of ``length`` metres along the heading."""
+    p = np.asarray(pose, dtype=np.float64).reshape(-1)
+    if p.shape[0] < 3 or not np.all(np.isfinite(p[:3])):
+        raise ValueError(f"pose: expected finite (x, y, heading), got {pose!r}")
+    x, y, heading = p[:3]
+    ax.annotate("", xy=(x + length * math.cos(heading), y + length * math.sin(heading)),
+                xytext=(x, y), arrowprops=dict(arrowstyle="->", color=color, lw=2), zorder=5)
+    ax.plot([x], [y], "o", color=color, ms=5, label=label, zorder=5)
 
 
 class _BeliefMapPanel:

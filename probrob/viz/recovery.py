@@ -8,6 +8,13 @@
 * :func:`pose_errors` -- ADD-S, translation and rotation error of the returned poses per
   level (every episode a dot, the box its quartiles), with the gripper's tolerance.
 
+The notebook's closed-loop episode is drawn from the loop's own objects (the requests,
+the observations and the :class:`~probrob.recovery.RecoveryOutcome`):
+
+* :func:`draw_model_edges` -- a model's visible edges projected with a pose;
+* :func:`episode_table` -- one row per image: request, decision, the action taken next;
+* :func:`episode_figure` -- every image with its decision, the pose once it is reliable.
+
 matplotlib is imported inside the functions.
 """
 
@@ -15,11 +22,15 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-__all__ = ["success_bars", "action_bars", "pose_errors", "recovery_figures"]
+from probrob.viz.notebook import markdown_table
+
+__all__ = ["success_bars", "action_bars", "pose_errors", "recovery_figures", "draw_model_edges",
+           "episode_table", "episode_figure"]
 
 
 def _check(doc: dict) -> list[str]:
@@ -142,3 +153,91 @@ def recovery_figures(doc: dict, out_dir: str | os.PathLike) -> list[Path]:
     for fn, p in zip((success_bars, action_bars, pose_errors), paths):
         fn(doc, p)
     return paths
+
+
+# -- one closed-loop episode, from the loop's own objects ---------------------------------
+def draw_model_edges(ax: Any, model: Any, T_camera_object: ArrayLike, K: ArrayLike,
+                     **style: Any) -> list[Any]:
+    """The edges of ``model`` visible from ``T_camera_object`` (hidden lines removed),
+    projected with the intrinsics ``K``; ``style`` goes to ``ax.plot``. Returns the lines."""
+    from probrob.recovery.views import project_edges, visible_edges
+
+    T = np.asarray(T_camera_object, dtype=np.float64)
+    segments, _ = visible_edges(model, T)
+    drawn = []
+    for (u0, v0), (u1, v1) in project_edges(segments, T, np.asarray(K, dtype=np.float64)):
+        drawn += ax.plot([u0, u1], [v0, v1], **style)
+    return drawn
+
+
+def _verdict(decision: Any) -> str:
+    return "reliable" if decision.reliable else ", ".join(f.value for f in decision.faults)
+
+
+def _check_episode(n_images: int, outcome: Any, name: str) -> None:
+    if n_images != len(outcome.decisions):
+        raise ValueError(f"{name}: expected one per decision of the outcome "
+                         f"({len(outcome.decisions)}), got {n_images}")
+
+
+def episode_table(requests: Sequence[Any], outcome: Any) -> str:
+    """Markdown table of one episode of ``run_recovery``: per image its request (viewpoint,
+    focus, exposure), the decision on it and the action planned next.
+
+    Parameters
+    ----------
+    requests : sequence of PerceptionRequest
+        The requests the perception was called with, in order (one per image).
+    outcome : RecoveryOutcome
+        The loop's result (``decisions``, one per image; ``actions``).
+    """
+    _check_episode(len(requests), outcome, "requests")
+    rows = []
+    for k, (req, d) in enumerate(zip(requests, outcome.decisions)):
+        action = outcome.actions[k] if k < len(outcome.actions) else None
+        rows.append([k, f"viewpoint {req.viewpoint}, focus {req.camera.focus:.2f} m, "
+                        f"exposure x{req.camera.exposure:g}", _verdict(d),
+                     "-" if action is None else f"{action.operator.value}: {action.detail}"])
+    return markdown_table(["image", "request", "decision", "next action"], rows)
+
+
+def episode_figure(observations: Sequence[Any], outcome: Any, model: Any, K: ArrayLike, *,
+                   max_cols: int = 4) -> Any:
+    """Every image of one episode with its decision; the localised pose in green where the
+    decision is reliable (:func:`draw_model_edges`).
+
+    Parameters
+    ----------
+    observations : sequence of Observation
+        The perception's answers, in order (one per decision of ``outcome``).
+    outcome : RecoveryOutcome
+    model : PolyhedralModel
+        The workpiece's model.
+    K : array_like of shape (3, 3)
+        The camera's intrinsics.
+    max_cols : int, default 4
+        Images per row of the figure.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from matplotlib.figure import Figure
+
+    _check_episode(len(observations), outcome, "observations")
+    if not (isinstance(max_cols, int) and max_cols > 0):
+        raise ValueError(f"max_cols: expected a positive int, got {max_cols!r}")
+    n = len(observations)
+    cols = max(1, min(n, max_cols))
+    rows = max(1, (n + cols - 1) // cols)
+    fig = Figure(figsize=(3.6 * cols, 3.0 * rows), layout="constrained")
+    axes = fig.subplots(rows, cols, squeeze=False).ravel()
+    for ax in axes:
+        ax.set_axis_off()
+    for k, (obs, d) in enumerate(zip(observations, outcome.decisions)):
+        ax = axes[k]
+        ax.imshow(obs.image, cmap="gray", vmin=0, vmax=255)
+        if d.reliable:
+            draw_model_edges(ax, model, obs.localisation.T_camera_object, K, color="lime", linewidth=1)
+        ax.set_title(f"image {k}: {_verdict(d)}", fontsize=7)
+    return fig
