@@ -126,9 +126,10 @@ def team_errors(state: np.ndarray, truth: np.ndarray, n_present: int) -> dict[st
 def relative_pose_errors(T: np.ndarray | None, T_true: np.ndarray) -> tuple[float, float]:
     """Location error (mm) and orientation error (degrees) of one estimated pose.
 
-    ``|t - t_true|`` and the geodesic angle ``|log(R_true^T R)|``, the paper's two errors of
-    a relative pose ``M_ab`` (4 x 4); ``(nan, nan)`` when ``T`` is ``None`` (no pose
-    returned, e.g. a failed ICP or a disconnected robot).
+    ``|t - t_true|`` and the geodesic angle ``|log(R_true^T R)|`` of a pose ``M_ab`` (4 x 4),
+    the location and orientation errors of Wang, Şekercioğlu and Drummond's table (as
+    :func:`team_errors` computes them per robot); ``(nan, nan)`` when ``T`` is ``None`` (no
+    pose returned: a failed ICP, a disconnected robot).
     """
     T_true = np.asarray(T_true, dtype=np.float64)
     if T_true.shape != (4, 4):
