@@ -63,26 +63,57 @@ def main() -> None:
     """probrob: classical probabilistic robotics, estimators side by side."""
 
 
-@main.command("list", short_help="List scenarios, estimators and benchmarks.")
+def _by_origin(names: dict[str, str], mark: Callable[[str], str] = str) -> str:
+    """``a, b (built in); c (dist 1.0)``: names grouped by origin, in their order."""
+    groups: dict[str, list[str]] = {}
+    for name, where in names.items():
+        groups.setdefault(where, []).append(mark(name))
+    return "; ".join(f"{', '.join(group)} ({where})" for where, group in groups.items())
+
+
+def _echo_plugin_errors(errors: list) -> None:
+    for err in errors:
+        click.echo(f"probrob: error: {' '.join(str(err).split())}", err=True)
+
+
+@main.command("list", short_help="List scenarios, estimators, worlds and benchmarks.")
 @_one_line_errors
 def list_cmd() -> None:
-    """List the scenarios, their estimators and the benchmark capabilities."""
-    from probrob.experiments import list_scenarios
+    """List the scenarios, their estimators, plug-in worlds and the benchmark capabilities.
+
+    Each entry says where it comes from: built in, or the plug-in distribution and its
+    version. A broken plug-in is one error line on stderr; everything else is listed.
+    """
+    from probrob.core import plugins
+    from probrob.experiments.registry import estimator_origins, list_scenarios, plugin_errors, scenario_origin
 
     for spec in list_scenarios():
         click.echo(f"{spec.name}: {spec.description}")
-        ests = ", ".join(f"{n}*" if n in spec.default_estimators else n for n in spec.estimators)
+        ests = _by_origin(estimator_origins(spec.name),
+                          lambda n: f"{n}*" if n in spec.default_estimators else n)
         click.echo(f"  estimators: {ests}   (* = default)")
-        click.echo(f"  world: {spec.default_world}   default runs: {spec.default_runs}")
+        click.echo(f"  world: {spec.default_world}   default runs: {spec.default_runs}   "
+                   f"from: {scenario_origin(spec.name)}")
+    errors = plugin_errors()
+    if plugins.entry_points(plugins.WORLD_GROUP):   # probrob.sim imports pybullet: only if needed
+        from probrob.sim.paths import list_worlds, world_plugin_errors
+
+        worlds = {n: o for n, o in list_worlds().items() if o != plugins.BUILTIN}
+        if worlds:
+            click.echo(f"plug-in worlds: {_by_origin(worlds)}   (--world NAME)")
+        errors += world_plugin_errors()
     from probrob.bench import BENCHMARK_MODULES
 
     click.echo(f"benchmarks: {', '.join(BENCHMARK_MODULES)}   (probrob bench CAPABILITY)")
+    _echo_plugin_errors(errors)
 
 
 @main.command("compare", short_help="Run estimators side by side on a scenario.")
 @click.argument("scenario")
 @click.option("--estimators", "-e", multiple=True,
-              help="Estimators to run: comma-separated or repeated (default: the scenario's).")
+              help="Estimators to run, comma-separated or repeated (default: the scenario's): "
+                   "names from `probrob list`, or your own factory as module:factory, "
+                   "path/to/file.py:factory or NAME=module:factory.")
 @click.option("--runs", "-n", type=click.IntRange(min=1), default=None,
               help="Number of episodes (default: the scenario's).")
 @click.option("--seed", "-s", type=click.IntRange(min=0), default=0, show_default=True,
@@ -109,7 +140,7 @@ def compare_cmd(scenario: str, estimators: tuple[str, ...], runs: int | None, se
 
     spec = get_scenario(scenario)
     names = _split_names(estimators)
-    spec.resolve_estimators(names)               # unknown names fail before any work
+    spec.resolve_estimators(names)   # unknown names and bad references fail before any work
     _check_world(world)
     doc = compare(spec, names, runs=runs, seed=seed, jobs=jobs, dask_scheduler=dask_scheduler,
                   world=world, fast=fast, progress=_interactive())

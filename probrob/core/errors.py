@@ -17,3 +17,15 @@ class WorldError(ProbrobError, ValueError):
 
 class ClosedError(ProbrobError, RuntimeError):
     """A world, camera or scenario was used after ``close()``."""
+
+
+class PluginError(ProbrobError, ValueError):
+    """A plug-in entry point (or a ``module:factory`` reference) could not be used.
+
+    The message is one line naming the distribution, the entry-point group and the entry's
+    name, then the problem; ``plugin``, ``group`` and ``name`` hold the first three.
+    """
+
+    def __init__(self, message: str, *, plugin: str = "", group: str = "", name: str = "") -> None:
+        super().__init__(message)
+        self.plugin, self.group, self.name = plugin, group, name

@@ -5,8 +5,24 @@ from a world file, the estimators that can run on it (factories taking the scena
 that they read the public models it carries, never its ground truth), and the metric
 function applied to every (estimator, episode) pair.
 
-The built-in specs live in :mod:`probrob.experiments.scenarios`, imported the first time
-the registry is read, so ``import probrob.experiments`` stays free of pybullet.
+The built-in specs live in :mod:`probrob.experiments.scenarios` and the capability modules
+of :data:`BUILTIN_SCENARIO_MODULES`, imported the first time the registry is read, so
+``import probrob.experiments`` stays free of pybullet.
+
+Plug-ins (see :mod:`probrob.core.plugins`) are read once, after the built-ins:
+
+* group ``probrob.scenarios``: entry name = the scenario's name, value = a
+  :class:`ScenarioSpec` or a callable returning one;
+* group ``probrob.estimators.<scenario>``: entry name = the estimator's name, value = a
+  factory ``(scenario) -> Estimator``. They join that scenario's ``estimators`` (after its
+  own) when the scenario is first looked up. One group per scenario keeps both the
+  scenario and the estimator's name in the package metadata, with no name syntax to parse:
+  a plug-in can add to a scenario of another plug-in the same way.
+
+A plug-in that fails to import, gives the wrong type or takes a name already in use is
+left out with a one-line :class:`~probrob.core.errors.PluginError` (:func:`plugin_errors`);
+looking that name up raises it. :func:`scenario_origin` and :func:`estimator_origins` say
+where each entry comes from (``"built in"`` or ``"<distribution> <version>"``).
 
 Example
 -------
@@ -20,13 +36,17 @@ Example
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from probrob.core import plugins
+from probrob.core.errors import PluginError
 from probrob.experiments.episode import EpisodeResult
+from probrob.experiments.references import is_reference, parse_reference
 
 #: Modules whose import registers the built-in scenarios (add capability modules here).
 BUILTIN_SCENARIO_MODULES: tuple[str, ...] = ("probrob.experiments.scenarios",
@@ -38,7 +58,12 @@ BUILTIN_SCENARIO_MODULES: tuple[str, ...] = ("probrob.experiments.scenarios",
                                              "probrob.experiments.nbv")
 
 _REGISTRY: dict[str, "ScenarioSpec"] = {}
+_ORIGINS: dict[str, str] = {}
+_LOADING_ORIGIN: str | None = None      # the origin of the registrations under way
 _BUILTINS_LOADED = False
+_SCENARIO_ERRORS: dict[str, PluginError] = {}      # entry name -> error
+_ESTIMATOR_PLUGINS: dict[str, tuple[list[plugins.Entry], dict[str, PluginError]]] = {}
+_EXTENDED: dict[str, tuple["ScenarioSpec", "ScenarioSpec"]] = {}   # name -> (registered, with plug-ins)
 
 
 def default_error(episode: EpisodeResult) -> np.ndarray:
@@ -149,29 +174,68 @@ class ScenarioSpec:
         object.__setattr__(self, "default_estimators", tuple(self.default_estimators))
 
     def resolve_estimators(self, names: Any = None) -> dict[str, Callable[[Any], Any]]:
-        """Factories for ``names`` (a list of names, a comma-separated string or a mapping).
+        """Factories for ``names`` (a list, a comma-separated string or a mapping).
 
-        A mapping of ``name -> factory`` is taken as is, so researchers can run their own
-        estimator without registering it. Raises ``ValueError`` for an unknown name.
+        Each name is one of ``estimators``, a reference ``[NAME=]module:factory`` or
+        ``[NAME=]path/file.py:factory`` (:mod:`probrob.experiments.references`; the table
+        calls it ``NAME``, or the factory's name), or, from Python, a callable ``(scenario)
+        -> Estimator`` (named by its ``__name__``). A mapping of ``name -> factory`` (or
+        ``name -> "module:factory"``) is taken as is, so researchers can run their own
+        estimator without registering it.
+
+        Raises
+        ------
+        ValueError
+            An unknown name (:class:`~probrob.core.errors.PluginError` for a broken plug-in
+            of that name), a bad reference, or two choices under one name.
         """
         if names is None:
             names = self.default_estimators
         if isinstance(names, Mapping):
-            out = dict(names)
+            out = {str(n): (parse_reference(f)[1] if isinstance(f, str) else f)
+                   for n, f in names.items()}
             if not out or not all(callable(f) for f in out.values()):
                 raise ValueError("estimators: expected a non-empty mapping of name -> factory")
             return out
-        if isinstance(names, str):
-            names = [n for n in names.split(",")]
-        names = [str(n).strip() for n in names]
-        names = [n for n in names if n]
-        if not names:
+        if isinstance(names, str) or callable(names):
+            names = names.split(",") if isinstance(names, str) else [names]
+        items = [n.strip() if isinstance(n, str) else n for n in names]
+        items = [n for n in items if n != ""]
+        if not items:
             raise ValueError("estimators: expected at least one estimator name")
-        unknown = [n for n in names if n not in self.estimators]
+        chosen = [self._choice(item) for item in items]
+        unknown = [name for name, factory in chosen if factory is None]
         if unknown:
+            broken = _ESTIMATOR_PLUGINS.get(self.name, ([], {}))[1]
+            if unknown[0] in broken:
+                raise broken[unknown[0]]
             raise ValueError(f"estimators: unknown estimator {', '.join(map(repr, unknown))} for "
                              f"scenario {self.name!r}; known: {', '.join(sorted(self.estimators))}")
-        return {n: self.estimators[n] for n in dict.fromkeys(names)}
+        out: dict[str, Callable[[Any], Any]] = {}
+        for name, factory in chosen:
+            if name in out and out[name] is not factory:
+                raise ValueError(f"estimators: two estimators named {name!r}; choose a name with "
+                                 "NAME=module:factory")
+            out[name] = factory
+        return out
+
+    def _choice(self, item: Any) -> tuple[str, Callable[[Any], Any] | None]:
+        """``(name, factory)`` of one estimator choice (factory None: an unknown name)."""
+        if callable(item):
+            name = getattr(item, "__name__", None)
+            if not isinstance(name, str) or not name.isidentifier():
+                raise ValueError(f"estimators: {item!r} has no name; pass a mapping name -> factory")
+        elif isinstance(item, str) and is_reference(item):
+            name, item = parse_reference(item)
+        elif isinstance(item, str):
+            return item, self.estimators.get(item)
+        else:
+            raise ValueError(f"estimators: expected names, 'module:factory' strings or callables, "
+                             f"got {type(item).__name__}")
+        if name in self.estimators:
+            raise ValueError(f"estimators: {name!r} is already an estimator of scenario "
+                             f"{self.name!r}; choose another name with NAME=module:factory")
+        return name, item
 
     def resolve_run(self) -> Callable[..., dict] | None:
         """The ``run`` hook as a callable (a ``"module:function"`` string is imported), or None.
@@ -191,49 +255,143 @@ class ScenarioSpec:
 
 
 def _load_builtins() -> None:
-    global _BUILTINS_LOADED
+    """Import the built-in scenario modules, then the ``probrob.scenarios`` plug-ins (once)."""
+    global _BUILTINS_LOADED, _LOADING_ORIGIN
     if _BUILTINS_LOADED:
         return
     _BUILTINS_LOADED = True
-    for module in BUILTIN_SCENARIO_MODULES:
-        importlib.import_module(module)
+    _LOADING_ORIGIN = plugins.BUILTIN
+    try:
+        for module in BUILTIN_SCENARIO_MODULES:
+            importlib.import_module(module)
+    finally:
+        _LOADING_ORIGIN = None
+    taken = {name: _ORIGINS[name] for name in _REGISTRY}
+    entries, errors = plugins.load_group(plugins.SCENARIO_GROUP, _check_plugin_spec, taken)
+    for entry in entries:
+        _REGISTRY[entry.name] = entry.value
+        _ORIGINS[entry.name] = entry.origin
+    _SCENARIO_ERRORS.update({err.name: err for err in errors})
+
+
+def _check_plugin_spec(name: str, value: Any) -> "ScenarioSpec":
+    spec = value if isinstance(value, ScenarioSpec) or not callable(value) else value()
+    if not isinstance(spec, ScenarioSpec):
+        raise ValueError(f"expected a ScenarioSpec or a callable returning one, got {type(spec).__name__}")
+    if spec.name != name:
+        raise ValueError(f"the entry point's name must be the scenario's name, got scenario {spec.name!r}")
+    return spec
+
+
+def _check_factory(name: str, value: Any) -> Callable[[Any], Any]:
+    if not callable(value):
+        raise ValueError(f"expected a factory (scenario) -> Estimator, got {type(value).__name__}")
+    return value
+
+
+def _estimator_plugins(name: str, own: Mapping[str, Any]) -> tuple[list[plugins.Entry], dict[str, PluginError]]:
+    """The loaded entries and errors of group ``probrob.estimators.<name>`` (read once)."""
+    if name not in _ESTIMATOR_PLUGINS:
+        taken = {est: _ORIGINS.get(name, plugins.BUILTIN) for est in own}
+        entries, errors = plugins.load_group(plugins.estimator_group(name), _check_factory, taken)
+        _ESTIMATOR_PLUGINS[name] = (entries, {err.name: err for err in errors})
+    return _ESTIMATOR_PLUGINS[name]
+
+
+def _with_plugin_estimators(spec: "ScenarioSpec") -> "ScenarioSpec":
+    """``spec`` with the estimators of its plug-in group after its own (cached per spec)."""
+    base, extended = _EXTENDED.get(spec.name, (None, None))
+    if base is spec:
+        return extended
+    entries, _ = _estimator_plugins(spec.name, spec.estimators)
+    extended = spec
+    if entries:
+        extended = dataclasses.replace(spec, estimators={**spec.estimators,
+                                                         **{e.name: e.value for e in entries}})
+    _EXTENDED[spec.name] = (spec, extended)
+    return extended
 
 
 def register_scenario(spec: ScenarioSpec, *, replace: bool = False) -> ScenarioSpec:
-    """Add ``spec`` to the registry (``replace=True`` to overwrite a name)."""
+    """Add ``spec`` to the registry (``replace=True`` to overwrite a name).
+
+    Its origin (:func:`scenario_origin`) is ``"built in"`` for the built-in modules and
+    ``"registered by <module>"`` (the module of ``make_scenario``) otherwise.
+    """
     if not isinstance(spec, ScenarioSpec):
         raise ValueError(f"spec: expected a ScenarioSpec, got {type(spec).__name__}")
     if spec.name in _REGISTRY and not replace and _REGISTRY[spec.name] is not spec:
         raise ValueError(f"spec: a scenario named {spec.name!r} is already registered "
                          "(pass replace=True)")
     _REGISTRY[spec.name] = spec
+    _ORIGINS[spec.name] = _LOADING_ORIGIN or \
+        f"registered by {getattr(spec.make_scenario, '__module__', None) or 'Python code'}"
     return spec
 
 
 def unregister_scenario(name: str) -> None:
     """Remove ``name`` from the registry (no error if it is absent)."""
     _REGISTRY.pop(name, None)
+    _ORIGINS.pop(name, None)
+    _EXTENDED.pop(name, None)
 
 
 def get_scenario(name: str | ScenarioSpec) -> ScenarioSpec:
-    """The spec registered under ``name`` (a spec is returned as is).
+    """The spec registered under ``name``, with its plug-in estimators (a spec is returned as is).
 
     Raises
     ------
     ValueError
         If no scenario of that name is registered; the message lists the known names.
+        :class:`~probrob.core.errors.PluginError` if ``name`` is a broken plug-in.
     """
     if isinstance(name, ScenarioSpec):
         return name
     _load_builtins()
     try:
-        return _REGISTRY[name]
+        spec = _REGISTRY[name]
     except (KeyError, TypeError):
+        if isinstance(name, str) and name in _SCENARIO_ERRORS:
+            raise _SCENARIO_ERRORS[name] from None
         known = ", ".join(sorted(_REGISTRY)) or "(none)"
         raise ValueError(f"scenario: unknown scenario {name!r}; known: {known}") from None
+    return _with_plugin_estimators(spec)
 
 
 def list_scenarios() -> list[ScenarioSpec]:
-    """All registered specs, sorted by name."""
+    """All registered specs (with their plug-in estimators), sorted by name."""
     _load_builtins()
-    return [_REGISTRY[k] for k in sorted(_REGISTRY)]
+    return [_with_plugin_estimators(_REGISTRY[k]) for k in sorted(_REGISTRY)]
+
+
+def scenario_origin(name: str) -> str:
+    """Where scenario ``name`` comes from: ``"built in"``, ``"<distribution> <version>"``, ..."""
+    get_scenario(name)
+    return _ORIGINS[name]
+
+
+def estimator_origins(name: str) -> dict[str, str]:
+    """``estimator -> origin`` for every estimator of scenario ``name``, in the spec's order."""
+    spec = get_scenario(name)
+    entries, _ = _estimator_plugins(name, _EXTENDED[name][0].estimators)
+    from_plugins = {e.name: e.origin for e in entries}
+    return {est: from_plugins.get(est, _ORIGINS[name]) for est in spec.estimators}
+
+
+def plugin_errors() -> list[PluginError]:
+    """The errors of every broken scenario and estimator plug-in.
+
+    Reads every ``probrob.estimators.*`` group, including those naming no scenario (each
+    of their entries is then an error).
+    """
+    for spec in list_scenarios():
+        _estimator_plugins(spec.name, _EXTENDED[spec.name][0].estimators)
+    errors = list(_SCENARIO_ERRORS.values())
+    for group in plugins.groups_with_prefix(plugins.ESTIMATOR_GROUP_PREFIX):
+        scenario = group[len(plugins.ESTIMATOR_GROUP_PREFIX):]
+        if scenario in _REGISTRY:
+            errors += list(_ESTIMATOR_PLUGINS[scenario][1].values())
+        else:
+            errors += [plugins.plugin_error(ep, f"no scenario named {scenario!r}")
+                       for ep in plugins.entry_points(group)]
+    return errors

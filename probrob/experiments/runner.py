@@ -244,9 +244,12 @@ def compare(scenario: str | ScenarioSpec, estimators: Sequence[str] | str | Mapp
     ----------
     scenario : str or ScenarioSpec
         A registered scenario name (see :func:`list_scenarios`) or a spec.
-    estimators : sequence of str, comma-separated str, mapping or None
-        Names from the spec, or a mapping ``name -> factory(scenario)`` of your own;
-        ``None`` runs the spec's defaults.
+    estimators : sequence of str or callable, comma-separated str, mapping or None
+        Names from the spec (built in or from plug-ins), references to factories of your
+        own (``"module:factory"``, ``"path/file.py:factory"``, ``"NAME=module:factory"``;
+        see :mod:`probrob.experiments.references`), callables ``(scenario) -> Estimator``,
+        or a mapping ``name -> factory``; ``None`` runs the spec's defaults. See
+        :meth:`ScenarioSpec.resolve_estimators`.
     runs : int, optional
         Number of episodes (the spec's ``default_runs`` if ``None``).
     seed : int, default 0
