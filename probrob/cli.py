@@ -190,13 +190,16 @@ def exercise_group() -> None:
 @exercise_group.command("list")
 @_one_line_errors
 def exercise_list() -> None:
-    """List the exercises."""
-    from probrob.exercises import list_exercises
+    """List the exercises and where each comes from (built in, or a plug-in's distribution).
+
+    A broken exercise (malformed exercise.toml, a plug-in that fails) is one error line on
+    stderr; the others are listed.
+    """
+    from probrob.exercises import exercise_errors, list_exercises
 
     for ex in list_exercises():
-        ident = getattr(ex, "id", ex)
-        title = getattr(ex, "title", "")
-        click.echo(f"{ident}: {title}" if title else str(ident))
+        click.echo(f"{ex.id}: {ex.title}   ({ex.origin})")
+    _echo_plugin_errors(list(exercise_errors()))
 
 
 @exercise_group.command("start")

@@ -30,6 +30,8 @@ def test_wheel_ships_worlds_exercises_and_assets(wheel):
     for world in (ROOT / "worlds").glob("*.toml"):
         assert f"probrob/worlds/{world.name}" in names
     assert any(n.startswith("probrob/exercises/bayes_update/") and n.endswith("stub.py") for n in names)
+    for metadata in (ROOT / "probrob" / "exercises").glob("*/exercise.toml"):   # the catalog's source
+        assert f"probrob/exercises/{metadata.parent.name}/exercise.toml" in names
 
 
 def test_installed_wheel_runs_a_comparison_from_another_directory(wheel, tmp_path):

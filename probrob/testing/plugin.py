@@ -10,9 +10,11 @@ it grades. It asks for the ``exercise_impl`` fixture, and this plugin decides wh
     ``--probrob-student-dir`` (the exercise's own stub, which raises ``NotImplementedError``,
     when no directory is given).
 
-The exercise is named by a module-level ``EXERCISE = "<id>"`` in the test file (its folder
-name otherwise). Loading this plugin costs nothing for ordinary test runs: the registry
-and the student's file are only imported when a test asks for the fixture.
+The exercise is the one whose folder holds the test file (its id is the folder's name, see
+:mod:`probrob.exercises.catalog`), built in or from a plug-in. ``exercise`` is its record
+and ``exercise_reference`` the library's kernel whatever ``--probrob-impl`` says (for tests
+that compare the two). Loading this plugin costs nothing for ordinary test runs: the
+catalog and the student's file are only read when a test asks for a fixture.
 
 The plugin is loaded by its entry point in every pytest run. Do not also name it with
 ``-p probrob.testing.plugin`` (pluggy refuses a module registered twice); ``-p probrob``
@@ -27,9 +29,6 @@ is what ``probrob exercise check bayes_update ~/hw`` runs.
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
-import sys
 from pathlib import Path
 from typing import Any, Callable
 
@@ -65,10 +64,16 @@ def pytest_report_header(config: pytest.Config) -> str | None:
     return f"probrob exercises: grading the student's file in {folder or '(the stub)'}"
 
 
-def _exercise_id(request: pytest.FixtureRequest) -> str:
-    module = request.module
-    ex_id = getattr(module, "EXERCISE", None)
-    return ex_id if ex_id is not None else Path(module.__file__).parent.name
+def _exercise(request: pytest.FixtureRequest) -> Any:
+    """The exercise whose folder holds the requesting test file."""
+    from probrob.exercises import exercise_at  # lazy: keep plugin loading cheap
+
+    path = Path(request.module.__file__)
+    exercise = exercise_at(path)
+    if exercise is None:
+        raise ValueError(f"{path} is in no exercise's folder (a folder with an exercise.toml, "
+                         "built in or from an installed plug-in)")
+    return exercise
 
 
 def load_student_function(path: Path, function: str, module_name: str) -> Callable[..., Any]:
@@ -81,52 +86,63 @@ def load_student_function(path: Path, function: str, module_name: str) -> Callab
     AttributeError
         If the file defines no callable of that name.
     """
+    from probrob.core.plugins import exec_file_module  # lazy: keep plugin loading cheap
+
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"student file {path} does not exist")
-    spec = importlib.util.spec_from_file_location(module_name, path)
-    if spec is None or spec.loader is None:
-        raise ImportError(f"cannot import {path} as a Python module")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[module_name] = module  # dataclasses and pickling-free helpers need it
-    try:
-        spec.loader.exec_module(module)
-    except BaseException:
-        sys.modules.pop(module_name, None)
-        raise
+    module = exec_file_module(path, module_name)
     fn = getattr(module, function, None)
     if not callable(fn):
         raise AttributeError(f"{path} defines no function {function}()")
     return fn
 
 
-def resolve_impl(config: pytest.Config, exercise_id: str) -> Callable[..., Any]:
-    """The function under test for ``exercise_id`` under this session's options."""
-    from probrob.exercises import get_exercise  # lazy: keep plugin loading cheap
-
+def resolve_impl(config: pytest.Config, exercise: Any) -> Callable[..., Any]:
+    """The function under test for ``exercise`` (an ``Exercise``) under this session's options."""
     cache = config.stash.setdefault(_cache_key, {})
-    if exercise_id in cache:
-        return cache[exercise_id]
-    exercise = get_exercise(exercise_id)
+    if exercise.folder in cache:
+        return cache[exercise.folder]
     impl = config.getoption("--probrob-impl")
     if impl == "reference":
         fn = exercise.reference_function()
     else:
         folder = config.getoption("--probrob-student-dir")
         path = exercise.stub_path if folder is None else Path(folder) / exercise.student_filename
-        fn = load_student_function(path, exercise.function, f"probrob_student_{exercise_id}")
-    cache[exercise_id] = fn
+        fn = load_student_function(path, exercise.function, f"probrob_student_{exercise.id}")
+    cache[exercise.folder] = fn
     return fn
 
 
-@pytest.fixture
-def exercise_impl(request: pytest.FixtureRequest) -> Callable[..., Any]:
-    """The function the exercise tests grade (reference kernel or the student's version)."""
-    ex_id = _exercise_id(request)
+_LOOKUP_ERRORS = (FileNotFoundError, AttributeError, ImportError, SyntaxError, ValueError)
+
+
+@pytest.fixture(scope="module")
+def exercise(request: pytest.FixtureRequest) -> Any:
+    """The ``Exercise`` whose folder holds this test file."""
     try:
-        return resolve_impl(request.config, ex_id)
-    except (FileNotFoundError, AttributeError, ImportError, SyntaxError, ValueError) as err:
-        pytest.fail(f"exercise {ex_id}: {type(err).__name__}: {err}", pytrace=False)
+        return _exercise(request)
+    except ValueError as err:
+        pytest.fail(f"{type(err).__name__}: {err}", pytrace=False)
+
+
+@pytest.fixture
+def exercise_impl(request: pytest.FixtureRequest, exercise: Any) -> Callable[..., Any]:
+    """The function the exercise tests grade (reference kernel or the student's version)."""
+    try:
+        return resolve_impl(request.config, exercise)
+    except _LOOKUP_ERRORS as err:
+        pytest.fail(f"exercise {exercise.id}: {type(err).__name__}: {err}", pytrace=False)
+
+
+@pytest.fixture(scope="module")
+def exercise_reference(exercise: Any) -> Callable[..., Any]:
+    """The library's reference kernel of this exercise, whichever implementation is graded."""
+    try:
+        return exercise.reference_function()
+    except _LOOKUP_ERRORS as err:
+        pytest.fail(f"exercise {exercise.id}: reference {exercise.reference}: "
+                    f"{type(err).__name__}: {err}", pytrace=False)
 
 
 @pytest.fixture

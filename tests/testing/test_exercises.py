@@ -14,8 +14,9 @@ import textwrap
 
 import pytest
 
-from probrob.exercises import (Exercise, check_exercise, get_exercise, list_exercises,
+from probrob.exercises import (Exercise, check_exercise, exercise_errors, get_exercise, list_exercises,
                                start_exercise)
+from probrob.exercises.catalog import read_exercise, scan_exercises
 from probrob.testing.plugin import load_student_function
 
 EXERCISES = list_exercises()
@@ -35,7 +36,7 @@ class _Outcomes:
 
 def _run(exercise: Exercise, *args: str) -> tuple[int, dict]:
     outcomes = _Outcomes()
-    argv = [str(exercise.test_path), "-q", "-p", "no:cacheprovider",
+    argv = [*map(str, exercise.test_paths), "-q", "-p", "no:cacheprovider",
             "-W", "ignore::pytest.PytestAssertRewriteWarning", *args]
     if os.environ.get("PYTEST_DISABLE_PLUGIN_AUTOLOAD"):
         argv += ["-p", "probrob.testing.plugin"]
@@ -105,7 +106,8 @@ def test_check_without_student_file(tmp_path):
 
 @pytest.mark.parametrize("exercise", EXERCISES, ids=IDS)
 def test_registry_entry_is_complete(exercise):
-    assert exercise.stub_path.is_file() and exercise.test_path.is_file()
+    assert exercise.stub_path.is_file() and exercise.test_paths
+    assert exercise.folder.name == exercise.id and exercise.origin == "built in"
     assert "Thrun" in exercise.description and exercise.title
     tree = ast.parse(exercise.stub_path.read_text())
     stub_functions = {n.name: n for n in tree.body if isinstance(n, ast.FunctionDef)}
@@ -117,7 +119,10 @@ def test_registry_entry_is_complete(exercise):
     stub_params = list(inspect.signature(stub).parameters)
     assert ref_params[:len(stub_params)] == stub_params, (
         f"the stub's signature {stub_params} does not match the reference's {ref_params}")
-    assert f'EXERCISE = "{exercise.id}"' in exercise.test_path.read_text()
+    for test_file in exercise.test_paths:     # the id is written once: the folder's name
+        text = test_file.read_text()
+        assert "EXERCISE =" not in text and f'"{exercise.id}"' not in text, (
+            f"{test_file.name} names its exercise; the plugin finds it from the folder")
 
 
 def test_load_student_function_errors(tmp_path):
@@ -138,3 +143,51 @@ def test_student_file_errors_fail_the_run_cleanly(tmp_path):
                          f"--probrob-student-dir={tmp_path}")
     assert code == pytest.ExitCode.TESTS_FAILED
     assert all("SyntaxError" in str(r.longrepr) for r in reports.values())
+
+
+def test_builtin_order_comes_from_the_metadata_files():
+    assert IDS[:4] == ["bayes_update", "low_variance_resampling", "eigenspace_distance",
+                       "pomdp_two_camera_update"]
+    orders = [ex.order for ex in EXERCISES]
+    assert None not in orders and orders == sorted(orders)
+    assert not exercise_errors()
+
+
+def _exercise_folder(root, name="my_ex", toml=None):
+    folder = root / name
+    folder.mkdir(parents=True)
+    (folder / "stub.py").write_text('"""Task."""\n\ndef f(x):\n    raise NotImplementedError\n')
+    (folder / "test_it.py").write_text("def test_f(exercise_impl):\n    assert exercise_impl(1) == 1\n")
+    (folder / "exercise.toml").write_text(
+        'title = "t"\nfunction = "f"\nreference = "math:fabs"\n' if toml is None else toml)
+    return folder
+
+
+@pytest.mark.parametrize("toml, key", [
+    ('title = "t"\nfunction = "f"\n', "reference"),                         # missing
+    ('title = "t"\nfunction = 3\nreference = "m:f"\n', "function"),        # wrong type
+    ('title = "t"\nfunction = "f"\nreference = "m.f"\n', "reference"),     # not module:attr
+    ('title = "t"\nfunction = "f"\nreference = "m:f"\norder = "1"\n', "order"),
+    ('title = "t"\nfunction = "f"\nreference = "m:f"\nid = "x"\n', "id"),  # unknown key
+])
+def test_malformed_metadata_names_file_and_key(tmp_path, toml, key):
+    folder = _exercise_folder(tmp_path, toml=toml)
+    with pytest.raises(ValueError) as info:
+        read_exercise(folder)
+    message = str(info.value)
+    assert message.startswith(f"{folder / 'exercise.toml'}: key '{key}': ") and "\n" not in message
+
+
+def test_scan_orders_by_order_then_id_and_keeps_broken_folders_apart(tmp_path):
+    _exercise_folder(tmp_path, "zeta", 'title = "z"\nfunction = "f"\nreference = "m:f"\norder = 1\n')
+    _exercise_folder(tmp_path, "alpha")
+    _exercise_folder(tmp_path, "beta", 'title = "b"\nfunction = "f"\nreference = "m:f"\norder = 2\n')
+    _exercise_folder(tmp_path, "broken", "title = [\n")
+    (tmp_path / "_private").mkdir()
+    (tmp_path / "no_metadata").mkdir()
+    (tmp_path / "no_metadata" / "stub.py").write_text("")
+    found, errors = scan_exercises(tmp_path, "mine 1.0")
+    assert [ex.id for ex in found] == ["zeta", "beta", "alpha"]
+    assert {ex.origin for ex in found} == {"mine 1.0"}
+    assert sorted(errors) == ["broken", "no_metadata"]
+    assert "not valid TOML" in str(errors["broken"]) and "missing" in str(errors["no_metadata"])

@@ -11,10 +11,6 @@ import pytest
 from filterpy.discrete_bayes import update as filterpy_update
 from scipy.special import logsumexp
 
-from probrob.exercises import get_exercise
-
-EXERCISE = "bayes_update"
-
 
 @pytest.fixture
 def update(exercise_impl):
@@ -22,8 +18,8 @@ def update(exercise_impl):
 
 
 @pytest.fixture
-def reference():
-    return get_exercise(EXERCISE).reference_function()
+def reference(exercise_reference):
+    return exercise_reference
 
 
 @pytest.fixture

@@ -13,13 +13,11 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from probrob.exercises import get_exercise
 from probrob.recovery.indicators import BlurMeasure, FaultKind, IndicatorContext, IndicatorResult, Thresholds
 from probrob.recovery.models import l_block, wedge
 from probrob.recovery.render import add_noise, blur, render_model, scale_contrast
 from probrob.recovery.views import view_pose
 
-EXERCISE = "blur_indicator"
 K = np.array([[800.0, 0.0, 322.0], [0.0, 805.0, 238.0], [0.0, 0.0, 1.0]])
 REGION = (200, 110, 240, 260)
 CTX = IndicatorContext((640, 480), REGION, 0.6)
@@ -35,8 +33,8 @@ def indicator(exercise_impl):
 
 
 @pytest.fixture
-def reference():
-    return get_exercise(EXERCISE).reference_function()
+def reference(exercise_reference):
+    return exercise_reference
 
 
 @pytest.fixture

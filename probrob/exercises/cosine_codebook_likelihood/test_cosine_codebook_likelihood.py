@@ -21,7 +21,6 @@ from probrob.tracking import kernels as library
 from probrob.tracking.crops import crop_at, crop_boxes
 from probrob.tracking.synthetic import codebook_crops, intrinsics, molecule, render
 
-EXERCISE = "cosine_codebook_likelihood"
 SIGMA = 0.05
 
 

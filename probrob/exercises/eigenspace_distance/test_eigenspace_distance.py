@@ -11,7 +11,6 @@ import pytest
 
 from probrob.localization import EigenspaceModel
 
-EXERCISE = "eigenspace_distance"
 SHAPE = (12, 16)                       # small images: 192 pixels
 N_PIX = SHAPE[0] * SHAPE[1]
 RTOL, ATOL = 1e-4, 2e-5                # float32 round-off of the library

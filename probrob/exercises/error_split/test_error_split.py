@@ -9,10 +9,6 @@ import math
 import numpy as np
 import pytest
 
-from probrob.exercises import get_exercise
-
-EXERCISE = "error_split"
-
 
 @pytest.fixture
 def split(exercise_impl):
@@ -20,8 +16,8 @@ def split(exercise_impl):
 
 
 @pytest.fixture
-def reference():
-    return get_exercise(EXERCISE).reference_function()
+def reference(exercise_reference):
+    return exercise_reference
 
 
 @pytest.fixture

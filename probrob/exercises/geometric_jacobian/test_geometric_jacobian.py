@@ -11,9 +11,6 @@ from scipy.spatial.transform import Rotation
 
 from probrob.arm.dh import IRB120, DHTable, forward_kinematics
 from probrob.arm.jacobian import numerical_jacobian
-from probrob.exercises import get_exercise
-
-EXERCISE = "geometric_jacobian"
 
 
 @pytest.fixture
@@ -22,8 +19,8 @@ def jacobian(exercise_impl):
 
 
 @pytest.fixture
-def reference():
-    return get_exercise(EXERCISE).reference_function()
+def reference(exercise_reference):
+    return exercise_reference
 
 
 @pytest.fixture

@@ -11,9 +11,6 @@ from scipy.linalg import lstsq
 from probrob.arm.dh import IRB120, forward_kinematics
 from probrob.arm.jacobian import geometric_jacobian
 from probrob.arm.kernels import matrix_error, matrix_error_jacobian
-from probrob.exercises import get_exercise
-
-EXERCISE = "lm_step"
 
 
 @pytest.fixture
@@ -22,8 +19,8 @@ def step(exercise_impl):
 
 
 @pytest.fixture
-def reference():
-    return get_exercise(EXERCISE).reference_function()
+def reference(exercise_reference):
+    return exercise_reference
 
 
 @pytest.fixture

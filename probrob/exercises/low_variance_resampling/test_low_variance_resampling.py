@@ -12,10 +12,6 @@ import random
 import numpy as np
 import pytest
 
-from probrob.exercises import get_exercise
-
-EXERCISE = "low_variance_resampling"
-
 
 class FixedDrawGenerator(np.random.Generator):
     """A Generator whose uniform draws all return ``r`` (for the pointer edge cases)."""
@@ -37,8 +33,8 @@ def resample(exercise_impl):
 
 
 @pytest.fixture
-def reference():
-    return get_exercise(EXERCISE).reference_function()
+def reference(exercise_reference):
+    return exercise_reference
 
 
 @pytest.fixture

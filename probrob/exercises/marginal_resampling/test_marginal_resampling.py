@@ -16,8 +16,6 @@ import pytest
 
 from probrob.tracking import kernels as library
 
-EXERCISE = "marginal_resampling"
-
 
 def _companion(impl, name):
     """``name`` from the module that defines ``impl`` (the student's file), or from

@@ -17,7 +17,6 @@ from probrob.cooperative.synthetic import (add_depth_noise, default_room, intrin
                                            punch_holes, render)
 from probrob.core.se3 import invert
 
-EXERCISE = "point_to_plane_step"
 
 # the six generators, written out independently of probrob.cooperative.kernels
 G = np.zeros((6, 4, 4))

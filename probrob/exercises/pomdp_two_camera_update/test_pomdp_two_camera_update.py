@@ -16,8 +16,6 @@ from scipy.special import logsumexp
 from probrob.localization.kernels import (belief_predict, belief_update, belief_update_dense,
                                           observation_inverse, two_camera_log_likelihood)
 
-EXERCISE = "pomdp_two_camera_update"
-
 
 @pytest.fixture
 def update(exercise_impl):

@@ -17,7 +17,6 @@ from probrob.cooperative.synthetic import (add_depth_noise, default_room, intrin
                                            punch_holes, render)
 from probrob.core.se3 import exp_se3, invert
 
-EXERCISE = "projective_association"
 EYE_A, TARGET_A = [-1.5, -0.5, 1.3], [2.0, 0.2, 0.6]
 EYE_B, TARGET_B = [-1.0, -1.6, 1.1], [1.8, 0.0, 0.5]
 OFFSETS = [(0, 0), (-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]

@@ -12,7 +12,6 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from probrob.exercises import get_exercise
 from probrob.recovery.images import ImageProblem
 from probrob.recovery.indicators import (FaultKind, IndicatorResult, Thresholds, ambiguity_indicator, blur_indicator,
                                          contrast_indicator, distance_indicator, hidden_object_indicator,
@@ -24,7 +23,6 @@ from probrob.recovery.planner import Decision, Observation
 from probrob.recovery.recognition import build_view_model
 from probrob.recovery.synthetic import SyntheticPerception, make_scene
 
-EXERCISE = "recovery_decision"
 #: (name, injected faults, what the library's first decision must show): the scene is the first
 #: of seeds 0-5 whose first view shows it (a clean reliable view, a clean view of any verdict,
 #: one view per fault)
@@ -46,15 +44,15 @@ def decide(exercise_impl):
 
 
 @pytest.fixture
-def reference():
-    return get_exercise(EXERCISE).reference_function()
+def reference(exercise_reference):
+    return exercise_reference
 
 
 @pytest.fixture(scope="module")
-def observations():
+def observations(exercise_reference):
     """name -> the first Observation of a scene (what the loop decides on first)."""
     vm = build_view_model(wedge())
-    ref = get_exercise(EXERCISE).reference_function()
+    ref = exercise_reference
     out = {}
     for name, faults, shows in CASES:
         for seed in range(6):

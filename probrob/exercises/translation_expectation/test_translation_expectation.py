@@ -15,8 +15,6 @@ import pytest
 
 from probrob.tracking import kernels as library
 
-EXERCISE = "translation_expectation"
-
 
 @pytest.fixture
 def expectation(exercise_impl):
