@@ -1,0 +1,1 @@
+"""World files of probrob-plugin-demo (entry point ``probrob.worlds``): every ``*.toml`` here."""

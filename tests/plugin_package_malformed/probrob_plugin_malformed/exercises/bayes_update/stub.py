@@ -1,0 +1,5 @@
+"""A stub."""
+
+
+def f(x):
+    raise NotImplementedError

@@ -1,0 +1,1 @@
+"""Worlds of the malformed plug-in."""
