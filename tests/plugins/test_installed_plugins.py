@@ -174,13 +174,13 @@ def test_one_off_factories_from_a_file_and_a_module_in_worker_processes(run_prob
     metrics = {}
     for jobs in ("2", "1"):
         proc = run_probrob("compare", "corridor", "-e",
-                           f"{file_ref},mpf=probrob_plugin_demo.filters:make_metropolis_pf,grid",
+                           f"{file_ref},mpf=probrob_plugin_demo.filters:make_metropolis_pf,metropolis_pf,grid",
                            "--fast", "--runs", "2", "--jobs", jobs, "--no-figures", "--json", "doc.json")
         assert proc.returncode == 0, proc.stderr[-3000:]
         assert "| make_coarse_grid |" in proc.stdout and "| mpf |" in proc.stdout
         doc = json.loads((tmp_path / "doc.json").read_text())
-        assert list(doc["estimators"]) == ["make_coarse_grid", "mpf", "grid"]
+        assert list(doc["estimators"]) == ["make_coarse_grid", "mpf", "metropolis_pf", "grid"]
         metrics[jobs] = {n: e["metrics"] for n, e in doc["estimators"].items()}
-    assert metrics["1"] == metrics["2"]       # the workers ran the same factories
+    assert metrics["1"] == metrics["2"]       # the workers ran the same factories (and entry point)
     # the 20 cm grid of the file is another filter than the built-in 5 cm one
     assert metrics["2"]["make_coarse_grid"] != metrics["2"]["grid"]
