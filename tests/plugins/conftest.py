@@ -44,8 +44,3 @@ def run_probrob(plugin_env, tmp_path):
         return subprocess.run([sys.executable, "-m", "probrob", *args], cwd=tmp_path, env=plugin_env,
                               capture_output=True, text=True, timeout=timeout)
     return run
-
-
-def error_lines(proc: subprocess.CompletedProcess) -> list[str]:
-    """The ``probrob: error:`` lines of a run's stderr (each must be one line)."""
-    return [line for line in proc.stderr.splitlines() if line.startswith("probrob: error: ")]

@@ -14,12 +14,16 @@ import textwrap
 
 from pathlib import Path
 
-from conftest import error_lines
 
 HERE = Path(__file__).resolve().parent
 
 DEMO = "probrob-plugin-demo 0.1.0"
 MALFORMED = "probrob-plugin-malformed 0.0.1"
+
+
+def error_lines(proc: subprocess.CompletedProcess) -> list[str]:
+    """The ``probrob: error:`` lines of a run's stderr (each must be one line)."""
+    return [line for line in proc.stderr.splitlines() if line.startswith("probrob: error: ")]
 
 
 def _listing(stdout: str) -> dict[str, list[str]]:
