@@ -326,12 +326,11 @@ the noise floor. The edge sharpness measures the edge width itself. Below, the s
 defocused by a growing Gaussian (the exercise `blur_indicator` asks you to write all three):
 """),
         code(r"""
+from probrob.geometry.camera import project_from_pose
 from probrob.recovery.render import blur
 
-from probrob.recovery.camera import project
-
 sigmas = [0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0]
-uv, _ = project(T_true, DEFAULT_K, vm.model.vertices)          # the part's box, 40 px margin
+uv, _ = project_from_pose(T_true, DEFAULT_K, vm.model.vertices)  # the part's box, 40 px margin
 lo, hi = uv.min(axis=0) - 40, uv.max(axis=0) + 40
 around_part = rc.IndicatorContext((640, 480), (int(lo[0]), int(lo[1]), int(hi[0] - lo[0]), int(hi[1] - lo[1])))
 clean_render = render_model(vm.model, T_true, DEFAULT_K, (640, 480))

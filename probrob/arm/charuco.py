@@ -26,9 +26,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from probrob.core.se3 import check_rigid
+from probrob.geometry.camera import check_camera_matrix
 
 __all__ = ["CharucoSpec", "BoardPose", "board_image", "render_board_view",
-           "estimate_board_pose", "check_camera_matrix"]
+           "estimate_board_pose"]
 
 
 @dataclass(frozen=True)
@@ -138,16 +139,6 @@ def board_image(spec: CharucoSpec, pixels_per_square: int = 100,
     m = int(round(margin_squares * pps))
     size = (spec.squares_x * pps + 2 * m, spec.squares_y * pps + 2 * m)
     return spec.board().generateImage(size, marginSize=m, borderBits=1)
-
-
-def check_camera_matrix(K: ArrayLike, name: str = "K") -> NDArray[np.float64]:
-    """K as a (3, 3) float array [[fx, s, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0."""
-    K = np.asarray(K, dtype=np.float64)
-    if K.shape != (3, 3) or not np.all(np.isfinite(K)):
-        raise ValueError(f"{name}: expected a finite 3x3 camera matrix, got shape {K.shape}")
-    if not (K[0, 0] > 0 and K[1, 1] > 0) or np.any(K[[1, 2, 2], [0, 0, 1]] != 0) or K[2, 2] != 1:
-        raise ValueError(f"{name}: expected [[fx, s, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0")
-    return K
 
 
 def render_board_view(spec: CharucoSpec, T_camera_board: ArrayLike, K: ArrayLike,

@@ -26,12 +26,12 @@ from numpy.typing import NDArray
 
 from probrob.cooperative.frames import DepthFrame
 from probrob.cooperative.icp import BidirectionalICP, ForwardICP, ProjectiveICP
-from probrob.cooperative.kernels import check_intrinsics
 from probrob.cooperative.point_to_point import PointToPointICP
 from probrob.cooperative.team import TeamLocalization, localize_team
 from probrob.core.beliefs import GaussianBelief
 from probrob.core.estimator import Estimate, Estimator
 from probrob.core.se3 import pose_to_vector
+from probrob.geometry.camera import check_camera_matrix
 
 __all__ = ["TeamMotion", "Refinement", "TeamObservation", "TeamBelief", "CooperativeLocalizer",
            "team_state_layout"]
@@ -94,7 +94,7 @@ def _check_observation(observation: Any, n_robots: int) -> TeamObservation:
             raise ValueError(f"observation.rgb[{i}]/depth[{i}]: expected a uint8 (H, W, 3) image "
                              f"and an (H, W) depth image, got {rgb.dtype} {rgb.shape} and "
                              f"{depth.shape}")
-        check_intrinsics(np.asarray(K, dtype=np.float64))
+        check_camera_matrix(K, f"observation.K[{i}]")
     return observation
 
 

@@ -7,8 +7,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from probrob.cooperative.kernels import (check_intrinsics, depth_mask, depth_to_points,
-                                         normals_from_vertices, smooth_inverse_depth)
+from probrob.cooperative.kernels import (depth_mask, depth_to_points, normals_from_vertices,
+                                         smooth_inverse_depth)
+from probrob.geometry.camera import check_camera_matrix
 
 __all__ = ["DepthFrame"]
 
@@ -60,8 +61,7 @@ class DepthFrame:
         normal_step : int
             Half-width of the normal stencil in pixels.
         """
-        K = np.asarray(K, dtype=np.float64)
-        check_intrinsics(K)
+        K = check_camera_matrix(K)
         if smoothing_window > 1:
             smooth = smooth_inverse_depth(depth, depth_mask(depth, min_depth, max_depth),
                                           smoothing_window)

@@ -38,8 +38,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from probrob.core.se3 import exp_se3
+from probrob.geometry.camera import intrinsics_parts
 
-__all__ = ["check_intrinsics", "depth_mask", "depth_to_points", "smooth_inverse_depth",
+__all__ = ["depth_mask", "depth_to_points", "smooth_inverse_depth",
            "normals_from_vertices", "sample_pixels", "project_points", "projective_associate",
            "free_space_violations", "kdtree_associate", "kinect_depth_std",
            "bidirectional_weights", "motion_generators", "point_to_plane_residuals",
@@ -48,17 +49,6 @@ __all__ = ["check_intrinsics", "depth_mask", "depth_to_points", "smooth_inverse_
 # pixel offsets (dv, du) of the 3x3 neighbourhood, centre first (ties keep the centre)
 _NEIGHBOURS = np.array([(0, 0), (-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1),
                         (1, -1), (1, 0), (1, 1)], dtype=np.intp)
-
-
-def check_intrinsics(K: ArrayLike, name: str = "K") -> tuple[float, float, float, float]:
-    """``(f_x, f_y, c_x, c_y)`` of a pinhole matrix, or ``ValueError`` naming ``name``."""
-    a = np.asarray(K, dtype=np.float64)
-    if a.shape != (3, 3) or not np.all(np.isfinite(a)):
-        raise ValueError(f"{name}: expected a finite 3x3 intrinsics matrix, got shape {a.shape}")
-    if a[0, 0] <= 0 or a[1, 1] <= 0 or np.any(a[2] != [0, 0, 1]) or a[1, 0] != 0 or a[0, 1] != 0:
-        raise ValueError(f"{name}: expected [[f_x, 0, c_x], [0, f_y, c_y], [0, 0, 1]] with "
-                         "f_x, f_y > 0")
-    return float(a[0, 0]), float(a[1, 1]), float(a[0, 2]), float(a[1, 2])
 
 
 def depth_mask(depth: ArrayLike, min_depth: float = 1e-3, max_depth: float = np.inf
@@ -95,7 +85,7 @@ def depth_to_points(depth: ArrayLike, K: ArrayLike, min_depth: float = 1e-3,
     valid : ndarray of shape (H, W), bool
     """
     Z = np.asarray(depth, dtype=np.float64)
-    fx, fy, cx, cy = check_intrinsics(K)
+    fx, fy, cx, cy = intrinsics_parts(K)
     valid = depth_mask(Z, min_depth, max_depth)
     Zv = np.where(valid, Z, np.nan)
     v, u = np.indices(Z.shape, dtype=np.float64)
@@ -200,9 +190,12 @@ def project_points(points: NDArray[np.float64], K: ArrayLike
                    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Pixel coordinates ``(u, v)`` of camera-frame points; NaN for points with z <= 0.
 
-    u = f_x x / z + c_x,  v = f_y y / z + c_y.
+    u = f_x x / z + c_x,  v = f_y y / z + c_y: the pinhole of
+    :func:`probrob.geometry.camera.project` written per coordinate, as the association
+    (the exercise's kernel) uses it, with NaN rather than a meaningless pixel behind the
+    camera (a test holds the two together).
     """
-    fx, fy, cx, cy = check_intrinsics(K)
+    fx, fy, cx, cy = intrinsics_parts(K)
     z = points[:, 2]
     with np.errstate(invalid="ignore", divide="ignore"):
         zi = np.where(z > 0, 1.0 / z, np.nan)

@@ -17,9 +17,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from probrob.cooperative.kernels import check_intrinsics, kinect_depth_std
+from probrob.cooperative.kernels import kinect_depth_std
 from probrob.core.se3 import check_rigid, invert, make_transform
 from probrob.core.seeding import RNGLike, as_generator
+from probrob.geometry.camera import pixel_rays
 
 __all__ = ["Box", "BoxScene", "RGBDView", "default_room", "TEAM_CAMERAS", "intrinsics", "look_at",
            "render", "add_depth_noise", "punch_holes"]
@@ -110,9 +111,8 @@ def render(scene: BoxScene, T_world_camera: ArrayLike, K: ArrayLike, width: int 
     at t_near > 0, the room from inside at t_far. Rays are d = K^-1 (u, v, 1), so t is depth.
     """
     T_wc = check_rigid(T_world_camera, "T_world_camera")
-    check_intrinsics(K)
     v, u = np.indices((height, width), dtype=np.float64)
-    rays_c = np.stack([u, v, np.ones_like(u)], axis=-1).reshape(-1, 3) @ np.linalg.inv(K).T
+    rays_c = pixel_rays(K, np.stack([u, v], axis=-1).reshape(-1, 2))    # K^-1 (u, v, 1)
     best_t = np.full(len(rays_c), np.inf)
     face = np.full(len(rays_c), -1, dtype=np.int64)
     hit_local = np.zeros((len(rays_c), 3))

@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from probrob.corridor.models import DoorObservation
+from probrob.geometry.camera import check_camera_matrix
 
 
 def _check_rgb(rgb: object) -> NDArray[np.uint8]:
@@ -113,10 +114,7 @@ class DoorDetector:
     min_center_fraction: float = 0.5
 
     def __post_init__(self) -> None:
-        K = np.asarray(self.camera_K, dtype=float)
-        if K.shape != (3, 3) or not np.all(np.isfinite(K)) or not K[0, 0] > 0:
-            raise ValueError(f"camera_K: expected a finite (3, 3) intrinsic matrix with fx > 0, got {K!r}")
-        object.__setattr__(self, "camera_K", K)
+        object.__setattr__(self, "camera_K", check_camera_matrix(self.camera_K, "camera_K"))
         if not (math.isfinite(self.wall_distance_m) and self.wall_distance_m > 0):
             raise ValueError(f"wall_distance_m: expected a positive distance, got {self.wall_distance_m}")
         object.__setattr__(self, "door_color", tuple(float(c) for c in self.door_color))

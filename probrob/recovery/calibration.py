@@ -25,7 +25,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from probrob.core.se3 import check_rigid, make_transform
 from probrob.core.seeding import RNGLike, as_generator
-from probrob.recovery.camera import check_camera_matrix, check_image_size
+from probrob.geometry.camera import check_camera_matrix
+from probrob.recovery.camera import check_image_size
 
 __all__ = ["CircleGrid", "IntrinsicsResult", "IntrinsicsScore", "grid_image", "render_grid_view",
            "find_grid", "calibrate_intrinsics", "score_intrinsics", "check_distortion"]

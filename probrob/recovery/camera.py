@@ -1,11 +1,8 @@
-"""Pinhole camera helpers shared by the recovery modules (numpy only).
+"""Image-size, camera-placement and polygon helpers of the recovery modules (numpy only).
 
-A camera point ``P_c = R P + t`` (``T_camera_object = [[R, t], [0, 1]]``) is imaged at
-
-    s [u, v, 1]' = K P_c,    K = [[fx, s, cx], [0, fy, cy], [0, 0, 1]]
-
-(no distortion: the recognition works on undistorted images, the calibration of
-:mod:`probrob.recovery.calibration` removes the lens distortion first).
+The pinhole model itself (the check of K, projection, pixel rays) is
+:mod:`probrob.geometry.camera`; the recognition works on undistorted images, the
+calibration of :mod:`probrob.recovery.calibration` removes the lens distortion first.
 """
 
 from __future__ import annotations
@@ -13,33 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from probrob.arm.charuco import check_camera_matrix
-
-__all__ = ["check_camera_matrix", "project", "check_image_size", "look_at", "inside_polygon"]
-
-
-def project(T_camera_object: NDArray[np.float64], K: NDArray[np.float64],
-            points: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Pixels and depths of object points, ``u = (K (R P + t))_{1,2} / z``.
-
-    Parameters
-    ----------
-    T_camera_object : ndarray of shape (4, 4)
-    K : ndarray of shape (3, 3)
-    points : array_like of shape (n, 3)
-
-    Returns
-    -------
-    pixels : ndarray of shape (n, 2)
-    depth : ndarray of shape (n,)
-        z in the camera frame (pixels of points with z <= 0 are meaningless).
-    """
-    P = np.asarray(points, dtype=np.float64)
-    Pc = P @ T_camera_object[:3, :3].T + T_camera_object[:3, 3]     # R P + t
-    z = Pc[:, 2]
-    zs = np.where(np.abs(z) < 1e-12, 1e-12, z)
-    uvw = Pc @ K.T                                                  # K P_c
-    return uvw[:, :2] / zs[:, None], z
+__all__ = ["check_image_size", "look_at", "inside_polygon"]
 
 
 def check_image_size(image_size, name: str = "image_size") -> tuple[int, int]:

@@ -20,7 +20,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from probrob.recovery.camera import check_camera_matrix
+from probrob.geometry.camera import check_camera_matrix
 from probrob.recovery.images import as_grey, check_image
 
 __all__ = ["LineDetector", "Preprocessing", "extract_lines", "merge_collinear", "segment_lengths", "undistort_lines"]

@@ -20,7 +20,7 @@ from enum import Enum
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from probrob.recovery.camera import check_camera_matrix
+from probrob.geometry.camera import check_camera_matrix
 from probrob.recovery.images import check_image
 from probrob.recovery.lines import Preprocessing, extract_lines
 from probrob.recovery.models import face_flips

@@ -30,7 +30,7 @@ from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
 from probrob.core.se3 import check_rigid, compose, invert, pose_to_vector, vector_to_pose
-from probrob.recovery.camera import check_camera_matrix, project
+from probrob.geometry.camera import check_camera_matrix, project_from_pose
 from probrob.recovery.models import PolyhedralModel, symmetry_rotations
 from probrob.recovery.views import project_edges, visible_edges
 
@@ -129,14 +129,14 @@ def _residuals(x, model, K, views, weights_pts):
     for (T_ci_c1, edges, segs, w) in views:
         Ti = T_ci_c1 @ T
         E = model.edge_points()[edges]                                  # (k, 2, 3)
-        pe, _ = project(Ti, K, E.reshape(-1, 3))
+        pe, _ = project_from_pose(Ti, K, E.reshape(-1, 3))
         pe = pe.reshape(-1, 2, 2)
         l = _line_coeffs(pe[:, 0], pe[:, 1])
         for k in range(2):                                              # l . [q_k, 1]
             out.append(np.sqrt(w) * (np.einsum("ij,ij->i", l[:, :2], segs[:, k]) + l[:, 2]))
     if weights_pts is not None:
         Pm, q, w = weights_pts
-        pp, _ = project(T, K, Pm)
+        pp, _ = project_from_pose(T, K, Pm)
         out.append((np.sqrt(w)[:, None] * (pp - q)).ravel())
     return np.concatenate(out)
 
@@ -145,7 +145,7 @@ def _explained(model, T, K, lines, matched, overlap) -> float:
     """Matched overlap / length of the image segments near the projected model."""
     if len(lines) == 0:
         return 0.0
-    uv, _ = project(T, K, model.vertices)
+    uv, _ = project_from_pose(T, K, model.vertices)
     lo, hi = uv.min(axis=0) - 10, uv.max(axis=0) + 10
     mid = lines.mean(axis=1)
     near = np.all((mid >= lo) & (mid <= hi), axis=1)

@@ -44,7 +44,7 @@ from scipy.optimize import linear_sum_assignment
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial.transform import Rotation
 
-from probrob.recovery.camera import check_camera_matrix
+from probrob.geometry.camera import pixel_rays
 from probrob.recovery.models import PolyhedralModel, symmetry_rotations
 from probrob.recovery.views import ModelView, model_views
 
@@ -173,9 +173,7 @@ def build_view_model(model: PolyhedralModel, *, subdivisions: int = 2,
 
 def to_normalised(lines: ArrayLike, K: ArrayLike) -> NDArray[np.float64]:
     """Pixels to normalised image coordinates ``K^-1 [u, v, 1]'``, shape (n, 2, 2)."""
-    K = check_camera_matrix(K)
-    L = np.asarray(lines, np.float64).reshape(-1, 2)
-    x = np.column_stack([L, np.ones(len(L))]) @ np.linalg.inv(K).T
+    x = pixel_rays(K, np.asarray(lines, np.float64).reshape(-1, 2))
     return (x[:, :2] / x[:, 2:]).reshape(-1, 2, 2)
 
 

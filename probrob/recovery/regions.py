@@ -30,7 +30,7 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from probrob.recovery.camera import project
+from probrob.geometry.camera import project_from_pose
 from probrob.recovery.images import as_grey
 from probrob.recovery.models import PolyhedralModel
 from probrob.recovery.render import depth_buffer
@@ -116,7 +116,7 @@ def region_fit(image: NDArray, model: PolyhedralModel, K: ArrayLike, poses: Sequ
     inf = np.full(n, np.inf)
     uv = []
     for T in poses:
-        p, z = project(np.asarray(T, float), np.asarray(K, float), model.vertices)
+        p, z = project_from_pose(np.asarray(T, float), np.asarray(K, float), model.vertices)
         uv.append(p if np.all(z > 1e-6) and np.all(np.isfinite(p)) else None)
     good = [p for p in uv if p is not None]
     if not good:
@@ -166,7 +166,7 @@ def region_outliers(image: NDArray, model: PolyhedralModel, K: ArrayLike, T_came
     g = as_grey(image).astype(np.float64)
     H, W = g.shape
     T = np.asarray(T_camera_object, float)
-    p, z = project(T, np.asarray(K, float), model.vertices)
+    p, z = project_from_pose(T, np.asarray(K, float), model.vertices)
     if not (np.all(z > 1e-6) and np.all(np.isfinite(p))):
         return float("nan")
     x0, y0 = np.maximum(np.floor(p.min(axis=0)).astype(int) - 2, 0)

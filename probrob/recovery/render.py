@@ -20,7 +20,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from probrob.core.se3 import check_rigid
 from probrob.core.seeding import RNGLike, as_generator
-from probrob.recovery.camera import check_camera_matrix, check_image_size, inside_polygon, project
+from probrob.geometry.camera import check_camera_matrix, pixel_rays, project_from_pose
+from probrob.recovery.camera import check_image_size, inside_polygon
 from probrob.recovery.models import PolyhedralModel
 
 __all__ = ["depth_buffer", "render_model", "add_reflection", "blur", "scale_contrast", "add_noise",
@@ -46,9 +47,8 @@ def depth_buffer(model: PolyhedralModel, T_camera_object: ArrayLike, K: ArrayLik
     face = np.full((h, w), -1, dtype=np.int64)
     V = model.vertices
     n_c = model.normals @ T[:3, :3].T
-    Kinv = np.linalg.inv(K)
     for k, loop in enumerate(model.faces):
-        pts, z = project(T, K, V[list(loop)])
+        pts, z = project_from_pose(T, K, V[list(loop)])
         if np.any(z <= 1e-6):
             raise ValueError("T_camera_object: expected the model in front of the camera (z > 0)")
         x0, y0 = np.floor(pts.min(axis=0)).astype(int)
@@ -60,7 +60,7 @@ def depth_buffer(model: PolyhedralModel, T_camera_object: ArrayLike, K: ArrayLik
         u, v = u.ravel(), v.ravel()
         inside = inside_polygon(np.column_stack([u, v]).astype(np.float64), pts)
         u, v = u[inside] - x0, v[inside] - y0
-        r = np.column_stack([u + x0, v + y0, np.ones(len(u))]) @ Kinv.T        # rays, z = 1
+        r = pixel_rays(K, np.column_stack([u + x0, v + y0]))                   # rays, z = 1
         d_c = n_c[k] @ (T[:3, :3] @ V[loop[0]] + T[:3, 3])
         with np.errstate(divide="ignore"):
             zk = d_c / (r @ n_c[k])                                             # z = d_c / (n_c . r)

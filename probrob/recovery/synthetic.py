@@ -31,7 +31,8 @@ from scipy.spatial.transform import Rotation
 
 from probrob.core.se3 import invert, make_transform
 from probrob.core.seeding import RNGLike, as_generator
-from probrob.recovery.camera import look_at, project
+from probrob.geometry.camera import project_from_pose
+from probrob.recovery.camera import look_at
 from probrob.recovery.indicators import FaultKind, IndicatorContext, Thresholds
 from probrob.recovery.localisation import localise
 from probrob.recovery.planner import CameraSettings, Observation, PerceptionRequest
@@ -145,7 +146,7 @@ class SyntheticPerception:
         sc = self.scene
         m = sc.view_model.model
         img = render_model(m, T_co, sc.K, sc.image_size).astype(np.float64)
-        centre = project(T_co, sc.K, m.centre[None])[0][0]
+        centre = project_from_pose(T_co, sc.K, m.centre[None])[0][0]
         if InjectedFault.REFLECTION in sc.faults and viewpoint == 0:
             h, w = img.shape
             v, u = np.mgrid[0:h, 0:w]
@@ -153,7 +154,7 @@ class SyntheticPerception:
             r2 = (u - c[0]) ** 2 + (v - c[1]) ** 2
             img += 900.0 * np.exp(-r2 / (2 * 9.0 ** 2))          # very bright specular lobe
         if InjectedFault.OCCLUSION in sc.faults and viewpoint == 0:
-            uv, _ = project(T_co, sc.K, m.vertices)
+            uv, _ = project_from_pose(T_co, sc.K, m.vertices)
             lo, hi = uv.min(0), uv.max(0)
             half = gen.integers(2)
             x0 = lo[0] if half == 0 else 0.5 * (lo[0] + hi[0])
@@ -174,7 +175,7 @@ class SyntheticPerception:
         V = m.vertices
         lo, hi = V.min(0) - [pad, pad, 0], V.max(0) + [pad, pad, 0]
         corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-        uv, _ = project(T_ce, sc.K, corners)
+        uv, _ = project_from_pose(T_ce, sc.K, corners)
         a, b = uv.min(0) - 40, uv.max(0) + 40
         # the overview covers the part displaced by up to overview_margin: so may its depth
         tol = None if viewpoint == 0 else Thresholds().distance_tolerance + pad

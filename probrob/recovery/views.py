@@ -17,7 +17,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from probrob.core.se3 import check_rigid, invert
-from probrob.recovery.camera import inside_polygon, look_at, project
+from probrob.geometry.camera import project_from_pose
+from probrob.recovery.camera import inside_polygon, look_at
 from probrob.recovery.models import PolyhedralModel
 
 __all__ = ["icosphere", "view_directions", "view_pose", "visible_edges", "project_edges",
@@ -153,7 +154,7 @@ def visible_edges(model: PolyhedralModel, T_camera_object: ArrayLike) -> tuple[N
 def project_edges(segments: NDArray[np.float64], T_camera_object: NDArray[np.float64],
                   K: NDArray[np.float64]) -> NDArray[np.float64]:
     """Pixels of 3-D segments, shape (n, 2, 2)."""
-    uv, _ = project(T_camera_object, K, segments.reshape(-1, 3))
+    uv, _ = project_from_pose(T_camera_object, K, segments.reshape(-1, 3))
     return uv.reshape(-1, 2, 2)
 
 

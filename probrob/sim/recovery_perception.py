@@ -53,7 +53,8 @@ from scipy.spatial.transform import Rotation
 
 from probrob.core.se3 import invert, make_transform
 from probrob.core.seeding import RNGLike, as_generator
-from probrob.recovery.camera import look_at, project
+from probrob.geometry.camera import project_from_pose
+from probrob.recovery.camera import look_at
 from probrob.recovery.indicators import IndicatorContext
 from probrob.recovery.localisation import localise
 from probrob.recovery.planner import CameraSettings, Observation, PerceptionRequest
@@ -265,7 +266,7 @@ class SimRecoveryPerception:
         pad = 0.0 if viewpoint == 0 else self.config.overview_margin
         lo, hi = m.vertices.min(0) - [pad, pad, 0], m.vertices.max(0) + [pad, pad, 0]
         corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-        uv, _ = project(T_ce, K, corners)
+        uv, _ = project_from_pose(T_ce, K, corners)
         mg = self.config.region_margin_px
         a, b = uv.min(0) - mg, uv.max(0) + mg
         return IndicatorContext(w.lens.image_size, (int(a[0]), int(a[1]), int(b[0] - a[0]), int(b[1] - a[1])),

@@ -79,6 +79,7 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from probrob.core.errors import WorldError
+from probrob.geometry.camera import intrinsics_parts
 from probrob.sim.assets import check_file, check_urdf_assets
 from probrob.sim.paths import resolve_asset
 from probrob.sim.schema import Field, check_table, check_table_list, world_error
@@ -370,7 +371,10 @@ def _intrinsics(values: dict, where: str, file: Path) -> tuple[float, float, flo
         fy = values["fy"] if values["fy"] is not None else fx
     cx = values["cx"] if values["cx"] is not None else (w - 1) / 2.0
     cy = values["cy"] if values["cy"] is not None else (h - 1) / 2.0
-    return fx, fy, cx, cy
+    try:
+        return intrinsics_parts([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]], "intrinsics")
+    except ValueError as err:       # the schema's bounds already exclude this; kept as the one rule
+        raise world_error(file, where, str(err)) from None
 
 
 def _read_camera(values: dict, where: str, file: Path, robot_names: list[str]) -> CameraSpec:

@@ -16,28 +16,9 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["check_intrinsics", "project", "crop_boxes", "crop_at", "ray_rotation"]
+from probrob.geometry.camera import project
 
-
-def check_intrinsics(K: ArrayLike, name: str = "intrinsics") -> NDArray[np.float64]:
-    """A pinhole matrix ``[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]`` (fx, fy > 0), else ValueError."""
-    if K is None:
-        raise ValueError(f"{name}: missing (expected a 3x3 camera matrix)")
-    a = np.asarray(K, dtype=np.float64)
-    if a.shape != (3, 3) or not np.all(np.isfinite(a)):
-        raise ValueError(f"{name}: expected a finite 3x3 camera matrix, got shape {a.shape}")
-    if not (a[0, 0] > 0 and a[1, 1] > 0 and np.allclose(a[2], [0, 0, 1])
-            and a[1, 0] == 0 and a[2, 0] == 0):
-        raise ValueError(f"{name}: expected [[fx, s, cx], [0, fy, cy], [0, 0, 1]] with "
-                         f"fx, fy > 0, got {a.tolist()}")
-    return a
-
-
-def project(K: NDArray[np.float64], points: ArrayLike) -> NDArray[np.float64]:
-    """Pixel coordinates ``(u, v)`` of camera-frame points (n, 3): ``pi(K p)``."""
-    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    uvw = p @ K.T
-    return uvw[:, :2] / uvw[:, 2:3]
+__all__ = ["crop_boxes", "crop_at", "ray_rotation"]
 
 
 def crop_boxes(K: NDArray[np.float64], points: ArrayLike, crop_size_m: float

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from probrob.core.se3 import check_rigid
-from probrob.tracking.crops import check_intrinsics
+from probrob.geometry.camera import check_camera_matrix
 
 __all__ = ["CameraView", "MultiViewObservation", "CameraMotion", "TranslationPrior",
            "check_view", "check_observation", "check_control", "check_prior"]
@@ -152,7 +152,7 @@ def check_view(view: Any, k: int, crop_channels: int | None = None
     """Validate ``views[k]``; returns ``(image, intrinsics, pose)`` as arrays."""
     if not isinstance(view, CameraView):
         raise ValueError(f"views[{k}]: expected a CameraView, got {type(view).__name__}")
-    K = check_intrinsics(view.intrinsics, f"views[{k}].intrinsics")
+    K = check_camera_matrix(view.intrinsics, f"views[{k}].intrinsics")
     if view.pose is None:
         raise ValueError(f"views[{k}].pose: missing (expected T^cr_c, a 4x4 rigid transform)")
     try:

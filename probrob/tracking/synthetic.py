@@ -12,7 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from probrob.tracking.crops import crop_at, crop_boxes, project
+from probrob.geometry.camera import project
+from probrob.tracking.crops import crop_at, crop_boxes
 from probrob.tracking.rotations import RotationGrid
 
 __all__ = ["BallObject", "molecule", "render", "intrinsics", "look_at", "codebook_crops",

@@ -10,11 +10,11 @@ from scipy.optimize._numdiff import approx_derivative
 from scipy.spatial.transform import Rotation
 
 from probrob.arm.slam import (RGBDFrame, backproject, bundle_residuals, depth_at,
-                              local_bundle_adjustment, match_descriptors, pnp_ransac, pose_distance,
-                              project)
+                              local_bundle_adjustment, match_descriptors, pnp_ransac, pose_distance)
 from probrob.arm.slam.bundle import _sparsity
 from probrob.arm.slam.pnp import refine_pose_rgbd
 from probrob.core.se3 import exp_se3, invert
+from probrob.geometry.camera import project_from_pose
 
 K = np.array([[228.0, 0.0, 159.5], [0.0, 230.0, 119.5], [0.0, 0.0, 1.0]])
 
@@ -32,11 +32,11 @@ def _pose(rng, t=0.03, r=0.05):
 
 def test_backproject_inverts_the_projection(rng):
     X = _scene(rng)
-    uv, z = project(np.eye(4), X, K)
+    uv, z = project_from_pose(np.eye(4), K, X)
     np.testing.assert_allclose(backproject(uv, z, K), X, atol=1e-12)
     T = _pose(rng)
     ref, _ = cv2.projectPoints(X, cv2.Rodrigues(T[:3, :3])[0], T[:3, 3], K, np.zeros(5))
-    np.testing.assert_allclose(project(T, X, K)[0], ref.reshape(-1, 2), atol=1e-9)
+    np.testing.assert_allclose(project_from_pose(T, K, X)[0], ref.reshape(-1, 2), atol=1e-9)
 
 
 def test_depth_at_refuses_missing_and_edge_depths():
@@ -71,7 +71,7 @@ def test_match_descriptors_agrees_with_a_hamming_loop(rng):
 def test_pnp_ransac_recovers_the_pose_despite_outliers(rng):
     X = _scene(rng)
     T_wc = _pose(rng)
-    uv, _ = project(invert(T_wc), X, K)
+    uv, _ = project_from_pose(invert(T_wc), K, X)
     uv += rng.normal(0, 0.5, uv.shape)
     bad = rng.random(len(X)) < 0.3
     uv[bad] = rng.uniform([0, 0], [320, 240], (bad.sum(), 2))
@@ -79,14 +79,14 @@ def test_pnp_ransac_recovers_the_pose_despite_outliers(rng):
     assert res is not None
     np.testing.assert_allclose(res.T_world_camera, T_wc, atol=3e-3)
     assert set(res.inliers.tolist()) <= set(np.flatnonzero(~bad).tolist()) | set(
-        np.flatnonzero(bad & (np.linalg.norm(uv - project(invert(T_wc), X, K)[0], axis=1) < 3)).tolist())
+        np.flatnonzero(bad & (np.linalg.norm(uv - project_from_pose(invert(T_wc), K, X)[0], axis=1) < 3)).tolist())
     assert pnp_ransac(X[:10], uv[:10], K, min_inliers=15) is None
 
 
 def test_refine_pose_rgbd_agrees_with_scipy_least_squares(rng):
     X = _scene(rng)
     T_wc = _pose(rng)
-    uv, z = project(invert(T_wc), X, K)
+    uv, z = project_from_pose(invert(T_wc), K, X)
     uv += rng.normal(0, 0.7, uv.shape)
     z = z + rng.normal(0, 0.002, z.shape)
     z[::7] = np.nan
@@ -116,7 +116,7 @@ def _ba_problem(rng, n_poses=4, n_points=120):
     pose_idx, point_idx, uv, depth = [], [], [], []
     for k in range(n_poses):
         seen = np.flatnonzero(rng.random(n_points) < 0.8)
-        u, z = project(T_cw[k], X[seen], K)
+        u, z = project_from_pose(T_cw[k], K, X[seen])
         pose_idx.append(np.full(len(seen), k))
         point_idx.append(seen)
         uv.append(u + rng.normal(0, 0.3, u.shape))

@@ -8,7 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from probrob.core.se3 import invert
-from probrob.recovery.camera import look_at, project
+from probrob.geometry.camera import project_from_pose
+from probrob.recovery.camera import look_at
 from probrob.recovery.indicators import IndicatorContext
 from probrob.recovery.localisation import localise
 from probrob.recovery.planner import Observation, PerceptionRequest
@@ -56,13 +57,13 @@ class FakePerception:
         T = T_expected.copy()
         if v in self.wrong_part_views:
             T[:3, 3] += [0.16, 0.0, 0.0]                       # the object is elsewhere
-        uv, _ = project(T_expected, K, m.vertices)
+        uv, _ = project_from_pose(T_expected, K, m.vertices)
         lo, hi = uv.min(0) - 25, uv.max(0) + 25
         ctx = IndicatorContext(SIZE, (int(lo[0]), int(lo[1]), int(hi[0] - lo[0]), int(hi[1] - lo[1])),
                                float(T_expected[2, 3]))
         rng = np.random.default_rng(self.seed + 1000 * v + self.calls)
         img = render_model(m, T, K, SIZE)
-        centre = project(T, K, m.centre[None])[0][0]
+        centre = project_from_pose(T, K, m.centre[None])[0][0]
         if v in self.reflection_views:
             img = add_reflection(img, centre + [10, -8], 24.0)
         if v in self.occluded_views:

@@ -6,11 +6,11 @@ import cv2
 import numpy as np
 import pytest
 
+from probrob.geometry.camera import project_from_pose
 from probrob.recovery.models import WORKPIECES, PolyhedralModel, box, hex_prism, l_block, prism, wedge
 from probrob.recovery.render import depth_buffer, render_model
 from probrob.recovery.views import (icosphere, model_views, project_edges, view_directions, view_pose,
                                     visible_edges)
-from probrob.recovery.camera import project
 
 
 def _volume(m: PolyhedralModel) -> float:
@@ -92,7 +92,7 @@ def test_hidden_lines_agree_with_z_buffer(direction, K):
     for e in range(m.n_edges):
         if not np.any(m.normals[m.edge_faces[e]] @ (cam - E[e, 0]) > 0):
             continue                                                # back-facing: culled
-        length_px = np.linalg.norm(np.diff(project(T, K, E[e])[0], axis=0))
+        length_px = np.linalg.norm(np.diff(project_from_pose(T, K, E[e])[0], axis=0))
         margin = 4.0 / length_px                                    # 4 px from run ends
         t = np.linspace(0.0, 1.0, 80)
         d = E[e, 1] - E[e, 0]
@@ -102,7 +102,7 @@ def test_hidden_lines_agree_with_z_buffer(direction, K):
         for a, b in runs:
             on |= (t > a + margin) & (t < b - margin)
             off &= (t < a - margin) | (t > b + margin)
-        uv, _ = project(T, K, E[e, 0] + t[:, None] * d)
+        uv, _ = project_from_pose(T, K, E[e, 0] + t[:, None] * d)
         u = np.rint(uv).astype(int)
         window = np.stack([face[u[:, 1] + dy, u[:, 0] + dx] for dy in (-1, 0, 1) for dx in (-1, 0, 1)], 1)
         borders = np.isin(window, m.edge_faces[e]).any(axis=1)
@@ -131,7 +131,7 @@ def test_render_silhouette_area_matches_projected_hull(K):
     m = hex_prism()
     T = view_pose(m, [0.4, -0.5, 0.8], 0.5, roll=-0.4)
     img = render_model(m, T, K, (640, 480), background=0, ambient=0.5)
-    uv, _ = project(T, K, m.vertices)
+    uv, _ = project_from_pose(T, K, m.vertices)
     hull = cv2.convexHull(uv.astype(np.float32))
     area, rim = cv2.contourArea(hull), cv2.arcLength(hull, True)
     _, face = depth_buffer(m, T, K, (640, 480))

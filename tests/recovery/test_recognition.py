@@ -131,8 +131,8 @@ def test_refinement_recovers_pose_from_rough_start(K, rng):
 def test_point_correspondences_alone_fix_the_pose(K, rng):
     m = wedge()
     T = view_pose(m, [0.3, -0.8, 0.6], 0.5, roll=-0.2)
-    from probrob.recovery.camera import project
-    q, _ = project(T, K, m.vertices)
+    from probrob.geometry.camera import project_from_pose
+    q, _ = project_from_pose(T, K, m.vertices)
     r = refine_pose(m, np.zeros((0, 2, 2)), K, perturb_pose(T, 0.005, 0.03, rng), points=(m.vertices, q))
     np.testing.assert_allclose(r.T_camera_object, T, atol=1e-6)
 

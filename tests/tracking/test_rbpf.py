@@ -196,7 +196,7 @@ def test_package_is_pure():
 
 
 def test_prior_from_pixel_detections_back_projects_into_the_robot_frame():
-    from probrob.tracking.crops import project
+    from probrob.geometry.camera import project
     views = SEQ.observations[0].views
     truth = SEQ.truths[0][:3, 3]
     detections = {}

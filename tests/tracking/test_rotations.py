@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from probrob.tracking.crops import project
+from probrob.geometry.camera import project
 from probrob.tracking.rotations import COARSE_GRID, FULL_GRID, RotationGrid, rotate_crop
 
 

@@ -20,14 +20,14 @@ from probrob.arm.slam.bundle import BundleResult, bundle_residuals, local_bundle
 from probrob.arm.slam.features import Features, OrbExtractor, match_descriptors
 from probrob.arm.slam.keyframes import Keyframe, SlamMap, pose_distance
 from probrob.arm.slam.pipeline import TRACKERS, VisualJointEstimator
-from probrob.arm.slam.pnp import PnPResult, pnp_ransac, project, refine_pose_rgbd
+from probrob.arm.slam.pnp import PnPResult, pnp_ransac, refine_pose_rgbd
 from probrob.arm.slam.result import TrackResult, TrackState
 from probrob.arm.slam.rgbd import RGBDFrame, backproject, depth_at
 from probrob.arm.slam.tracker import RGBDSlam
 from probrob.arm.slam.vo import FrameToFrameVO
 
 __all__ = ["RGBDFrame", "backproject", "depth_at", "Features", "OrbExtractor",
-           "match_descriptors", "PnPResult", "pnp_ransac", "project", "BundleResult",
+           "match_descriptors", "PnPResult", "pnp_ransac", "BundleResult",
            "bundle_residuals", "local_bundle_adjustment", "Keyframe", "SlamMap",
            "pose_distance", "TrackState", "TrackResult", "BoardAnchor", "RGBDSlam",
            "FrameToFrameVO", "VisualJointEstimator", "TRACKERS", "refine_pose_rgbd"]

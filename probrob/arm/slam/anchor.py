@@ -21,11 +21,12 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from probrob.arm.charuco import CharucoSpec, check_camera_matrix, estimate_board_pose
+from probrob.arm.charuco import CharucoSpec, estimate_board_pose
 from probrob.arm.frames import anchor_camera_pose
-from probrob.arm.slam.pnp import project, refine_pose_rgbd
+from probrob.arm.slam.pnp import refine_pose_rgbd
 from probrob.arm.slam.rgbd import depth_at
 from probrob.core.se3 import check_rigid, invert
+from probrob.geometry.camera import check_camera_matrix, project_from_pose
 
 __all__ = ["BoardAnchor"]
 
@@ -115,7 +116,7 @@ class BoardAnchor:
         if best is None:
             return None, len(ids)
         # refine: corners (2-D) + the depth at the grid points (depth only)
-        uv_grid, _ = project(best, self._grid, K)
+        uv_grid, _ = project_from_pose(best, K, self._grid)
         z_grid = depth_at(depth, uv_grid)
         X = np.vstack([obj, self._grid])
         uv = np.vstack([pts, uv_grid])

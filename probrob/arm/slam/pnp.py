@@ -24,8 +24,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from probrob.core.se3 import exp_se3, invert
+from probrob.geometry.camera import project_from_pose
 
-__all__ = ["PnPResult", "pnp_ransac", "project", "refine_pose_rgbd"]
+__all__ = ["PnPResult", "pnp_ransac", "refine_pose_rgbd"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -48,17 +49,6 @@ class PnPResult:
     @property
     def n_inliers(self) -> int:
         return int(self.inliers.size)
-
-
-def project(T_camera_world: ArrayLike, points: ArrayLike, K: ArrayLike) -> tuple[NDArray, NDArray]:
-    """Pixels (n, 2) and depths (n,) of world points seen by a camera at T_camera_world."""
-    T = np.asarray(T_camera_world, dtype=np.float64)
-    pc = np.asarray(points, dtype=np.float64) @ T[:3, :3].T + T[:3, 3]   # R X + t
-    z = pc[:, 2]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        uvw = pc @ np.asarray(K, dtype=np.float64).T
-        uv = uvw[:, :2] / uvw[:, 2:3]
-    return uv, z
 
 
 def _to_T(rvec, tvec) -> NDArray[np.float64]:
@@ -115,7 +105,7 @@ def pnp_ransac(points_world: ArrayLike, uv: ArrayLike, K: ArrayLike, *,
     inliers = inliers.ravel().astype(np.int64)
     rvec, tvec = cv2.solvePnPRefineLM(X[inliers], x[inliers], K, dist, rvec, tvec)
     T_cw = _to_T(rvec, tvec)
-    proj, z = project(T_cw, X, K)
+    proj, z = project_from_pose(T_cw, K, X)
     err = np.linalg.norm(proj - x, axis=1)
     inliers = np.flatnonzero((z > 0) & (err < reprojection_px))   # inliers of the refined pose
     if len(inliers) < min_inliers:

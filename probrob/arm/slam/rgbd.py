@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from probrob.arm.charuco import check_camera_matrix
+from probrob.geometry.camera import check_camera_matrix, pixel_rays
 
 __all__ = ["RGBDFrame", "backproject", "depth_at"]
 
@@ -107,6 +107,4 @@ def backproject(uv: ArrayLike, z: ArrayLike, K: ArrayLike) -> NDArray[np.float64
     """
     uv = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
     z = np.asarray(z, dtype=np.float64).reshape(-1)
-    K = np.asarray(K, dtype=np.float64)
-    rays = np.column_stack([uv, np.ones(len(uv))]) @ np.linalg.inv(K).T   # K^-1 [u, v, 1]'
-    return rays * z[:, None]
+    return pixel_rays(K, uv) * z[:, None]                                 # z K^-1 [u, v, 1]'

@@ -18,10 +18,11 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from probrob.arm.charuco import CharucoSpec, board_image, check_camera_matrix
+from probrob.arm.charuco import CharucoSpec, board_image
 from probrob.arm.slam.rgbd import RGBDFrame
 from probrob.core.se3 import check_rigid, invert
 from probrob.core.seeding import RNGLike, as_generator
+from probrob.geometry.camera import check_camera_matrix, pixel_rays
 
 __all__ = ["PlanarScene", "look_down_path"]
 
@@ -102,7 +103,7 @@ class PlanarScene:
         rgb = np.repeat(np.clip(np.rint(noisy), 0, 255).astype(np.uint8)[..., None], 3, axis=2)
         n, d = T_cw[:3, 2], -T_cw[:3, 2] @ T_cw[:3, 3]             # plane n'p + d = 0
         u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
-        rays = np.stack([u, v, np.ones_like(u)], axis=-1) @ np.linalg.inv(K).T
+        rays = pixel_rays(K, np.stack([u, v], axis=-1))                # K^-1 (u, v, 1)
         with np.errstate(divide="ignore"):
             depth = -d / (rays @ n)
         depth = np.where(depth > 0, depth, 0.0).astype(np.float32)

@@ -42,10 +42,11 @@ from probrob.arm.slam.anchor import BoardAnchor
 from probrob.arm.slam.bundle import local_bundle_adjustment
 from probrob.arm.slam.features import Features, OrbExtractor, match_descriptors, match_guided
 from probrob.arm.slam.keyframes import Keyframe, SlamMap, pose_distance
-from probrob.arm.slam.pnp import pnp_ransac, project, refine_pose_rgbd
+from probrob.arm.slam.pnp import pnp_ransac, refine_pose_rgbd
 from probrob.arm.slam.result import TrackResult, TrackState
 from probrob.arm.slam.rgbd import RGBDFrame, backproject, depth_at
 from probrob.core.se3 import invert
+from probrob.geometry.camera import project_from_pose
 
 __all__ = ["RGBDSlam"]
 
@@ -177,7 +178,7 @@ class RGBDSlam:
         T_pred = self._last @ self._velocity
         kfs = self.map_.nearest_keyframes(T_pred, self.n_local_keyframes)
         ids = self.map_.local_points(kfs)
-        uv_pred, z = project(invert(T_pred), self.map_.points[ids], K)
+        uv_pred, z = project_from_pose(invert(T_pred), K, self.map_.points[ids])
         margin = 0.05 * w
         vis = (z > 0) & (uv_pred[:, 0] > -margin) & (uv_pred[:, 0] < w + margin) \
             & (uv_pred[:, 1] > -margin) & (uv_pred[:, 1] < h + margin)

@@ -1,0 +1,152 @@
+"""The pinhole camera the lectures share: one intrinsics check, projection and pixel rays.
+
+A point ``p = (x, y, z)`` in the camera frame (OpenCV's: x right, y down, z forward) is
+imaged at
+
+    z [u, v, 1]' = K p,    K = [[f_x, 0, c_x], [0, f_y, c_y], [0, 0, 1]]
+
+and the pixel ``(u, v)`` lies on the ray ``K^-1 [u, v, 1]'`` (z = 1). There is no lens
+distortion here: images are undistorted first, or rendered without it.
+
+K has **zero skew**. OpenCV's camera model (``calibrateCamera``, ``solvePnP``,
+``projectPoints``, the ArUco and ChArUco detectors) has no skew term and ignores ``K[0, 1]``,
+and the lectures' back-projections ``x = (u - c_x) z / f_x`` assume none, so a skewed K would
+be used one way in one place and another way in the next; no camera that probrob renders or
+calibrates has one.
+
+References
+----------
+R. Hartley, A. Zisserman, *Multiple View Geometry in Computer Vision*, 2nd ed., sec. 6.1
+(the finite projective camera and its calibration matrix K).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = ["check_camera_matrix", "intrinsics_parts", "project", "project_from_pose", "pixel_rays"]
+
+_LAST_ROW = np.array([0.0, 0.0, 1.0])
+
+
+def check_camera_matrix(K: ArrayLike, name: str = "K") -> NDArray[np.float64]:
+    """K as a float64 array ``[[f_x, 0, c_x], [0, f_y, c_y], [0, 0, 1]]``, f_x, f_y > 0.
+
+    Parameters
+    ----------
+    K : array_like of shape (3, 3)
+    name : str
+        The argument's name in the error message.
+
+    Returns
+    -------
+    ndarray of shape (3, 3), float64
+        ``K`` itself when it already is a float64 array (no copy).
+
+    Raises
+    ------
+    ValueError
+        Naming ``name``: K missing, not a finite 3x3 matrix, skewed, a last row other than
+        (0, 0, 1), or a focal length <= 0.
+    """
+    if K is None:
+        raise ValueError(f"{name}: missing (expected a 3x3 camera matrix)")
+    try:
+        a = np.asarray(K, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a 3x3 camera matrix of numbers, got {K!r}") from None
+    if a.shape != (3, 3) or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name}: expected a finite 3x3 camera matrix, got "
+                         + (f"{a.tolist()}" if a.shape == (3, 3) else f"shape {a.shape}"))
+    if not (a[0, 0] > 0 and a[1, 1] > 0 and a[0, 1] == 0 and a[1, 0] == 0
+            and np.array_equal(a[2], _LAST_ROW)):
+        raise ValueError(f"{name}: expected [[f_x, 0, c_x], [0, f_y, c_y], [0, 0, 1]] with "
+                         f"f_x, f_y > 0, got {a.tolist()}")
+    return a
+
+
+def intrinsics_parts(K: ArrayLike, name: str = "K") -> tuple[float, float, float, float]:
+    """``(f_x, f_y, c_x, c_y)`` of a camera matrix checked by :func:`check_camera_matrix`."""
+    a = check_camera_matrix(K, name)
+    return float(a[0, 0]), float(a[1, 1]), float(a[0, 2]), float(a[1, 2])
+
+
+def _points(points: ArrayLike, name: str) -> NDArray[np.float64]:
+    p = np.asarray(points, dtype=np.float64)
+    if p.ndim not in (1, 2) or p.shape[-1] != 3:
+        raise ValueError(f"{name}: expected a point (3,) or points of shape (n, 3), got shape {p.shape}")
+    return p.reshape(-1, 3)
+
+
+def project(K: ArrayLike, points_camera: ArrayLike) -> NDArray[np.float64]:
+    """Pixels of camera-frame points: ``[u, v] = (K p)_{1,2} / z``.
+
+    Parameters
+    ----------
+    K : array_like of shape (3, 3)
+    points_camera : array_like of shape (n, 3) or (3,)
+
+    Returns
+    -------
+    ndarray of shape (n, 2)
+        Meaningless for points with z <= 0 (inf or NaN at z = 0, without a warning): callers
+        keep the points in front of the camera.
+
+    Examples
+    --------
+    >>> K = [[100.0, 0.0, 32.0], [0.0, 100.0, 24.0], [0.0, 0.0, 1.0]]
+    >>> project(K, [[0.1, -0.2, 2.0]]).tolist()
+    [[37.0, 14.0]]
+    """
+    K = check_camera_matrix(K)
+    uvw = _points(points_camera, "points_camera") @ K.T                  # K p
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return uvw[:, :2] / uvw[:, 2:3]                                  # / z
+
+
+def project_from_pose(T_camera_points: ArrayLike, K: ArrayLike, points: ArrayLike
+                      ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Pixels and depths of points given in another frame: ``p = R P + t``, then :func:`project`.
+
+    Parameters
+    ----------
+    T_camera_points : array_like of shape (4, 4)
+        ``[[R, t], [0, 1]]``: the points' frame in the camera frame (``T_camera_object``,
+        ``T_camera_world``).
+    K : array_like of shape (3, 3)
+    points : array_like of shape (n, 3)
+
+    Returns
+    -------
+    pixels : ndarray of shape (n, 2)
+    depth : ndarray of shape (n,)
+        z in the camera frame (pixels of points with z <= 0 are meaningless).
+    """
+    T = np.asarray(T_camera_points, dtype=np.float64)
+    if T.shape != (4, 4):
+        raise ValueError(f"T_camera_points: expected a 4x4 pose, got shape {T.shape}")
+    p = _points(points, "points") @ T[:3, :3].T + T[:3, 3]              # R P + t
+    return project(K, p), p[:, 2]
+
+
+def pixel_rays(K: ArrayLike, uv: ArrayLike) -> NDArray[np.float64]:
+    """Rays ``K^-1 [u, v, 1]'`` of pixels (z = 1 up to rounding): back-projection at unit depth.
+
+    Parameters
+    ----------
+    K : array_like of shape (3, 3)
+    uv : array_like of shape (..., 2)
+        Pixel coordinates, u the column and v the row.
+
+    Returns
+    -------
+    ndarray of shape (..., 3)
+        The camera-frame point at depth z of pixel (u, v) is ``z * ray``.
+    """
+    K = check_camera_matrix(K)
+    uv = np.asarray(uv, dtype=np.float64)
+    if uv.ndim < 1 or uv.shape[-1] != 2:
+        raise ValueError(f"uv: expected pixel coordinates of shape (..., 2), got shape {uv.shape}")
+    homogeneous = np.concatenate([uv, np.ones(uv.shape[:-1] + (1,))], axis=-1)   # [u, v, 1]
+    return homogeneous @ np.linalg.inv(K).T                                     # K^-1 [u, v, 1]'
