@@ -6,9 +6,9 @@ import cv2
 import numpy as np
 import pytest
 
-from probrob.arm.slam import (FrameToFrameVO, RGBDFrame, RGBDSlam, TrackState, VisualJointEstimator,
-                              project)
+from probrob.arm.slam import FrameToFrameVO, RGBDFrame, RGBDSlam, TrackState, VisualJointEstimator
 from probrob.core.se3 import invert
+from probrob.geometry.camera import project_from_pose
 
 pytest.importorskip("pybullet")
 
@@ -97,7 +97,7 @@ def test_no_board_in_view_waits_for_the_anchor(sequence):
     m = 0.03
     corners = np.array([[-m, -m, 0], [sx + m, -m, 0], [sx + m, sy + m, 0], [-m, sy + m, 0]])
     corners_base = corners @ sequence["T_base_board"][:3, :3].T + sequence["T_base_board"][:3, 3]
-    uv, _ = project(invert(T), corners_base, frame.K)
+    uv, _ = project_from_pose(invert(T), frame.K, corners_base)
     rgb = frame.rgb.copy()
     cv2.fillConvexPoly(rgb, np.round(uv).astype(np.int32), (128, 128, 128))
     covered = RGBDFrame(rgb, frame.depth, frame.K)
