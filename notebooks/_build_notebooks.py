@@ -1167,14 +1167,14 @@ import numpy as np
 from IPython.display import Markdown, display
 
 from probrob.arm.charuco import estimate_board_pose
-from probrob.arm.dh import IRB120, forward_kinematics, link_frames
 from probrob.arm.evaluation import evaluate_scenario
 from probrob.arm.ik import MatrixErrorLM
-from probrob.arm.jacobian import geometric_jacobian, numerical_jacobian
 from probrob.arm.kernels import lm_step, matrix_error, matrix_error_jacobian
 from probrob.arm.slam.pipeline import VisualJointEstimator
 from probrob.arm.trajectories import Trajectory
 from probrob.core.se3 import invert
+from probrob.geometry.dh import IRB120, forward_kinematics, link_frames
+from probrob.geometry.jacobian import geometric_jacobian, numerical_jacobian
 from probrob.sim.arm_cell import ArmCellScenario
 
 FAST = os.environ.get("PROBROB_FAST", "0") == "1"
@@ -1367,7 +1367,7 @@ assert reports["slam"].metrics.joints_mrad < 20.0, "SLAM + IK should stay well u
   `probrob exercise start geometric_jacobian mywork/`; `probrob exercise check <id> mywork/`
   grades them. Rerun section 3 with your `lm_step`.
 * Break a calibration: pass `offset_pose(scenario.T_flange_camera, (0, 0.002, 0.001, 0.004, 0, 0))`
-  (`probrob.arm.frames.offset_pose`) to `VisualJointEstimator` and watch the error move into
+  (`probrob.geometry.frames.offset_pose`) to `VisualJointEstimator` and watch the error move into
   the bias; `probrob compare arm -e slam_ik,slam_ik_board_offset,slam_ik_handeye_offset`
   does it for the whole motion.
 * The other motions: `ArmCellScenario("arm_cell", "move_rot")`, `"move_j"`, `"move_rnd"`,

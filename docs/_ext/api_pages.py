@@ -14,7 +14,7 @@ import pkgutil
 from pathlib import Path
 
 #: Page order: the layers as docs/architecture.md lists them; other packages follow.
-ORDER = ("core", "corridor", "localization", "tracking", "arm", "recovery", "cooperative",
+ORDER = ("core", "geometry", "corridor", "localization", "tracking", "arm", "recovery", "cooperative",
          "sim", "experiments", "viz", "testing", "bench", "exercises")
 #: Packages documented by their ``__init__`` only (their sub-packages are exercise folders).
 INIT_ONLY = ("exercises",)

@@ -26,10 +26,10 @@ from typing import Callable
 import numpy as np
 from scipy.optimize import least_squares
 
-from probrob.arm.dh import IRB120, _link_frames, forward_kinematics
 from probrob.arm.ik import LMSolver, MatrixErrorLM, TwistErrorLM
 from probrob.arm.trajectories import smooth_random_path
 from probrob.core.benchmarking import BenchmarkResult
+from probrob.geometry.dh import IRB120, _link_frames, forward_kinematics
 
 __all__ = ["bench_ik_warm_matrix", "bench_ik_warm_twist",
            "bench_ik_cold_matrix", "BENCHMARKS"]

@@ -22,12 +22,12 @@ import numbers
 
 import numpy as np
 
-from probrob.arm.dh import IRB120, DHTable
 from probrob.arm.ik import IKReason, LMSolver, MatrixErrorLM
-from probrob.arm.jacobian import geometric_jacobian
 from probrob.core.beliefs import GaussianBelief
 from probrob.core.estimator import Estimate, Estimator
 from probrob.core.se3 import check_rigid, invert
+from probrob.geometry.dh import IRB120, DHTable
+from probrob.geometry.jacobian import geometric_jacobian
 
 __all__ = ["CameraIKEstimator"]
 

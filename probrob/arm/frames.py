@@ -22,11 +22,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from probrob.core.se3 import check_rigid, exp_se3, invert
-from probrob.core.seeding import RNGLike, as_generator
+from probrob.core.se3 import check_rigid, invert
 
-__all__ = ["anchor_camera_pose", "camera_in_base", "flange_from_camera", "camera_from_flange",
-           "offset_pose", "perturb_pose"]
+__all__ = ["anchor_camera_pose", "camera_in_base", "flange_from_camera", "camera_from_flange"]
 
 
 def anchor_camera_pose(T_base_board: ArrayLike, T_camera_board: ArrayLike) -> NDArray[np.float64]:
@@ -52,33 +50,3 @@ def camera_from_flange(T_base_flange: ArrayLike, T_flange_camera: ArrayLike) -> 
     """T_base_camera = T_base_flange T_flange_camera (where the camera is, given the joints)."""
     return check_rigid(T_base_flange, "T_base_flange") @ check_rigid(
         T_flange_camera, "T_flange_camera")
-
-
-def offset_pose(T: ArrayLike, twist: ArrayLike) -> NDArray[np.float64]:
-    """T exp(xi^): a calibration error ``twist`` = (rho, phi) (m, rad) in T's own frame.
-
-    For the paper's bias analysis (sec. IV-C4, V-C): give the estimator a wrong
-    ``T_base_board`` or ``T_flange_camera`` and keep the true one in the simulation.
-    """
-    return check_rigid(T, "T") @ exp_se3(twist)
-
-
-def perturb_pose(T: ArrayLike, translation_std: float, rotation_std: float,
-                 rng: RNGLike) -> NDArray[np.float64]:
-    """T exp(xi^) with xi ~ N(0, diag(translation_std^2 I, rotation_std^2 I)) (m, rad).
-
-    Parameters
-    ----------
-    T : array_like of shape (4, 4)
-    translation_std, rotation_std : float
-        Standard deviations per axis (>= 0).
-    rng : int, SeedSequence or Generator
-        Source of the draw (required: same seed, same error).
-    """
-    for name, v in (("translation_std", translation_std), ("rotation_std", rotation_std)):
-        if not (np.isfinite(v) and v >= 0):
-            raise ValueError(f"{name}: expected a finite number >= 0, got {v!r}")
-    gen = as_generator(rng)
-    xi = np.concatenate([gen.normal(0.0, translation_std, 3) if translation_std else np.zeros(3),
-                         gen.normal(0.0, rotation_std, 3) if rotation_std else np.zeros(3)])
-    return offset_pose(T, xi)

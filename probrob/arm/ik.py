@@ -36,10 +36,10 @@ from typing import Iterable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from probrob.arm.dh import DHTable, _link_frames
-from probrob.arm.jacobian import jacobian_from_frames
 from probrob.arm.kernels import lm_step, matrix_error, matrix_error_jacobian, twist_error
 from probrob.core.seeding import RNGLike, as_generator
+from probrob.geometry.dh import DHTable, _link_frames
+from probrob.geometry.jacobian import jacobian_from_frames
 
 __all__ = ["JointLimits", "IKReason", "IKResult", "LMSolver", "MatrixErrorLM", "TwistErrorLM"]
 
@@ -134,7 +134,7 @@ class IKResult:
 
 
 class LMSolver(ABC):
-    """Damped least-squares IK of a :class:`~probrob.arm.dh.DHTable` arm (base class).
+    """Damped least-squares IK of a :class:`~probrob.geometry.dh.DHTable` arm (base class).
 
     Parameters
     ----------
@@ -367,7 +367,7 @@ class MatrixErrorLM(LMSolver):
 
     Examples
     --------
-    >>> from probrob.arm.dh import IRB120, forward_kinematics
+    >>> from probrob.geometry.dh import IRB120, forward_kinematics
     >>> q = np.array([0.3, -0.2, 0.4, 0.1, 0.5, -0.3])
     >>> res = MatrixErrorLM(IRB120).solve(forward_kinematics(IRB120, q), q + 0.05)
     >>> res.success, bool(np.allclose(res.q, q, atol=1e-7))

@@ -76,7 +76,7 @@ def matrix_error_jacobian(T_D: NDArray[np.float64], T_C: NDArray[np.float64],
     ----------
     T_D, T_C : ndarray of shape (4, 4)
     J_geo : ndarray of shape (6, n)
-        Geometric Jacobian at q_C (``probrob.arm.jacobian``).
+        Geometric Jacobian at q_C (``probrob.geometry.jacobian``).
 
     Returns
     -------

@@ -26,9 +26,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
-from probrob.arm.dh import IRB120, DHTable, forward_kinematics
 from probrob.arm.ik import LMSolver, MatrixErrorLM
-from probrob.arm.jacobian import geometric_jacobian
+from probrob.geometry.dh import IRB120, DHTable, forward_kinematics
+from probrob.geometry.jacobian import geometric_jacobian
 
 __all__ = ["Trajectory", "HEAD_DOWN_IRB120", "move_lin", "move_rot", "move_j", "move_rnd",
            "paper_scenarios", "smooth_random_path"]

@@ -22,11 +22,11 @@ def _ik_vs_pybullet(quick: bool):
     import numpy as np
     import pybullet as p
 
-    from probrob.arm.dh import IRB120, forward_kinematics
     from probrob.arm.ik import MatrixErrorLM
     from probrob.arm.trajectories import smooth_random_path
     from probrob.core.benchmarking import BenchmarkResult
     from probrob.core.se3 import as_rotation
+    from probrob.geometry.dh import IRB120, forward_kinematics
     from probrob.sim.paths import worlds_dir
 
     q_path, targets = smooth_random_path(60 if quick else 300)

@@ -156,7 +156,7 @@ _REGISTRY: tuple[Exercise, ...] = (
         id="geometric_jacobian",
         title="Analytic geometric Jacobian of a DH arm, against central differences (IRB 120)",
         function="geometric_jacobian",
-        reference="probrob.arm.jacobian:geometric_jacobian",
+        reference="probrob.geometry.jacobian:geometric_jacobian",
     ),
     Exercise(
         id="blur_indicator",

@@ -20,7 +20,7 @@ T_flange_camera):
 * ``slam_ik_kalman`` -- ``slam_ik`` fused with a constant-velocity joint Kalman filter;
 * ``slam_ik_board_offset``, ``slam_ik_handeye_offset`` (not run by default) -- ``slam_ik``
   told a wrong board pose or camera-to-flange transform (:data:`BOARD_OFFSET`,
-  :data:`HANDEYE_OFFSET`, via :func:`probrob.arm.frames.offset_pose`): the paper's bias
+  :data:`HANDEYE_OFFSET`, via :func:`probrob.geometry.frames.offset_pose`): the paper's bias
   analysis, the error moving from the standard deviation into the bias columns;
 * ``slam_ik_intrinsics_offset`` (not run by default) -- ``slam_ik`` told a wrong camera
   matrix (fx, fy +2 %, cx +3 px, :data:`INTRINSICS_OFFSET`) while the renders use the true K.
@@ -87,7 +87,7 @@ def wrong_intrinsics(K, offset=INTRINSICS_OFFSET) -> np.ndarray:
 def _visual(tracker: str, kalman: bool, board_offset=None, handeye_offset=None,
             intrinsics_offset=None):
     def factory(scenario: Any) -> Any:
-        from probrob.arm.frames import offset_pose
+        from probrob.geometry.frames import offset_pose
 
         if intrinsics_offset is not None:
             return _wrong_k_estimator(scenario, tracker, kalman, intrinsics_offset)
@@ -181,8 +181,8 @@ def arm_metrics(result: EpisodeResult, trajectory: Any) -> dict[str, float]:
 
     ``trajectory`` is :func:`arm_context`'s ``(trajectory, dh)`` or a Trajectory (the IRB 120).
     """
-    from probrob.arm.dh import IRB120, forward_kinematics
     from probrob.arm.evaluation import evaluate_scenario
+    from probrob.geometry.dh import IRB120, forward_kinematics
 
     trajectory, dh = trajectory if isinstance(trajectory, tuple) else (trajectory, IRB120)
     q = result.states[:, :dh.n_joints]

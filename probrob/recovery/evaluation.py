@@ -18,13 +18,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
-from probrob.arm.analytic_ik import analytic_ik
-from probrob.arm.dh import IRB120, DHTable, forward_kinematics
 from probrob.core.se3 import compose, invert, make_transform
 from probrob.core.seeding import RNGLike, as_generator
-from probrob.recovery.camera import look_at
+from probrob.geometry.analytic_ik import analytic_ik
+from probrob.geometry.dh import IRB120, DHTable, forward_kinematics
 from probrob.recovery.calibration import (CircleGrid, IntrinsicsScore, calibrate_intrinsics, render_grid_view,
                                           score_intrinsics)
+from probrob.recovery.camera import look_at
 from probrob.recovery.handeye import HOME_Q, HandEyeMethod, HandEyeScore, calibrate_hand_eye, score_hand_eye
 from probrob.recovery.localisation import LocalisationStatus, localise
 from probrob.recovery.pose import PoseError, pose_error
@@ -73,7 +73,7 @@ def calibration_viewpoints(n_views: int, T_flange_camera: ArrayLike, table_centr
 
     Camera positions ``centre + r (sin a cos b, sin a sin b, cos a)``, ``a <= max_tilt``,
     looking at the centre, rolled by ``U(-max_roll, max_roll)``; the flange pose
-    ``T_base_camera X^-1`` is solved in closed form (:func:`probrob.arm.analytic_ik`) and the
+    ``T_base_camera X^-1`` is solved in closed form (:func:`probrob.geometry.analytic_ik`) and the
     solution nearest ``home_q`` kept. Unreachable draws are redrawn (at most ``max_draws``).
 
     Returns

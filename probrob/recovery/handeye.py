@@ -23,10 +23,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
-from probrob.arm.dh import IRB120, DHTable, forward_kinematics
-from probrob.arm.frames import perturb_pose
 from probrob.core.se3 import check_rigid, compose, invert, make_transform
 from probrob.core.seeding import RNGLike, as_generator
+from probrob.geometry.dh import IRB120, DHTable, forward_kinematics
+from probrob.geometry.frames import perturb_pose
 
 __all__ = ["HandEyeMethod", "HandEyeResult", "HandEyeScore", "HandEyeData", "calibrate_hand_eye", "score_hand_eye",
            "synthetic_hand_eye_data", "compare_hand_eye_methods", "hand_eye_residual"]

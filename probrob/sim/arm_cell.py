@@ -3,7 +3,7 @@
 an RGB-D frame at every step.
 
 The world file's ``[arm_cell]`` table (``worlds/arm_cell.toml``) names the robot, its DH
-table (``dh``: a key of :data:`probrob.arm.dh.DH_TABLES`, ``"irb120"`` by default; the
+table (``dh``: a key of :data:`probrob.geometry.dh.DH_TABLES`, ``"irb120"`` by default; the
 URDF's flange link ``flange_link`` must be that table's flange frame and the world's base
 frame its frame 0; ``worlds/arm_cell_xarm6.toml``, ``worlds/arm_cell_iiwa.toml``), the
 flange camera, the ChArUco board body and its layout, the start joints and the sample
@@ -41,10 +41,10 @@ from typing import Any
 import numpy as np
 
 from probrob.arm.charuco import CharucoSpec
-from probrob.arm.dh import DH_TABLES, forward_kinematics
 from probrob.arm.slam.rgbd import RGBDFrame
 from probrob.arm.trajectories import Trajectory, move_j, move_lin, move_rnd, move_rot
 from probrob.core.errors import NotResetError, WorldError
+from probrob.geometry.dh import DH_TABLES, forward_kinematics
 from probrob.sim.corridor import child_seeds
 from probrob.sim.paths import resolve_world_path
 from probrob.sim.schema import Field, check_table, world_error

@@ -1,7 +1,7 @@
 """The mobile manipulator world of the vision fault recovery (seed 003, Blessing/Lanser/Zierl).
 
 ``worlds/recovery_cell.toml``: a kinematic mobile platform (box and wheels) carrying an
-IRB 120 (``worlds/assets/irb120.urdf``, :func:`probrob.arm.urdf.dh_to_urdf`) with a CCD
+IRB 120 (``worlds/assets/irb120.urdf``, :func:`probrob.geometry.urdf.dh_to_urdf`) with a CCD
 camera in the gripper at a true hand-eye transform ``X = T_flange_camera`` the estimators
 never see, a calibration table with circular marks on a bracket of the platform, a toolbox
 with polyhedral workpieces on a bench, one lamp and shiny surfaces; occluders are placed
@@ -45,11 +45,11 @@ import pybullet as p
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
-from probrob.arm.analytic_ik import analytic_ik
-from probrob.arm.dh import IRB120, forward_kinematics
 from probrob.core.errors import ClosedError, WorldError
 from probrob.core.se3 import check_rigid, invert, make_transform
 from probrob.core.seeding import RNGLike, as_generator
+from probrob.geometry.analytic_ik import analytic_ik
+from probrob.geometry.dh import IRB120, forward_kinematics
 from probrob.recovery.calibration import CircleGrid
 from probrob.recovery.models import WORKPIECES, PolyhedralModel
 from probrob.recovery.planner import CameraSettings

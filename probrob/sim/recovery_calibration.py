@@ -26,9 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from probrob.arm.dh import forward_kinematics
 from probrob.core.se3 import invert
 from probrob.core.seeding import RNGLike, as_generator
+from probrob.geometry.dh import forward_kinematics
 from probrob.recovery.calibration import IntrinsicsResult, IntrinsicsScore, calibrate_intrinsics, score_intrinsics
 from probrob.recovery.evaluation import calibration_viewpoints
 from probrob.recovery.handeye import HandEyeMethod, calibrate_hand_eye, score_hand_eye

@@ -6,13 +6,14 @@ import numpy as np
 import pytest
 from filterpy.common import Q_continuous_white_noise
 
-from probrob.arm.dh import IRB120, forward_kinematics
 from probrob.arm.estimator import CameraIKEstimator
-from probrob.arm.frames import camera_from_flange, perturb_pose
+from probrob.arm.frames import camera_from_flange
 from probrob.arm.kalman import JointKalmanFilter
 from probrob.arm.trajectories import smooth_random_path
 from probrob.core.beliefs import GaussianBelief
 from probrob.core.se3 import make_transform
+from probrob.geometry.dh import IRB120, forward_kinematics
+from probrob.geometry.frames import perturb_pose
 from probrob.testing import CheckEpisode, check_estimator
 
 T_FLANGE_CAMERA = make_transform(None, [0.0, 0.05, 0.03])      # camera 5 cm beside the flange

@@ -7,10 +7,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from probrob.arm.dh import IRB120, forward_kinematics, within_limits
 from probrob.arm.ik import IKReason, IKResult, JointLimits, MatrixErrorLM, TwistErrorLM
 from probrob.arm.kernels import lm_step, matrix_error, matrix_error_jacobian
-from probrob.arm.jacobian import geometric_jacobian
+from probrob.geometry.dh import IRB120, forward_kinematics, within_limits
+from probrob.geometry.jacobian import geometric_jacobian
 
 SOLVERS = [MatrixErrorLM, TwistErrorLM]
 

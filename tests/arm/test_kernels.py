@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from probrob.arm.dh import IRB120, forward_kinematics
-from probrob.arm.jacobian import geometric_jacobian
 from probrob.arm.kernels import (lm_step, matrix_error, matrix_error_jacobian, rotation_vector,
                                  twist_error)
+from probrob.geometry.dh import IRB120, forward_kinematics
+from probrob.geometry.jacobian import geometric_jacobian
 
 
 def test_matrix_error_is_vec_of_the_relative_transform_minus_identity(random_q):

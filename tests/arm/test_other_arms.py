@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from probrob.arm.dh import DH_TABLES, KUKA_IIWA, XARM6, forward_kinematics
+from probrob.geometry.dh import DH_TABLES, KUKA_IIWA, XARM6, forward_kinematics
 
 pybullet = pytest.importorskip("pybullet")
 pybullet_data = pytest.importorskip("pybullet_data")

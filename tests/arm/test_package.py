@@ -9,8 +9,8 @@ import numpy as np
 
 from probrob.arm.bench import BENCHMARKS
 from probrob.arm.trajectories import smooth_random_path
-from probrob.arm.dh import IRB120, within_limits
-from probrob.arm.jacobian import geometric_jacobian
+from probrob.geometry.dh import IRB120, within_limits
+from probrob.geometry.jacobian import geometric_jacobian
 
 
 def test_importing_probrob_arm_imports_neither_pybullet_nor_matplotlib():

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 
 from probrob.arm.charuco import CharucoSpec, estimate_board_pose, render_board_view
-from probrob.arm.dh import IRB120, forward_kinematics
 from probrob.arm.estimator import CameraIKEstimator
 from probrob.arm.frames import anchor_camera_pose, camera_from_flange, flange_from_camera
 from probrob.arm.ik import MatrixErrorLM
@@ -13,6 +12,7 @@ from probrob.arm.trajectories import HEAD_DOWN_IRB120
 from probrob.core.beliefs import GaussianBelief
 from probrob.core.metrics import rotation_angle_error
 from probrob.core.se3 import make_transform
+from probrob.geometry.dh import IRB120, forward_kinematics
 
 SPEC = CharucoSpec()
 K = np.array([[525.0, 0, 319.5], [0, 525.0, 239.5], [0, 0, 1]])

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from probrob.arm.dh import IRB120, forward_kinematics, within_limits
 from probrob.arm.trajectories import (HEAD_DOWN_IRB120, move_j, move_lin, move_rnd, move_rot,
                                       paper_scenarios)
+from probrob.geometry.dh import IRB120, forward_kinematics, within_limits
 
 RATE = 10.0                                             # Hz: coarse, to keep the tests fast
 

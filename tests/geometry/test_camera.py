@@ -14,11 +14,6 @@ from probrob.geometry.camera import (check_camera_matrix, intrinsics_parts, pixe
 K = np.array([[520.0, 0.0, 319.5], [0.0, 515.0, 239.5], [0.0, 0.0, 1.0]])
 
 
-@pytest.fixture
-def rng():
-    return np.random.default_rng(1305)
-
-
 def _with(**entries):
     out = K.copy()
     for key, value in entries.items():

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from probrob.arm.dh import IRB120, forward_kinematics
+from probrob.geometry.dh import IRB120, forward_kinematics
 from probrob.recovery.evaluation import (DEFAULT_TABLE_CENTRE, DEFAULT_X, calibration_chain, calibration_viewpoints,
                                          recognition_trials)
 from probrob.recovery.handeye import HandEyeMethod

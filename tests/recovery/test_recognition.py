@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from probrob.arm.frames import perturb_pose
 from probrob.core.se3 import invert, make_transform
+from probrob.geometry.frames import perturb_pose
 from probrob.recovery.camera import look_at
 from probrob.recovery.lines import LineDetector, Preprocessing, extract_lines, merge_collinear, segment_lengths
 from probrob.recovery.localisation import LocalisationStatus, localise

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from probrob.arm.charuco import estimate_board_pose
-from probrob.arm.dh import IRB120, forward_kinematics
 from probrob.arm.frames import anchor_camera_pose
 from probrob.arm.slam import RGBDFrame, backproject
 from probrob.core.errors import NotResetError
 from probrob.core.se3 import invert
+from probrob.geometry.dh import IRB120, forward_kinematics
 from probrob.sim.arm_cell import ArmCellScenario
 
 

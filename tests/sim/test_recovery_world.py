@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from probrob.arm.dh import forward_kinematics
 from probrob.core.errors import ClosedError, WorldError
 from probrob.core.se3 import invert, make_transform
+from probrob.geometry.dh import forward_kinematics
 from probrob.recovery import CameraSettings, box, find_grid
 from probrob.recovery.camera import look_at
+from probrob.recovery.models import l_block
 from probrob.sim.paths import worlds_dir
 from probrob.sim.recovery import RecoveryWorld
 from probrob.sim.recovery_assets import triangulate_polygon, workpiece_obj
-from probrob.recovery.models import l_block
 
 
 @pytest.fixture(scope="module")

@@ -3,7 +3,7 @@
 Run from anywhere: ``python worlds/assets/make_arm_cell_assets.py``. The files are committed;
 this script is how they were made, and re-running it gives the same files (seeded).
 
-* ``irb120.urdf`` -- the ABB IRB 120 from its DH table (:func:`probrob.arm.urdf.dh_to_urdf`),
+* ``irb120.urdf`` -- the ABB IRB 120 from its DH table (:func:`probrob.geometry.urdf.dh_to_urdf`),
   its links ``base_link``, ``link_1`` .. ``link_6`` and ``flange`` (= the DH flange frame).
 * ``arm_charuco.png`` + ``arm_charuco.obj`` / ``.mtl`` / ``.urdf`` -- the ChArUco board of
   :data:`BOARD` (:func:`probrob.arm.charuco.board_image`, 100 px per square) on a quad whose
@@ -23,8 +23,8 @@ import cv2
 import numpy as np
 
 from probrob.arm.charuco import CharucoSpec, board_image
-from probrob.arm.dh import IRB120
-from probrob.arm.urdf import IRB120_MAX_SPEED, dh_to_urdf
+from probrob.geometry.dh import IRB120
+from probrob.geometry.urdf import IRB120_MAX_SPEED, dh_to_urdf
 
 HERE = Path(__file__).resolve().parent
 SEED = 20260502

@@ -40,7 +40,7 @@ class BoardAnchor:
         The board's layout.
     T_base_board : array_like of shape (4, 4)
         The board's pose in the robot base frame (known from assembly, or wrong on purpose
-        for the paper's bias analysis, :func:`probrob.arm.frames.offset_pose`).
+        for the paper's bias analysis, :func:`probrob.geometry.frames.offset_pose`).
     min_corners : int
         Fewer ChArUco corners: no anchor.
     max_reprojection_px : float

@@ -15,7 +15,6 @@ from __future__ import annotations
 import numpy as np
 
 from probrob.arm.charuco import CharucoSpec
-from probrob.arm.dh import IRB120, DHTable
 from probrob.arm.estimator import CameraIKEstimator
 from probrob.arm.kalman import JointKalmanFilter
 from probrob.arm.slam.result import TrackState
@@ -24,6 +23,7 @@ from probrob.arm.slam.tracker import RGBDSlam
 from probrob.arm.slam.vo import FrameToFrameVO
 from probrob.core.beliefs import GaussianBelief
 from probrob.core.estimator import Estimate, Estimator
+from probrob.geometry.dh import IRB120, DHTable
 
 __all__ = ["VisualJointEstimator", "TRACKERS"]
 

@@ -2,7 +2,7 @@
 
 The inverse kinematics of the eye-in-hand arm (``shared/seeds/002``, eq. 1) needs the
 Jacobian of the flange pose with respect to the joints. For a serial arm of revolute joints
-in standard Denavit-Hartenberg parameters (``probrob.arm.dh``: frame i sits at the distal end
+in standard Denavit-Hartenberg parameters (``probrob.geometry.dh``: frame i sits at the distal end
 of link i, joint i turns about the z axis of frame i - 1) the geometric Jacobian J(q), of
 shape (6, n), maps joint rates to the flange's linear and angular velocity, both in base
 coordinates:
@@ -16,7 +16,7 @@ and Control*, sec. 4.6),
 
 with z_{i-1} and p_{i-1} the z axis (third column of the rotation) and origin of frame i - 1
 in the base frame (frame 0 is the base: z_0 = (0, 0, 1), p_0 = 0), and p_n the flange
-origin. ``probrob.arm.dh.link_frames(dh, q)`` returns the n + 1 frames T_00 = I, T_01, ...,
+origin. ``probrob.geometry.dh.link_frames(dh, q)`` returns the n + 1 frames T_00 = I, T_01, ...,
 T_0n (shape (n + 1, 4, 4)); the forward kinematics is ``forward_kinematics(dh, q)`` = T_0n.
 
 The Jacobian is the linearisation of the kinematics: to first order a small joint change dq
@@ -33,7 +33,7 @@ Only q of shape (n,) is graded (the library also accepts a batch (m, n)).
 
 What the tests check
 --------------------
-* the shape (6, n) and agreement with probrob's ``probrob.arm.jacobian.geometric_jacobian``
+* the shape (6, n) and agreement with probrob's ``probrob.geometry.jacobian.geometric_jacobian``
   and ``numerical_jacobian`` on the ABB IRB 120;
 * agreement with the tests' own central differences of the forward kinematics;
 * the closed form of a planar two-link arm;
@@ -46,7 +46,7 @@ Run ``probrob exercise check geometric_jacobian DIR`` to grade ``DIR/geometric_j
 
 import numpy as np
 
-from probrob.arm.dh import forward_kinematics, link_frames  # noqa: F401
+from probrob.geometry.dh import forward_kinematics, link_frames  # noqa: F401
 
 
 def geometric_jacobian(dh, q):
@@ -54,8 +54,8 @@ def geometric_jacobian(dh, q):
 
     Parameters
     ----------
-    dh : probrob.arm.dh.DHTable
-        The arm (``probrob.arm.dh.IRB120`` for the paper's robot).
+    dh : probrob.geometry.dh.DHTable
+        The arm (``probrob.geometry.dh.IRB120`` for the paper's robot).
     q : array_like of shape (n_joints,)
         Joint angles (rad).
 

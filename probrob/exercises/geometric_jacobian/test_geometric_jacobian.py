@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from probrob.arm.dh import IRB120, DHTable, forward_kinematics
-from probrob.arm.jacobian import numerical_jacobian
 from probrob.exercises import get_exercise
+from probrob.geometry.dh import IRB120, DHTable, forward_kinematics
+from probrob.geometry.jacobian import numerical_jacobian
 
 EXERCISE = "geometric_jacobian"
 

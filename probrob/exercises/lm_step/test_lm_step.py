@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from scipy.linalg import lstsq
 
-from probrob.arm.dh import IRB120, forward_kinematics
-from probrob.arm.jacobian import geometric_jacobian
 from probrob.arm.kernels import matrix_error, matrix_error_jacobian
 from probrob.exercises import get_exercise
+from probrob.geometry.dh import IRB120, forward_kinematics
+from probrob.geometry.jacobian import geometric_jacobian
 
 EXERCISE = "lm_step"
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from probrob.arm.dh import IRB120, forward_kinematics
-from probrob.arm.jacobian import geometric_jacobian, numerical_jacobian
+from probrob.geometry.dh import IRB120, forward_kinematics
+from probrob.geometry.jacobian import geometric_jacobian, numerical_jacobian
 
 
 def test_analytic_equals_numerical_at_random_configurations(random_q):

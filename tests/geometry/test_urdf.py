@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from probrob.arm.dh import IRB120, DHTable, forward_kinematics
-from probrob.arm.urdf import IRB120_MAX_SPEED, dh_to_urdf
+from probrob.geometry.dh import IRB120, DHTable, forward_kinematics
+from probrob.geometry.urdf import IRB120_MAX_SPEED, dh_to_urdf
 
 
 def _parse_chain(text):

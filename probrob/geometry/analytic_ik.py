@@ -1,6 +1,7 @@
 """Closed-form IK of 6R arms with a spherical wrist in the IRB 120's DH layout (Pieper).
 
-An independent check of the LM solvers and a way to list every branch (shoulder front /
+An independent check of the eye-in-hand lecture's LM solvers (:mod:`probrob.arm.ik`), the
+recovery's way to reach a calibration view, and a way to list every branch (shoulder front /
 back, elbow up / down, wrist flip: up to 8, more where axis 6's +-400 deg range holds two
 turns). The table must have the IRB 120's structure: twists (-pi/2, 0, -pi/2, pi/2, -pi/2,
 0), d2 = d3 = d5 = 0, a4 = a5 = a6 = 0 (a1, d1, a2, a3, d4, d6 and the offsets free).
@@ -32,8 +33,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
-from probrob.arm.dh import DHTable, dh_transforms, forward_kinematics
 from probrob.core.se3 import check_rigid
+from probrob.geometry.dh import DHTable, dh_transforms, forward_kinematics
 
 __all__ = ["analytic_ik", "check_spherical_wrist_layout"]
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from probrob.arm.dh import (IRB120, DHTable, dh_transforms, forward_kinematics, link_frames,
+from probrob.geometry.dh import (IRB120, DHTable, dh_transforms, forward_kinematics, link_frames,
                             within_limits)
 
 

@@ -15,14 +15,14 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from probrob.arm.dh import DHTable, forward_kinematics, link_frames
 from probrob.core.se3 import log_se3
+from probrob.geometry.dh import DHTable, forward_kinematics, link_frames
 
 __all__ = ["geometric_jacobian", "jacobian_from_frames", "numerical_jacobian"]
 
 
 def jacobian_from_frames(frames: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Geometric Jacobian from the link frames of :func:`probrob.arm.dh.link_frames`.
+    """Geometric Jacobian from the link frames of :func:`probrob.geometry.dh.link_frames`.
 
     Parameters
     ----------

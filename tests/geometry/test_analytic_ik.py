@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from probrob.arm.analytic_ik import analytic_ik
-from probrob.arm.dh import IRB120, DHTable, forward_kinematics, within_limits
 from probrob.arm.ik import MatrixErrorLM, TwistErrorLM
+from probrob.geometry.analytic_ik import analytic_ik
+from probrob.geometry.dh import IRB120, DHTable, forward_kinematics, within_limits
 
 
 def test_the_true_joints_are_among_the_closed_form_solutions(rng):

@@ -14,7 +14,8 @@ joints are revolute. Lengths are in metres, angles in radians.
 References
 ----------
 J. Denavit, R. S. Hartenberg, "A kinematic notation for lower-pair mechanisms based on
-matrices", J. Applied Mechanics 22(2), 215-221, 1955 (the paper's ref. [20]).
+matrices", J. Applied Mechanics 22(2), 215-221, 1955 (ref. [20] of *Eye-In-Hand Pose
+Estimation of Industrial Robots*, the eye-in-hand lecture's paper).
 """
 
 from __future__ import annotations
@@ -293,7 +294,7 @@ _DEG = np.pi / 180.0
 #: specification IRB 120* (3HAC035960-001); the same lengths appear in the DH table of
 #: M. Gaudreault, A. Joubair, I. Bonev, "Self-calibration of an industrial robot using a
 #: novel affordable 3D measuring device", Sensors 18(10), 3380, 2018. Axis 3's range is
-#: -110 .. +70 deg there (not -90 .. +70). ``tests/arm/test_dh.py`` checks this table
+#: -110 .. +70 deg there (not -90 .. +70). ``tests/geometry/test_dh.py`` checks this table
 #: against that URDF's joint chain.
 IRB120 = DHTable(
     a=[0.0, 0.270, 0.070, 0.0, 0.0, 0.0],

@@ -8,7 +8,7 @@ its fixed origin, so the URDF groups the product as
 
 joint i has origin C_{i-1} (identity for joint 1) and axis z; a fixed joint with origin C_n
 carries the ``flange`` link, whose frame is the DH flange frame of
-:func:`probrob.arm.dh.forward_kinematics`. Link frames in between are not the DH frames
+:func:`probrob.geometry.dh.forward_kinematics`. Link frames in between are not the DH frames
 (each sits on its joint axis). Each link gets a cylinder from its origin to the next joint
 (visual and collision) and a small inertia, enough for PyBullet with a fixed base.
 """
@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
-from probrob.arm.dh import DHTable
+from probrob.geometry.dh import DHTable
 
 __all__ = ["dh_to_urdf", "IRB120_MAX_SPEED"]
 

@@ -1,0 +1,11 @@
+"""Fixtures of the shared-geometry tests (``random_q``: tests/conftest.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(20240502)
