@@ -9,6 +9,7 @@ import pytest
 
 from probrob.arm.ik import IKReason, IKResult, JointLimits, MatrixErrorLM, TwistErrorLM
 from probrob.arm.kernels import lm_step, matrix_error, matrix_error_jacobian
+from probrob.geometry.analytic_ik import analytic_ik
 from probrob.geometry.dh import IRB120, forward_kinematics, within_limits
 from probrob.geometry.jacobian import geometric_jacobian
 
@@ -195,3 +196,13 @@ def test_result_does_not_alias_the_start():
     res = MatrixErrorLM(IRB120).solve(forward_kinematics(IRB120, q0), q0)
     q0[0] = 1.0
     assert res.q[0] == 0.0
+
+
+@pytest.mark.parametrize("solver_cls", SOLVERS)
+def test_lm_solutions_are_closed_form_branches(solver_cls, rng):
+    solver = solver_cls(IRB120)
+    for q in rng.uniform(IRB120.lower, IRB120.upper, size=(8, 6)):
+        T = forward_kinematics(IRB120, q)
+        res = solver.solve(T, rng=rng)
+        if res.success:
+            assert np.abs(analytic_ik(IRB120, T) - res.q).max(axis=1).min() < 1e-6

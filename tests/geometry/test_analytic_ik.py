@@ -1,11 +1,10 @@
-"""Closed-form IK of the IRB 120: every branch, and agreement with the LM solvers."""
+"""Closed-form IK of the IRB 120: every branch (tests/arm/test_ik.py: the LM solvers agree)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from probrob.arm.ik import MatrixErrorLM, TwistErrorLM
 from probrob.geometry.analytic_ik import analytic_ik
 from probrob.geometry.dh import IRB120, DHTable, forward_kinematics, within_limits
 
@@ -26,16 +25,6 @@ def test_without_limits_there_are_up_to_eight_branches(rng):
     assert len(free) == 8                                # shoulder x elbow x wrist
     assert np.all(np.abs(free) <= np.pi + 1e-9)
     assert len(np.unique(np.sign(free[:, 4]))) == 2      # both wrist flips
-
-
-@pytest.mark.parametrize("solver_cls", [MatrixErrorLM, TwistErrorLM])
-def test_lm_solutions_are_closed_form_branches(solver_cls, rng):
-    solver = solver_cls(IRB120)
-    for q in rng.uniform(IRB120.lower, IRB120.upper, size=(8, 6)):
-        T = forward_kinematics(IRB120, q)
-        res = solver.solve(T, rng=rng)
-        if res.success:
-            assert np.abs(analytic_ik(IRB120, T) - res.q).max(axis=1).min() < 1e-6
 
 
 def test_unreachable_target_has_no_solution():
