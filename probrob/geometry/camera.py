@@ -22,13 +22,12 @@ R. Hartley, A. Zisserman, *Multiple View Geometry in Computer Vision*, 2nd ed., 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["check_camera_matrix", "intrinsics_parts", "project", "project_from_pose", "pixel_rays"]
-
-_LAST_ROW = np.array([0.0, 0.0, 1.0])
-
 
 def check_camera_matrix(K: ArrayLike, name: str = "K") -> NDArray[np.float64]:
     """K as a float64 array ``[[f_x, 0, c_x], [0, f_y, c_y], [0, 0, 1]]``, f_x, f_y > 0.
@@ -56,13 +55,15 @@ def check_camera_matrix(K: ArrayLike, name: str = "K") -> NDArray[np.float64]:
         a = np.asarray(K, dtype=np.float64)
     except (TypeError, ValueError):
         raise ValueError(f"{name}: expected a 3x3 camera matrix of numbers, got {K!r}") from None
-    if a.shape != (3, 3) or not np.all(np.isfinite(a)):
-        raise ValueError(f"{name}: expected a finite 3x3 camera matrix, got "
-                         + (f"{a.tolist()}" if a.shape == (3, 3) else f"shape {a.shape}"))
-    if not (a[0, 0] > 0 and a[1, 1] > 0 and a[0, 1] == 0 and a[1, 0] == 0
-            and np.array_equal(a[2], _LAST_ROW)):
+    if a.shape != (3, 3):
+        raise ValueError(f"{name}: expected a finite 3x3 camera matrix, got shape {a.shape}")
+    rows = a.tolist()                    # plain floats: a few comparisons, in about 1 us
+    (fx, skew, _), (below, fy, _), last = rows
+    if not all(math.isfinite(v) for row in rows for v in row):
+        raise ValueError(f"{name}: expected a finite 3x3 camera matrix, got {rows}")
+    if not (fx > 0 and fy > 0 and skew == 0 and below == 0 and last == [0.0, 0.0, 1.0]):
         raise ValueError(f"{name}: expected [[f_x, 0, c_x], [0, f_y, c_y], [0, 0, 1]] with "
-                         f"f_x, f_y > 0, got {a.tolist()}")
+                         f"f_x, f_y > 0, got {rows}")
     return a
 
 
