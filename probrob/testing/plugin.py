@@ -146,6 +146,34 @@ def exercise_reference(exercise: Any) -> Callable[..., Any]:
 
 
 @pytest.fixture
+def exercise_companion(exercise_impl: Callable[..., Any], exercise_impl_name: str,
+                       exercise: Any) -> Callable[[str], Callable[..., Any]]:
+    """``companion(name)``: another function the graded file defines beside the exercise's.
+
+    Some exercises ask for two or three functions that build on each other; the tests take
+    the others from the same file as the graded one (the student's module), or from the
+    reference kernel's module when the reference is graded. A student's file without the
+    function fails the test with a message saying what to add.
+    """
+    import importlib
+    import sys
+
+    if exercise_impl_name == "reference":
+        module = importlib.import_module(exercise.reference.partition(":")[0])
+    else:
+        module = sys.modules.get(getattr(exercise_impl, "__module__", ""), None)
+
+    def companion(name: str) -> Callable[..., Any]:
+        fn = getattr(module, name, None)
+        if not callable(fn):
+            pytest.fail(f"your file must also define {name}() (see the module docstring)",
+                        pytrace=False)
+        return fn
+
+    return companion
+
+
+@pytest.fixture
 def exercise_impl_name(request: pytest.FixtureRequest) -> str:
     """``"reference"`` or ``"student"``: which implementation this session grades."""
     return request.config.getoption("--probrob-impl")

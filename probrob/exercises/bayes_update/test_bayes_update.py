@@ -18,11 +18,6 @@ def update(exercise_impl):
 
 
 @pytest.fixture
-def reference(exercise_reference):
-    return exercise_reference
-
-
-@pytest.fixture
 def rng():
     return np.random.default_rng(20260101)
 
@@ -51,12 +46,12 @@ def test_agrees_with_filterpy(update, rng):
         np.testing.assert_allclose(np.exp(out), expected, rtol=1e-10, atol=1e-14)
 
 
-def test_agrees_with_probrob_kernel(update, reference, rng):
+def test_agrees_with_probrob_kernel(update, exercise_reference, rng):
     for _ in range(20):
         n = int(rng.integers(1, 80))
         log_prior = _random_log_belief(rng, n)
         log_lik = rng.normal(-50, 30, n)
-        np.testing.assert_allclose(update(log_prior, log_lik), reference(log_prior, log_lik),
+        np.testing.assert_allclose(update(log_prior, log_lik), exercise_reference(log_prior, log_lik),
                                    rtol=1e-10, atol=1e-10)
 
 

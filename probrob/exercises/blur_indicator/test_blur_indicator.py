@@ -33,11 +33,6 @@ def indicator(exercise_impl):
 
 
 @pytest.fixture
-def reference(exercise_reference):
-    return exercise_reference
-
-
-@pytest.fixture
 def rng():
     return np.random.default_rng(20261214)
 
@@ -74,12 +69,12 @@ def _numpy_measures(g):
 
 
 @pytest.mark.parametrize("measure", MEASURES, ids=[m.name for m in MEASURES])
-def test_agrees_with_probrob(indicator, reference, clean, measure):
+def test_agrees_with_probrob(indicator, exercise_reference, clean, measure):
     for part, sigma in [(0, 0.0), (0, 0.8), (0, 1.6), (0, 3.0), (1, 0.0), (1, 2.2)]:
         img = clean if part == 0 else render_model(wedge(), view_pose(wedge(), [0.3, -1, 1], 0.55), K, (640, 480))
         img = _noisy(blur(img, sigma), seed=part)
         for ctx in (CTX, None):
-            got, want = indicator(img, ctx, Thresholds(), measure), reference(img, ctx, Thresholds(), measure)
+            got, want = indicator(img, ctx, Thresholds(), measure), exercise_reference(img, ctx, Thresholds(), measure)
             assert isinstance(got, IndicatorResult), f"expected an IndicatorResult, got {type(got).__name__}"
             assert got.fault is FaultKind.BLUR
             np.testing.assert_allclose(got.value, want.value, rtol=1e-9, atol=1e-12,

@@ -9,7 +9,6 @@ here, to probrob's kernel, to scipy's cosine distance and to a synthetic object 
 orientation and position are known.
 """
 
-import sys
 
 import numpy as np
 import pytest
@@ -24,32 +23,19 @@ from probrob.tracking.synthetic import codebook_crops, intrinsics, molecule, ren
 SIGMA = 0.05
 
 
-def _companion(impl, name):
-    """``name`` from the module that defines ``impl`` (the student's file), or from
-    :mod:`probrob.tracking.kernels` when ``impl`` is the library's own kernel."""
-    module = sys.modules.get(getattr(impl, "__module__", ""), None)
-    fn = getattr(module, name, None)
-    if impl is getattr(library, getattr(impl, "__name__", ""), None):
-        fn = getattr(library, name)                    # the reference (re-exported there)
-    if not callable(fn):
-        pytest.fail(f"your file must also define {name}() (see the module docstring)",
-                    pytrace=False)
-    return fn
-
-
 @pytest.fixture
 def rotation_likelihood(exercise_impl):
     return exercise_impl
 
 
 @pytest.fixture
-def cosine_similarity(exercise_impl):
-    return _companion(exercise_impl, "cosine_similarity")
+def cosine_similarity(exercise_companion):
+    return exercise_companion("cosine_similarity")
 
 
 @pytest.fixture
-def observation_likelihood(exercise_impl):
-    return _companion(exercise_impl, "observation_likelihood")
+def observation_likelihood(exercise_companion):
+    return exercise_companion("observation_likelihood")
 
 
 @pytest.fixture

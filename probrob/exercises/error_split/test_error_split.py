@@ -16,11 +16,6 @@ def split(exercise_impl):
 
 
 @pytest.fixture
-def reference(exercise_reference):
-    return exercise_reference
-
-
-@pytest.fixture
 def rng():
     return np.random.default_rng(20260506)
 
@@ -30,10 +25,10 @@ def _joint_errors(rng, n=200, m=6):
     return rng.normal(0.0, 0.004, m) + rng.normal(0.0, 0.002, (n, m))
 
 
-def test_agrees_with_probrob(split, reference, rng):
+def test_agrees_with_probrob(split, exercise_reference, rng):
     e = _joint_errors(rng)
     for scale in (1.0, 1e3):
-        got, want = split(e, scale), reference(e, scale)
+        got, want = split(e, scale), exercise_reference(e, scale)
         for name in ("rms", "bias", "std"):
             np.testing.assert_allclose(getattr(got, name), getattr(want, name), rtol=1e-12,
                                        err_msg=f"{name} differs from probrob's error_split")

@@ -19,11 +19,6 @@ def jacobian(exercise_impl):
 
 
 @pytest.fixture
-def reference(exercise_reference):
-    return exercise_reference
-
-
-@pytest.fixture
 def rng():
     return np.random.default_rng(20260507)
 
@@ -50,10 +45,10 @@ def test_shape(jacobian, rng):
     assert J.shape == (6, 6), f"expected shape (6, 6), got {J.shape}"
 
 
-def test_agrees_with_probrob(jacobian, reference, rng):
+def test_agrees_with_probrob(jacobian, exercise_reference, rng):
     for _ in range(10):
         q = _random_q(rng)
-        np.testing.assert_allclose(jacobian(IRB120, q), reference(IRB120, q), rtol=1e-10,
+        np.testing.assert_allclose(jacobian(IRB120, q), exercise_reference(IRB120, q), rtol=1e-10,
                                    atol=1e-12)
 
 

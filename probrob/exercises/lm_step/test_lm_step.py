@@ -19,11 +19,6 @@ def step(exercise_impl):
 
 
 @pytest.fixture
-def reference(exercise_reference):
-    return exercise_reference
-
-
-@pytest.fixture
 def rng():
     return np.random.default_rng(20260505)
 
@@ -42,11 +37,11 @@ def test_shape(step, rng):
         assert out.shape == (n,), f"expected shape ({n},), got {out.shape}"
 
 
-def test_agrees_with_probrob_kernel(step, reference, rng):
+def test_agrees_with_probrob_kernel(step, exercise_reference, rng):
     for _ in range(20):
         k, n = int(rng.integers(1, 15)), int(rng.integers(1, 8))
         J, e, lam = rng.normal(size=(k, n)), rng.normal(size=k), float(rng.uniform(1e-3, 10))
-        np.testing.assert_allclose(step(J, e, lam), reference(J, e, lam), rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(step(J, e, lam), exercise_reference(J, e, lam), rtol=1e-9, atol=1e-12)
 
 
 def test_agrees_with_stacked_least_squares(step, rng):

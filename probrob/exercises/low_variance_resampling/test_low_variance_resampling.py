@@ -33,11 +33,6 @@ def resample(exercise_impl):
 
 
 @pytest.fixture
-def reference(exercise_reference):
-    return exercise_reference
-
-
-@pytest.fixture
 def rng():
     return np.random.default_rng(44)
 
@@ -142,13 +137,13 @@ def test_pointer_edge_cases(resample, r):
     assert np.all(np.diff(idx) >= 0)
 
 
-def test_agrees_with_reference_under_same_generator(resample, reference, rng):
+def test_agrees_with_reference_under_same_generator(resample, exercise_reference, rng):
     for _ in range(50):
         n = int(rng.integers(1, 300))
         w = _skewed_weights(rng, n)
         seed = int(rng.integers(2**31))
         np.testing.assert_array_equal(resample(w, np.random.default_rng(seed)),
-                                      reference(w, np.random.default_rng(seed)))
+                                      exercise_reference(w, np.random.default_rng(seed)))
 
 
 def test_same_seed_same_indices(resample, rng):

@@ -9,25 +9,11 @@ to probrob's kernels, to Thrun's Table 4.4 and to filterpy's ``systematic_resamp
 """
 
 import random
-import sys
 
 import numpy as np
 import pytest
 
 from probrob.tracking import kernels as library
-
-
-def _companion(impl, name):
-    """``name`` from the module that defines ``impl`` (the student's file), or from
-    :mod:`probrob.tracking.kernels` when ``impl`` is the library's own kernel."""
-    module = sys.modules.get(getattr(impl, "__module__", ""), None)
-    fn = getattr(module, name, None)
-    if impl is getattr(library, getattr(impl, "__name__", ""), None):
-        fn = getattr(library, name)                    # the reference (re-exported there)
-    if not callable(fn):
-        pytest.fail(f"your file must also define {name}() (see the module docstring)",
-                    pytrace=False)
-    return fn
 
 
 @pytest.fixture
@@ -36,8 +22,8 @@ def resample(exercise_impl):
 
 
 @pytest.fixture
-def update(exercise_impl):
-    return _companion(exercise_impl, "update_histograms")
+def update(exercise_companion):
+    return exercise_companion("update_histograms")
 
 
 @pytest.fixture

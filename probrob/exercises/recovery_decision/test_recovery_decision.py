@@ -43,11 +43,6 @@ def decide(exercise_impl):
     return exercise_impl
 
 
-@pytest.fixture
-def reference(exercise_reference):
-    return exercise_reference
-
-
 @pytest.fixture(scope="module")
 def observations(exercise_reference):
     """name -> the first Observation of a scene (what the loop decides on first)."""
@@ -92,17 +87,17 @@ def _not_verified(obs):
                                              message="best matched fraction 0.41, rms 2.10 px"))
 
 
-def test_agrees_with_probrob(decide, reference, observations):
+def test_agrees_with_probrob(decide, exercise_reference, observations):
     for name, obs in observations.items():
         for th in (Thresholds(), Thresholds(min_contrast=30.0, reflection_area_px=400.0)):
-            _assert_same_decision(decide(obs, th), reference(obs, th), name)
+            _assert_same_decision(decide(obs, th), exercise_reference(obs, th), name)
 
 
-def test_agrees_with_probrob_on_edited_observations(decide, reference, observations):
+def test_agrees_with_probrob_on_edited_observations(decide, exercise_reference, observations):
     clean = observations["clean"]
     for name, obs in [("uncalibrated", _uncalibrated(clean)), ("not verified", _not_verified(clean)),
                       ("occluded, uncalibrated", _uncalibrated(observations["occlusion"]))]:
-        _assert_same_decision(decide(obs, Thresholds()), reference(obs, Thresholds()), name)
+        _assert_same_decision(decide(obs, Thresholds()), exercise_reference(obs, Thresholds()), name)
 
 
 def test_faults_are_the_faulty_indicators_one_by_one(decide, observations):
