@@ -32,7 +32,25 @@ from probrob.geometry.jacobian import geometric_jacobian
 __all__ = ["CameraIKEstimator"]
 
 
-class CameraIKEstimator(Estimator):
+class JointSpaceEstimator(Estimator):
+    """Base of the arm's estimators whose state is the joint vector q of ``self.dh`` (rad).
+
+    ``state_dim`` is the table's number of joints and every component is an angle (wrapped
+    in the errors), so the subclasses differ only in how they measure q.
+    """
+
+    dh: DHTable
+
+    @property
+    def state_dim(self) -> int:                          # type: ignore[override]
+        return self.dh.n_joints
+
+    @property
+    def angular_dims(self) -> tuple[int, ...]:           # type: ignore[override]
+        return tuple(range(self.dh.n_joints))
+
+
+class CameraIKEstimator(JointSpaceEstimator):
     """Joints from camera poses by warm-started LM IK (the paper's estimator).
 
     Parameters
@@ -71,14 +89,6 @@ class CameraIKEstimator(Estimator):
         self.translation_std = translation_std
         self.rotation_std = rotation_std
         self.solver = solver
-
-    @property
-    def state_dim(self) -> int:                          # type: ignore[override]
-        return self.dh.n_joints
-
-    @property
-    def angular_dims(self) -> tuple[int, ...]:           # type: ignore[override]
-        return tuple(range(self.dh.n_joints))
 
     def _reset(self, prior, rng) -> GaussianBelief:
         if not isinstance(self.dh, DHTable):

@@ -15,14 +15,14 @@ from __future__ import annotations
 import numpy as np
 
 from probrob.arm.charuco import CharucoSpec
-from probrob.arm.estimator import CameraIKEstimator
+from probrob.arm.estimator import CameraIKEstimator, JointSpaceEstimator
 from probrob.arm.kalman import JointKalmanFilter
 from probrob.arm.slam.result import TrackState
 from probrob.arm.slam.rgbd import RGBDFrame
 from probrob.arm.slam.tracker import RGBDSlam
 from probrob.arm.slam.vo import FrameToFrameVO
 from probrob.core.beliefs import GaussianBelief
-from probrob.core.estimator import Estimate, Estimator
+from probrob.core.estimator import Estimate
 from probrob.geometry.dh import IRB120, DHTable
 
 __all__ = ["VisualJointEstimator", "TRACKERS"]
@@ -31,7 +31,7 @@ __all__ = ["VisualJointEstimator", "TRACKERS"]
 TRACKERS = {"slam": RGBDSlam, "vo": FrameToFrameVO}
 
 
-class VisualJointEstimator(Estimator):
+class VisualJointEstimator(JointSpaceEstimator):
     """Joint angles from the flange camera's RGB-D frames.
 
     Parameters
@@ -80,14 +80,6 @@ class VisualJointEstimator(Estimator):
         self.acceleration_std = acceleration_std
         self.measurement_std = measurement_std
         self.n_features = n_features
-
-    @property
-    def state_dim(self) -> int:                          # type: ignore[override]
-        return self.dh.n_joints
-
-    @property
-    def angular_dims(self) -> tuple[int, ...]:           # type: ignore[override]
-        return tuple(range(self.dh.n_joints))
 
     def _reset(self, prior, rng) -> GaussianBelief:
         if self.tracker not in TRACKERS:

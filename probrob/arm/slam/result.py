@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 from enum import Enum
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["TrackState", "TrackResult"]
+__all__ = ["TrackState", "TrackResult", "trajectory_poses"]
 
 
 class TrackState(Enum):
@@ -55,3 +56,12 @@ class TrackResult:
     def ok(self) -> bool:
         """A pose is given (anchored, tracking or relocalized)."""
         return self.state in (TrackState.ANCHORED, TrackState.TRACKING, TrackState.RELOCALIZED)
+
+
+def trajectory_poses(results: Sequence[TrackResult]) -> NDArray[np.float64]:
+    """The camera poses of ``results``, shape (n_frames, 4, 4), NaN where a frame gave none."""
+    out = np.full((len(results), 4, 4), np.nan)
+    for i, r in enumerate(results):
+        if r.ok:
+            out[i] = r.T_world_camera
+    return out

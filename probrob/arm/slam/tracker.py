@@ -43,7 +43,7 @@ from probrob.arm.slam.bundle import local_bundle_adjustment
 from probrob.arm.slam.features import Features, OrbExtractor, match_descriptors, match_guided
 from probrob.arm.slam.keyframes import Keyframe, SlamMap, pose_distance
 from probrob.arm.slam.pnp import pnp_ransac, refine_pose_rgbd
-from probrob.arm.slam.result import TrackResult, TrackState
+from probrob.arm.slam.result import TrackResult, TrackState, trajectory_poses
 from probrob.arm.slam.rgbd import RGBDFrame, backproject, depth_at
 from probrob.core.se3 import invert
 from probrob.geometry.camera import project_from_pose
@@ -288,8 +288,4 @@ class RGBDSlam:
 
     def trajectory(self) -> NDArray[np.float64]:
         """Poses of all frames so far, shape (n_frames, 4, 4), NaN where none was given."""
-        out = np.full((len(self.trajectory_), 4, 4), np.nan)
-        for i, r in enumerate(self.trajectory_):
-            if r.ok:
-                out[i] = r.T_world_camera
-        return out
+        return trajectory_poses(self.trajectory_)

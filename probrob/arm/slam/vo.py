@@ -19,7 +19,7 @@ from probrob.arm.charuco import CharucoSpec
 from probrob.arm.slam.anchor import BoardAnchor
 from probrob.arm.slam.features import OrbExtractor, match_descriptors
 from probrob.arm.slam.pnp import pnp_ransac, refine_pose_rgbd
-from probrob.arm.slam.result import TrackResult, TrackState
+from probrob.arm.slam.result import TrackResult, TrackState, trajectory_poses
 from probrob.arm.slam.rgbd import RGBDFrame, backproject, depth_at
 
 __all__ = ["FrameToFrameVO"]
@@ -103,8 +103,4 @@ class FrameToFrameVO:
 
     def trajectory(self) -> NDArray[np.float64]:
         """Poses of all frames so far, shape (n_frames, 4, 4), NaN where none was given."""
-        out = np.full((len(self.trajectory_), 4, 4), np.nan)
-        for i, r in enumerate(self.trajectory_):
-            if r.ok:
-                out[i] = r.T_world_camera
-        return out
+        return trajectory_poses(self.trajectory_)
