@@ -34,7 +34,6 @@ def belief_animation(doc: dict, path: str | os.PathLike, *, max_frames: int = 60
         raise ValueError(f"max_frames: expected a positive int, got {max_frames!r}")
     if not (isinstance(fps, int) and fps > 0):
         raise ValueError(f"fps: expected a positive int, got {fps!r}")
-    from matplotlib.animation import FuncAnimation, PillowWriter
     from matplotlib.figure import Figure
 
     steps = pick_steps(doc["traces"]["snapshot_steps"], max_frames)
@@ -55,11 +54,7 @@ def belief_animation(doc: dict, path: str | os.PathLike, *, max_frames: int = 60
         ax.legend(loc="upper right", fontsize="x-small")
         return ()
 
-    anim = FuncAnimation(fig, draw, frames=len(steps), blit=False, repeat=False)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(path, writer=PillowWriter(fps=fps), dpi=dpi)
-    return path
+    return save_gif(fig, draw, len(steps), path, fps=fps, dpi=dpi)
 
 
 def _ymax(doc: dict, steps: list[int]) -> float:
@@ -73,3 +68,14 @@ def _ymax(doc: dict, steps: list[int]) -> float:
                 if s.get("kind") == "gaussian" and s.get("std"):
                     peak = max(peak, 0.3989 / s["std"])
     return 1.05 * min(peak, 50.0) if peak > 0 else 1.0
+
+
+def save_gif(fig, draw, n_frames: int, path: str | os.PathLike, *, fps: int, dpi: int) -> Path:
+    """Write the animation ``draw(i)`` for ``i < n_frames`` on ``fig`` as a GIF at ``path``."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    anim = FuncAnimation(fig, draw, frames=n_frames, blit=False, repeat=False)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    anim.save(path, writer=PillowWriter(fps=fps), dpi=dpi)
+    return path

@@ -27,6 +27,7 @@ from typing import Any, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from probrob.viz.animation import save_gif
 from probrob.viz.figures import _save, as_array, estimator_colors, pick_steps
 
 
@@ -292,7 +293,7 @@ def belief_map_animation(doc: dict, path: str | os.PathLike, *, estimators: Sequ
     Returns
     -------
     pathlib.Path
-        ``path``.
+        The GIF written (``path``).
     """
     if not (isinstance(max_frames, int) and max_frames > 0):
         raise ValueError(f"max_frames: expected a positive int, got {max_frames!r}")
@@ -306,7 +307,6 @@ def belief_map_animation(doc: dict, path: str | os.PathLike, *, estimators: Sequ
     steps = pick_steps(doc["traces"]["snapshot_steps"], max_frames)
     if not steps:
         raise ValueError("doc: expected belief snapshots in traces.snapshots, found none")
-    from matplotlib.animation import FuncAnimation, PillowWriter
     from matplotlib.figure import Figure
 
     map_info = info["map"]
@@ -328,11 +328,7 @@ def belief_map_animation(doc: dict, path: str | os.PathLike, *, estimators: Sequ
                        f"{doc['n_steps']}")
         return ()
 
-    anim = FuncAnimation(fig, draw, frames=len(steps), blit=False, repeat=False)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(path, writer=PillowWriter(fps=fps), dpi=dpi)
-    return path
+    return save_gif(fig, draw, len(steps), path, fps=fps, dpi=dpi)
 
 
 def localization_figures(doc: dict, out_dir: str | os.PathLike, *, max_frames: int = 60) -> list[Path]:
