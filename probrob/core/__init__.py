@@ -1,4 +1,4 @@
-"""probrob.core: the estimator interface, beliefs, resampling, statistics and metrics.
+"""probrob.core: the estimator and policy interfaces, beliefs, resampling, statistics and metrics.
 
 numpy and scipy only: importing this package never imports pybullet or matplotlib.
 """
@@ -7,6 +7,7 @@ from probrob.core import se3
 from probrob.core.beliefs import Belief, GaussianBelief, GridBelief, ParticleBelief
 from probrob.core.errors import ClosedError, NotResetError, ProbrobError, WorldError
 from probrob.core.estimator import Estimate, Estimator
+from probrob.core.policy import Policy
 from probrob.core.metrics import (BiasStd, angle_error, bias_std_split, combine_rms, position_error,
                                   rate, rms, rotation_angle_error, summary, wrap_angle)
 from probrob.core.resampling import (Resampler, get_resampler, multinomial_resample, residual_resample,
@@ -21,7 +22,7 @@ __all__ = [
     "se3",
     "Belief", "GaussianBelief", "GridBelief", "ParticleBelief",
     "ClosedError", "NotResetError", "ProbrobError", "WorldError",
-    "Estimate", "Estimator", "Scenario", "as_generator", "spawn_seeds",
+    "Estimate", "Estimator", "Policy", "Scenario", "as_generator", "spawn_seeds",
     "BiasStd", "angle_error", "bias_std_split", "combine_rms", "position_error", "rate", "rms",
     "rotation_angle_error", "summary", "wrap_angle",
     "Resampler", "get_resampler", "multinomial_resample", "residual_resample",

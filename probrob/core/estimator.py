@@ -15,7 +15,6 @@ input *before* changing anything, so that a ``ValueError`` leaves the belief as 
 
 from __future__ import annotations
 
-import inspect
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Mapping
 
@@ -24,6 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from probrob.core.beliefs import Belief
 from probrob.core.errors import NotResetError
+from probrob.core.params import Parameterised
 from probrob.core.seeding import RNGLike, as_generator
 
 
@@ -69,8 +69,11 @@ class Estimate:
         return self.belief.log_prob(truth)
 
 
-class Estimator:
+class Estimator(Parameterised):
     """Base class of every probrob estimator.
+
+    ``get_params()``, ``clone()`` and ``repr`` come from
+    :class:`~probrob.core.params.Parameterised`.
 
     Class attributes a subclass sets
     --------------------------------
@@ -87,26 +90,6 @@ class Estimator:
         super().__init_subclass__(**kwargs)
         if "step" in cls.__dict__:
             raise TypeError(f"{cls.__name__} overrides Estimator.step; write _predict/_update")
-
-    # -- parameters (scikit-learn style) ----------------------------------------------
-    @classmethod
-    def _param_names(cls) -> list[str]:
-        sig = inspect.signature(cls.__init__)
-        return [p.name for p in sig.parameters.values()
-                if p.name != "self" and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)]
-
-    def get_params(self) -> dict[str, Any]:
-        """The constructor arguments, read back from the attributes of the same name."""
-        return {name: getattr(self, name) for name in self._param_names()}
-
-    def clone(self) -> "Estimator":
-        """A new, un-reset estimator with the same parameters."""
-        return type(self)(**self.get_params())
-
-    def __repr__(self) -> str:
-        args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items()
-                         if not isinstance(v, np.ndarray) or v.size <= 4)
-        return f"{type(self).__name__}({args})"
 
     # -- the loop ----------------------------------------------------------------------
     def reset(self, prior: Any = None, *, rng: RNGLike = None) -> "Estimator":

@@ -1,9 +1,11 @@
-"""probrob.testing: the estimator conformance suite and the exercise pytest plugin.
+"""probrob.testing: the estimator and policy conformance suites and the exercise pytest plugin.
 
 * :func:`check_estimator` runs (or, with ``generate_only=True``, yields) small named checks
   that every probrob estimator must pass, in the style of scikit-learn's
   ``check_estimator`` and Gymnasium's ``check_env``; :class:`CheckEpisode` holds the sample
   controls and observations the checks feed it.
+* :func:`check_policy` does the same for a policy (the choice of an action from a belief),
+  on the sample beliefs of a :class:`CheckBeliefs`.
 * :func:`parametrize_with_checks` turns them into a ``pytest.mark.parametrize`` decorator.
 * :mod:`probrob.testing.plugin` is the pytest plugin the exercises are graded with
   (``--probrob-impl=student|reference``, ``--probrob-student-dir``).
@@ -23,6 +25,9 @@ _HOMES = {
     "check_estimator": "probrob.testing.suite",
     "parametrize_with_checks": "probrob.testing.suite",
     "ALL_CHECKS": "probrob.testing.checks",
+    "CheckBeliefs": "probrob.testing.policy_checks",
+    "check_policy": "probrob.testing.policy_checks",
+    "ALL_POLICY_CHECKS": "probrob.testing.policy_checks",
 }
 __all__ = list(_HOMES)
 
