@@ -26,7 +26,7 @@ _HOMES = {
     "parametrize_with_checks": "probrob.testing.suite",
     "ALL_CHECKS": "probrob.testing.checks",
     "CheckBeliefs": "probrob.testing.policy_checks",
-    "check_policy": "probrob.testing.policy_checks",
+    "check_policy": "probrob.testing.suite",
     "ALL_POLICY_CHECKS": "probrob.testing.policy_checks",
 }
 __all__ = list(_HOMES)

@@ -83,3 +83,24 @@ def estimates_equal(a: Any, b: Any) -> bool:
     return (equal_values(a.state, b.state)
             and (a.cov is None or equal_values(a.cov, b.cov))
             and equal_values(float(a.spread), float(b.spread)))
+
+
+def first_difference(a: Any, b: Any, equal: Any = equal_values) -> int | None:
+    """The first index where two runs (sequences of results) differ by ``equal``, else None
+    (the shorter length when one run is a prefix of the other)."""
+    for t, (x, y) in enumerate(zip(a, b)):
+        if not equal(x, y):
+            return t
+    return None if len(a) == len(b) else min(len(a), len(b))
+
+
+def same_seed_difference(run: Any, seed: int, equal: Any = equal_values) -> tuple[str, int] | None:
+    """``run(rng)`` with ``seed`` as an int, then again as an int, a ``SeedSequence`` and a
+    ``Generator``: the first ``(how, index)`` where a run differs from the first, else None."""
+    first = run(seed)
+    for how, rng in (("int again", seed), ("SeedSequence", np.random.SeedSequence(seed)),
+                     ("Generator", np.random.default_rng(seed))):
+        t = first_difference(first, run(rng), equal)
+        if t is not None:
+            return how, t
+    return None

@@ -39,7 +39,8 @@ import numpy as np
 
 from probrob.core.errors import NotResetError
 from probrob.core.estimator import Estimate, Estimator
-from probrob.testing._compare import equal_values, estimates_equal, rng_state, snapshot
+from probrob.testing._compare import (equal_values, estimates_equal, first_difference, rng_state,
+                                      same_seed_difference, snapshot)
 from probrob.testing.episode import CheckEpisode
 
 __all__ = ["ALL_CHECKS"]  # and every check_* function
@@ -75,10 +76,7 @@ def _run(est: Estimator, episode: CheckEpisode, rng: Any, start: int = 0,
 
 
 def _first_difference(a: Sequence[Estimate], b: Sequence[Estimate]) -> int | None:
-    for t, (x, y) in enumerate(zip(a, b)):
-        if not estimates_equal(x, y):
-            return t
-    return None if len(a) == len(b) else min(len(a), len(b))
+    return first_difference(a, b, estimates_equal)
 
 
 def _reset_and_predict(estimator: Estimator, episode: CheckEpisode) -> Estimator:
@@ -305,18 +303,10 @@ def check_belief_not_mutated(estimator: Estimator, episode: CheckEpisode) -> Non
 @_check
 def check_same_seed_same_run(estimator: Estimator, episode: CheckEpisode) -> None:
     """Same seed (int, SeedSequence or Generator), bit-identical estimates."""
-    runs = {
-        "int": _run(_fresh(estimator), episode, SEED_A),
-        "int again": _run(_fresh(estimator), episode, SEED_A),
-        "SeedSequence": _run(_fresh(estimator), episode, np.random.SeedSequence(SEED_A)),
-        "Generator": _run(_fresh(estimator), episode, np.random.default_rng(SEED_A)),
-    }
-    first = runs.pop("int")
-    for how, run in runs.items():
-        t = _first_difference(first, run)
-        assert t is None, (
-            f"{_name(estimator)}: two runs with the same seed ({how}) differ at step {t}: draw "
-            "only from self.rng_ (not np.random, an unseeded default_rng or a class attribute)")
+    bad = same_seed_difference(lambda rng: _run(_fresh(estimator), episode, rng), SEED_A, estimates_equal)
+    assert bad is None, (
+        f"{_name(estimator)}: two runs with the same seed ({bad[0]}) differ at step {bad[1]}: draw "
+        "only from self.rng_ (not np.random, an unseeded default_rng or a class attribute)")
 
 
 @_check

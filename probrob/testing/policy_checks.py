@@ -1,7 +1,7 @@
 """The policy conformance suite: small named checks every probrob policy passes.
 
 The counterpart of :mod:`probrob.testing.checks` for :class:`~probrob.core.policy.Policy`;
-:func:`check_policy` runs them. Policies act on different beliefs, so the caller passes
+:func:`~probrob.testing.suite.check_policy` runs them. Policies act on different beliefs, so the caller passes
 sample beliefs in a :class:`CheckBeliefs`. Each check ``check_xxx(policy, case)`` works on
 fresh copies of ``policy`` (rebuilt from ``get_params()``) and fails with
 ``AssertionError`` only, with a message naming the likely bug. A policy may declare
@@ -18,18 +18,15 @@ from __future__ import annotations
 import copy
 import functools
 from dataclasses import dataclass
-from typing import Any, Callable, Iterator, Sequence
-
-import numpy as np
+from typing import Any, Callable, Sequence
 
 from probrob.core.errors import NotResetError
 from probrob.core.policy import Policy
-from probrob.testing._compare import equal_values, rng_state, snapshot
+from probrob.testing._compare import equal_values, first_difference, rng_state, same_seed_difference, snapshot
 from probrob.testing import checks as estimator_checks
 from probrob.testing.checks import SEED_A, _fresh, _global_random_states, _name, _same_global_states
-from probrob.testing.episode import get_tags
 
-__all__ = ["CheckBeliefs", "ALL_POLICY_CHECKS", "check_policy"]
+__all__ = ["CheckBeliefs", "ALL_POLICY_CHECKS"]
 
 
 @dataclass(frozen=True)
@@ -80,13 +77,6 @@ def _proposals(policy: Policy, case: CheckBeliefs, rng: Any, reset: bool = True,
     if reset:
         policy.reset(rng=rng)
     return [policy.propose(b) for b in case.beliefs[start:]]
-
-
-def _first_difference(a: Sequence[Any], b: Sequence[Any]) -> int | None:
-    for t, (x, y) in enumerate(zip(a, b)):
-        if not equal_values(x, y):
-            return t
-    return None if len(a) == len(b) else min(len(a), len(b))
 
 
 def _construction_check(fn: Callable) -> CheckFunction:
@@ -140,18 +130,10 @@ def check_action_type(policy: Policy, case: CheckBeliefs) -> None:
 @_check
 def check_same_seed_same_actions(policy: Policy, case: CheckBeliefs) -> None:
     """Same seed (int, SeedSequence or Generator), the same actions, bit for bit."""
-    runs = {
-        "int": _proposals(_fresh(policy), case, SEED_A),
-        "int again": _proposals(_fresh(policy), case, SEED_A),
-        "SeedSequence": _proposals(_fresh(policy), case, np.random.SeedSequence(SEED_A)),
-        "Generator": _proposals(_fresh(policy), case, np.random.default_rng(SEED_A)),
-    }
-    first = runs.pop("int")
-    for how, run in runs.items():
-        t = _first_difference(first, run)
-        assert t is None, (
-            f"{_name(policy)}: two runs with the same seed ({how}) propose different actions for "
-            f"beliefs[{t}]: draw only from self.rng_ (not np.random or an unseeded generator)")
+    bad = same_seed_difference(lambda rng: _proposals(_fresh(policy), case, rng), SEED_A)
+    assert bad is None, (
+        f"{_name(policy)}: two runs with the same seed ({bad[0]}) propose different actions for "
+        f"beliefs[{bad[1]}]: draw only from self.rng_ (not np.random or an unseeded generator)")
 
 
 @_check
@@ -160,7 +142,7 @@ def check_reset_starts_over(policy: Policy, case: CheckBeliefs) -> None:
     p = _fresh(policy)
     first = _proposals(p, case, SEED_A)
     second = _proposals(p, case, SEED_A)
-    t = _first_difference(first, second)
+    t = first_difference(first, second)
     assert t is None, (f"{_name(p)}: after a second reset(rng=same seed) the proposal for "
                        f"beliefs[{t}] differs: reset must rebuild all state")
 
@@ -212,7 +194,7 @@ def check_deepcopy_mid_run(policy: Policy, case: CheckBeliefs) -> None:
     p = _fresh(policy)
     _proposals(p, CheckBeliefs(case.beliefs[:1]), SEED_A)
     twin = copy.deepcopy(p)
-    t = _first_difference(_proposals(p, case, None, reset=False, start=1),
+    t = first_difference(_proposals(p, case, None, reset=False, start=1),
                           _proposals(twin, case, None, reset=False, start=1))
     assert t is None, (f"{_name(p)}: a deepcopy diverges at beliefs[{1 + (t or 0)}]: the copy shares "
                        "state with the original (a generator or cache outside self?)")
@@ -224,48 +206,3 @@ ALL_POLICY_CHECKS: tuple[CheckFunction, ...] = (
     check_same_seed_same_actions, check_reset_starts_over, check_belief_not_mutated,
     check_bad_beliefs, check_no_global_random_state, check_deepcopy_mid_run,
 )
-
-
-def _applicable(case: CheckBeliefs) -> Iterator[CheckFunction]:
-    for check in ALL_POLICY_CHECKS:
-        if check is check_bad_beliefs and not case.bad_beliefs:
-            continue
-        yield check
-
-
-def check_policy(policy: Policy, case: CheckBeliefs, *, generate_only: bool = False):
-    """Run every applicable check on ``policy`` with the sample beliefs of ``case``.
-
-    Parameters
-    ----------
-    policy : Policy
-        Used as a template: every check rebuilds fresh copies from ``get_params()``.
-    case : CheckBeliefs
-    generate_only : bool, default False
-        If True, return a generator of ``(policy, check)`` pairs (``check(policy)`` runs one
-        named check; ``check.func.__name__`` is its name) and run nothing.
-
-    Raises
-    ------
-    AssertionError
-        Listing every failed check with its message (the first failure is chained). Checks
-        named in the policy's ``_probrob_tags["xfail_checks"]`` are skipped.
-    """
-    if not isinstance(case, CheckBeliefs):
-        raise ValueError(f"case: expected a CheckBeliefs, got {type(case).__name__}")
-    if generate_only:
-        return ((policy, functools.partial(check, case=case)) for check in _applicable(case))
-    xfail = get_tags(policy)["xfail_checks"]
-    failures: list[tuple[str, BaseException]] = []
-    for check in _applicable(case):
-        if check.__name__ in xfail:
-            continue
-        try:
-            check(policy, case)
-        except AssertionError as err:
-            failures.append((check.__name__, err))
-    if failures:
-        lines = "\n".join(f"- {name}: {str(err).split(chr(10) + 'assert ')[0]}" for name, err in failures)
-        raise AssertionError(f"{_name(policy)} failed {len(failures)} check(s):\n{lines}") \
-            from failures[0][1]
-    return None

@@ -1,4 +1,5 @@
-"""Running the conformance checks: :func:`check_estimator` and :func:`parametrize_with_checks`."""
+"""Running the conformance checks: :func:`check_estimator`, :func:`check_policy` and
+:func:`parametrize_with_checks`."""
 
 from __future__ import annotations
 
@@ -6,11 +7,13 @@ import functools
 from typing import Callable, Iterator, Sequence
 
 from probrob.core.estimator import Estimator
+from probrob.core.policy import Policy
 from probrob.testing.checks import (ALL_CHECKS, check_bad_controls, check_bad_observations,
                                     check_different_seeds_differ)
 from probrob.testing.episode import CheckEpisode, get_tags
+from probrob.testing.policy_checks import ALL_POLICY_CHECKS, CheckBeliefs, check_bad_beliefs
 
-__all__ = ["check_estimator", "parametrize_with_checks"]
+__all__ = ["check_estimator", "check_policy", "parametrize_with_checks"]
 
 
 def _name(estimator: object) -> str:
@@ -54,21 +57,43 @@ def check_estimator(estimator: Estimator, episode: CheckEpisode, *,
     if generate_only:
         return ((estimator, functools.partial(check, episode=episode))
                 for check in _applicable(estimator, episode))
-    xfail = get_tags(estimator)["xfail_checks"]
+    _run_checks(estimator, _applicable(estimator, episode), episode)
+    return None
+
+
+def _run_checks(target: object, checks: Iterator[Callable], sample: object) -> None:
+    """Run ``check(target, sample)`` for each check not in the target's ``xfail_checks``;
+    one ``AssertionError`` listing every failure (the first chained)."""
+    xfail = get_tags(target)["xfail_checks"]
     failures: list[tuple[str, BaseException]] = []
-    for check in _applicable(estimator, episode):
+    for check in checks:
         if check.__name__ in xfail:
             continue
         try:
-            check(estimator, episode)
+            check(target, sample)
         except AssertionError as err:  # every check fails with AssertionError only
             failures.append((check.__name__, err))
     if failures:
         # under pytest the asserts are rewritten and append "\nassert ..." introspection
         lines = "\n".join(f"- {name}: {str(err).split(chr(10) + 'assert ')[0]}"
                           for name, err in failures)
-        raise AssertionError(f"{_name(estimator)} failed {len(failures)} check(s):\n{lines}") \
+        raise AssertionError(f"{_name(target)} failed {len(failures)} check(s):\n{lines}") \
             from failures[0][1]
+
+
+def check_policy(policy: Policy, case: CheckBeliefs, *, generate_only: bool = False):
+    """:func:`check_estimator` for a policy: every applicable check of
+    :mod:`probrob.testing.policy_checks` on ``policy`` (a template the checks copy from
+    ``get_params()``) with the sample beliefs of ``case``, a
+    :class:`~probrob.testing.policy_checks.CheckBeliefs`; ``generate_only`` and the
+    ``xfail_checks`` tag work as they do there.
+    """
+    if not isinstance(case, CheckBeliefs):
+        raise ValueError(f"case: expected a CheckBeliefs, got {type(case).__name__}")
+    checks = [c for c in ALL_POLICY_CHECKS if c is not check_bad_beliefs or case.bad_beliefs]
+    if generate_only:
+        return ((policy, functools.partial(check, case=case)) for check in checks)
+    _run_checks(policy, iter(checks), case)
     return None
 
 
