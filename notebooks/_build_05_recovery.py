@@ -378,12 +378,13 @@ next, and draws the images (the pose, in green, once it is reliable).
 """),
         code(r"""
 class Recording:
-    # the perception, unchanged; remembers every request and observation
+    # the perception, unchanged; remembers every request and the image it took
     def __init__(self, perception):
         self.perception, self.log = perception, []
+        self.view_model = perception.view_model
 
-    def __call__(self, request):
-        obs = self.perception(request)
+    def capture(self, request):
+        obs = self.perception.capture(request)
         self.log.append((request, obs))
         return obs
 
@@ -411,7 +412,7 @@ def show_episode(faults, seed=SEED):
         ax = axes.flat[k]
         ax.imshow(obs.image, cmap="gray", vmin=0, vmax=255)
         if d.reliable:
-            draw_pose(ax, vm.model, obs.localisation.T_camera_object, scene.K, color="lime", linewidth=1)
+            draw_pose(ax, vm.model, outcome.T_camera_object, scene.K, color="lime", linewidth=1)  # the last image
         title = "reliable" if d.reliable else ", ".join(f.value for f in d.faults)
         ax.set_title(f"image {k}: {title}", fontsize=7)
     fig.tight_layout()
@@ -454,8 +455,9 @@ for mode in rc.ErrorHandling:
 table(["error handling", "stop", "actions", "camera moves", "ADD-S of the returned pose (mm)"], rows)
 """),
         md(r"""
-The loop only sees the `Perception` protocol: a request in, an image, its localisation and
-the context out. The PyBullet world of the simulation layer
+The loop only sees the `Perception` protocol: a request in, the image and how it was taken
+(settings, camera pose, the expected region and distance) out; the recovery estimator
+recognises the workpiece in it and runs the indicators, the policy of the level decides. The PyBullet world of the simulation layer
 (`probrob.sim.recovery_perception`: the IRB 120 on its mobile platform, the calibration
 table on the robot, a toolbox, a lamp with specular highlights, occluders) implements the
 same protocol, so the same loop runs there unchanged. It is not run here: it calibrates

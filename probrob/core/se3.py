@@ -28,7 +28,7 @@ from probrob.core.weights import check_weights
 
 __all__ = ["as_rotation", "skew", "make_transform", "invert", "compose", "transform_points",
            "is_rigid", "check_rigid", "exp_se3", "log_se3", "adjoint", "pose_to_vector",
-           "vector_to_pose", "average_quaternions"]
+           "vector_to_pose", "so3_left_jacobian", "average_quaternions"]
 
 _SMALL_ANGLE = 1e-2   # below this the series expansions of the V-matrix coefficients are used
 
@@ -178,6 +178,13 @@ def _v_matrix(phi: NDArray[np.float64]) -> NDArray[np.float64]:
     b = np.where(small, 0.5 - t2 / 24 + t2 * t2 / 720, (1 - np.cos(th)) / th**2)
     c = np.where(small, 1 / 6 - t2 / 120 + t2 * t2 / 5040, (th - np.sin(th)) / th**3)
     return np.eye(3) + b * K + c * (K @ K)
+
+
+def so3_left_jacobian(phi: ArrayLike) -> NDArray[np.float64]:
+    """Left Jacobian ``J_l(phi)`` of SO(3), shape (3, 3) or (n, 3, 3):
+    ``Exp(phi + d) = Exp(J_l(phi) d) Exp(phi)`` to first order in d; the right Jacobian is
+    ``J_r(phi) = J_l(phi)'`` (Barfoot, "State Estimation for Robotics", sec. 7.1.3)."""
+    return _v_matrix(np.asarray(phi, dtype=np.float64))
 
 
 def _as_twists(xi: ArrayLike, name: str) -> NDArray[np.float64]:

@@ -1,7 +1,9 @@
 """Episodes with injected faults under the three levels of error handling, and their summary.
 
 For every fault combination and every :class:`~probrob.recovery.planner.ErrorHandling`
-level the same scene (same seed) is run through :func:`~probrob.recovery.planner.run_recovery`.
+level the same scene (same seed) is run through the closed loop of the
+:class:`~probrob.recovery.estimator.RecoveryEstimator` and the level's policy
+(:func:`~probrob.recovery.loop.run_closed_loop`, :func:`~probrob.recovery.policies.policy_for`).
 Per episode: whether the first decision flagged any fault (detected), whether it flagged
 the fault expected for the injection (identified), whether a pose was returned for grasping
 and within the gripper's tolerance (success, ADD-S <= ``tolerance_mm``), the number of
@@ -16,13 +18,17 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from probrob.core.policy import Policy
 from probrob.core.seeding import RNGLike, as_generator
-from probrob.recovery.planner import ErrorHandling, RecoveryLimits, RecoveryOperator, StopReason, run_recovery
+from probrob.recovery.estimator import RecoveryEstimator
+from probrob.recovery.loop import run_closed_loop
+from probrob.recovery.planner import ErrorHandling, RecoveryLimits, RecoveryOperator
+from probrob.recovery.policies import policy_for
 from probrob.recovery.pose import pose_error
 from probrob.recovery.recognition import ViewModel
 from probrob.recovery.synthetic import EXPECTED_FAULT, InjectedFault, SyntheticPerception, make_scene
 
-__all__ = ["EpisodeRecord", "run_episode", "run_episodes", "summarise", "synthetic_factory", "DEFAULT_FAULT_SETS"]
+__all__ = ["EpisodeRecord", "run_episode", "run_pair_episode", "run_episodes", "summarise", "synthetic_factory", "DEFAULT_FAULT_SETS"]
 
 #: none, each fault alone and two combinations
 DEFAULT_FAULT_SETS = ((),) + tuple((f,) for f in InjectedFault) + (
@@ -67,20 +73,27 @@ def synthetic_factory(view_model: ViewModel, faults, seed: int):
 
 def run_episode(view_model: ViewModel, faults, mode: ErrorHandling, *, seed: int, tolerance_mm: float = 5.0,
                 limits: RecoveryLimits = RecoveryLimits(), perception_factory=synthetic_factory) -> EpisodeRecord:
-    """One episode (scene from ``seed``) through ``perception_factory``.
+    """One episode (scene from ``seed``) of a level of error handling: the recovery
+    estimator on ``view_model`` with the level's policy (:func:`run_pair_episode`)."""
+    return run_pair_episode(RecoveryEstimator(view_model), policy_for(mode, limits), faults, seed=seed,
+                            level=mode.value, tolerance_mm=tolerance_mm, perception_factory=perception_factory)
 
-    The perception is closed after the episode when it has a ``close()`` (a simulated
-    world's physics client).
+
+def run_pair_episode(estimator: RecoveryEstimator, policy: Policy, faults, *, seed: int, level: str,
+                     tolerance_mm: float = 5.0, perception_factory=synthetic_factory) -> EpisodeRecord:
+    """One episode (scene from ``seed``, through ``perception_factory``) of an estimator and
+    a policy in the closed loop (:func:`~probrob.recovery.loop.run_closed_loop`), scored
+    against the perception's truth; ``level`` names the pair in the record.
+
+    A perception owns no resources (a simulated world belongs to its factory).
     """
+    if not isinstance(estimator, RecoveryEstimator):
+        raise ValueError(f"estimator: expected a RecoveryEstimator, got {type(estimator).__name__}")
+    view_model = estimator.view_model
     faults = tuple(InjectedFault(f) for f in faults)
     perception, request = perception_factory(view_model, faults, seed)
-    try:
-        out = run_recovery(perception, request, mode=mode, limits=limits)
-        truth = None if perception.truth is None else np.array(perception.truth)
-    finally:
-        close = getattr(perception, "close", None)         # a simulated world holds a client
-        if callable(close):
-            close()
+    out = run_closed_loop(estimator, policy, perception, request, rng=seed)
+    truth = None if perception.truth is None else np.array(perception.truth)
     flagged = set(out.detected_faults)
     detected = bool(flagged)
     identified = all(EXPECTED_FAULT[f] in flagged for f in faults) if faults else not detected
@@ -92,11 +105,10 @@ def run_episode(view_model: ViewModel, faults, mode: ErrorHandling, *, seed: int
         adds = tr = rot = nan
     success = out.T_camera_object is not None and adds <= tolerance_mm
     n_actions = sum(a.operator is not RecoveryOperator.REPORT_EXTERNAL for a in out.actions)
-    return EpisodeRecord(tuple(f.value for f in faults), mode.value,
+    return EpisodeRecord(tuple(f.value for f in faults), str(level),
                          tuple(f.value for f in out.detected_faults), detected, identified,
                          out.T_camera_object is not None, bool(success), n_actions, out.n_camera_moves,
-                         float(adds), float(tr), float(rot), out.stop.value,
-                         len(out.decisions) + (mode is ErrorHandling.NONE and out.stop is not StopReason.PERCEPTION_FAILED))
+                         float(adds), float(tr), float(rot), out.stop.value, out.n_images)
 
 
 def run_episodes(view_model: ViewModel, fault_sets=DEFAULT_FAULT_SETS, *, runs: int = 5,

@@ -1,11 +1,12 @@
-"""Decision and recovery planning in a closed loop (Blessing, Lanser, Zierl, Figs. 2, 7 and 9).
+"""Decision and recovery planning (Blessing, Lanser, Zierl, Figs. 2, 7 and 9).
 
 After every image the indicators and the localisation give a decision: reliable enough to
 grasp, or the list of detected faults. For an unreliable result the planner turns the
-faults into a plan, an ordered list of recovery actions not tried yet; the loop executes the
-first, takes a new image and decides again, until the pose is reliable or nothing is left
-to try. Every operator has a finite ladder of settings (``RecoveryLimits``) and the loop a
-budget of actions, so it always ends, and the outcome says how.
+faults into a plan, an ordered list of recovery actions not tried yet; the closed loop
+(:mod:`probrob.recovery.loop`, the policy :class:`~probrob.recovery.policies.RecoveryPlanner`)
+executes the first, takes a new image and decides again, until the pose is reliable or
+nothing is left to try. Every operator has a finite ladder of settings (``RecoveryLimits``)
+and the loop a budget of actions, so it always ends, and the outcome says how.
 
 Fault -> operators, in order of preference:
 
@@ -30,7 +31,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from enum import Enum
-from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -41,9 +41,9 @@ from probrob.recovery.lines import LineDetector, Preprocessing
 from probrob.recovery.localisation import Localisation, LocalisationStatus
 from probrob.recovery.recognition import Interpretation
 
-__all__ = ["RecoveryOperator", "CameraSettings", "PerceptionRequest", "Observation", "Perception", "Decision",
+__all__ = ["RecoveryOperator", "CameraSettings", "PerceptionRequest", "Observation", "Decision",
            "decide", "RecoveryAction", "RecoveryLimits", "plan_recovery", "ErrorHandling", "StopReason",
-           "RecoveryOutcome", "run_recovery", "PREPROCESSING_LADDER", "INTERPRETATION_LADDER", "FAULT_PRIORITY"]
+           "RecoveryOutcome", "PREPROCESSING_LADDER", "INTERPRETATION_LADDER", "FAULT_PRIORITY"]
 
 
 class RecoveryOperator(Enum):
@@ -103,12 +103,6 @@ class Observation:
     image: object
     localisation: Localisation
     context: IndicatorContext
-
-
-class Perception(Protocol):
-    """Takes camera / processing parameters, returns an image and its recognition result."""
-
-    def __call__(self, request: PerceptionRequest) -> Observation: ...
 
 
 @dataclass(frozen=True)
@@ -307,11 +301,13 @@ class RecoveryOutcome:
     stop : StopReason
     T_camera_object : ndarray of shape (4, 4) or None
     decisions : tuple of Decision
-        One per image taken.
+        One per image taken (none when the pose was accepted unchecked: no decision was made).
     actions : tuple of RecoveryAction
         The trace, in order (the last one is REPORT_EXTERNAL when the loop gave up).
     n_camera_moves : int
     message : str
+    n_images : int
+        Images taken (motion stereo's second image not counted).
     """
 
     success: bool
@@ -321,58 +317,9 @@ class RecoveryOutcome:
     actions: tuple[RecoveryAction, ...]
     n_camera_moves: int
     message: str
+    n_images: int = 0
 
     @property
     def detected_faults(self) -> tuple[FaultKind, ...]:
         """Faults of the first decision (what detection alone reports)."""
         return self.decisions[0].faults if self.decisions else ()
-
-
-def run_recovery(perception: Perception, request: PerceptionRequest = PerceptionRequest(), *,
-                 mode: ErrorHandling = ErrorHandling.FULL, limits: RecoveryLimits = RecoveryLimits(),
-                 thresholds: Thresholds = Thresholds()) -> RecoveryOutcome:
-    """Perceive, decide, plan and act until reliable, reported or out of budget.
-
-    Bounded: at most ``limits.max_actions`` actions (each operator's ladder is finite as
-    well). An exception raised by the perception ends the episode with PERCEPTION_FAILED and
-    its message; it is not re-raised.
-    """
-    if not isinstance(mode, ErrorHandling):
-        raise ValueError(f"mode: expected an ErrorHandling, got {mode!r}")
-    initial, used = request, {}
-    decisions: list[Decision] = []
-    actions: list[RecoveryAction] = []
-    moves = 0
-
-    def done(success, stop, T, msg):
-        return RecoveryOutcome(success, stop, None if T is None else np.array(T), tuple(decisions),
-                               tuple(actions), moves, msg)
-
-    while True:
-        try:
-            obs = perception(request)
-        except Exception as exc:                               # the loop must end with an outcome
-            return done(False, StopReason.PERCEPTION_FAILED, None, f"{type(exc).__name__}: {exc}")
-        if mode is ErrorHandling.NONE:
-            loc = obs.localisation
-            return done(loc.ok, StopReason.ACCEPTED_UNCHECKED, loc.T_camera_object if loc.ok else None,
-                        loc.message)
-        d = decide(obs, thresholds)
-        decisions.append(d)
-        if d.reliable:
-            return done(True, StopReason.RELIABLE, obs.localisation.T_camera_object, "reliable")
-        if mode is ErrorHandling.INDICATORS:
-            actions.append(plan_recovery(d, request, initial, used, limits)[-1])
-            return done(False, StopReason.REPORTED, None, f"{', '.join(f.value for f in d.faults)}: {d.message}")
-        if len(actions) >= limits.max_actions:
-            return done(False, StopReason.BUDGET, None,
-                        f"no reliable pose after {len(actions)} actions; last: {d.message}")
-        step = plan_recovery(d, request, initial, used, limits)[0]
-        actions.append(step)
-        if step.operator is RecoveryOperator.REPORT_EXTERNAL:
-            names = ", ".join(f.value for f in d.faults)
-            return done(False, StopReason.REPORTED, None, f"nothing left to try ({names}): {d.message}")
-        kind = step.key[0]
-        used[kind] = used.get(kind, 0) + 1
-        moves += step.operator is RecoveryOperator.MOVE_CAMERA
-        request = step.request

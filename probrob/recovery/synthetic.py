@@ -1,6 +1,6 @@
 """A synthetic perception with injected faults: the closed loop without a simulator.
 
-It implements the :class:`~probrob.recovery.planner.Perception` protocol on images rendered
+It implements the :class:`~probrob.recovery.observations.Perception` protocol on images rendered
 by :mod:`probrob.recovery.render`, with a simple camera and the paper's disturbances
 (Fig. 6), each tied to the physics that clears it:
 
@@ -33,7 +33,7 @@ from probrob.core.se3 import invert, make_transform
 from probrob.core.seeding import RNGLike, as_generator
 from probrob.recovery.camera import look_at, project
 from probrob.recovery.indicators import FaultKind, IndicatorContext, Thresholds
-from probrob.recovery.localisation import localise
+from probrob.recovery.observations import ImageObservation, observe
 from probrob.recovery.planner import CameraSettings, Observation, PerceptionRequest
 from probrob.recovery.recognition import ViewModel
 from probrob.recovery.render import add_noise, add_occluder, blur, render_model
@@ -127,7 +127,7 @@ def make_scene(view_model: ViewModel, faults=(), *, K=None, rng: RNGLike = None)
 
 
 class SyntheticPerception:
-    """The :class:`~probrob.recovery.planner.Perception` of a :class:`SyntheticScene`.
+    """The :class:`~probrob.recovery.observations.Perception` of a :class:`SyntheticScene`.
 
     Stores the scene only; ``calls`` counts the images taken, ``truth`` is the true
     ``T_camera_object`` of the last one (for scoring, never seen by the loop).
@@ -181,7 +181,14 @@ class SyntheticPerception:
         return IndicatorContext(sc.image_size, (int(a[0]), int(a[1]), int(b[0] - a[0]), int(b[1] - a[1])),
                                 float((T_ce @ np.append(m.centre, 1.0))[2]), tol)
 
-    def __call__(self, request: PerceptionRequest) -> Observation:
+    @property
+    def view_model(self) -> ViewModel:
+        """The scene's workpiece."""
+        return self.scene.view_model
+
+    def capture(self, request: PerceptionRequest) -> ImageObservation:
+        """The image for ``request`` and how it was taken (the camera pose is the scene's
+        candidate viewpoint, known exactly)."""
         sc = self.scene
         gen = np.random.default_rng([sc.seed, self.calls])
         self.calls += 1
@@ -195,8 +202,10 @@ class SyntheticPerception:
             T2 = invert(sc.T_world_cameras[v2]) @ sc.T_world_object
             extra = ((T2 @ invert(T_co), self._image(request, v2, T2, gen)),)
         up = invert(T_wc)[:3, :3] @ np.array([0.0, 0.0, 1.0])     # the table's normal, camera frame
-        loc = localise(img, sc.K, sc.view_model, preprocessing=request.preprocessing,
-                       interpretation=request.interpretation, first_hypothesis=request.first_hypothesis,
-                       extra_views=extra, up=up if self.ground_plane else None)
         self.truth = T_co
-        return Observation(img, loc, self._context(v, T_wc))
+        return ImageObservation(img, sc.K, self._context(v, T_wc), request, T_wc, extra,
+                                up if self.ground_plane else None)
+
+    def __call__(self, request: PerceptionRequest) -> Observation:
+        """:meth:`capture` and its localisation."""
+        return observe(self.capture(request), self.view_model)

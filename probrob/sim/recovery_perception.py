@@ -1,11 +1,11 @@
 """The recovery loop's Perception over the PyBullet world (seed 003, Figs. 2, 6 and 9).
 
-:class:`SimRecoveryPerception` implements :class:`probrob.recovery.planner.Perception`:
+:class:`SimRecoveryPerception` implements :class:`probrob.recovery.observations.Perception`:
 for a :class:`~probrob.recovery.planner.PerceptionRequest` the robot guiding system moves
 the gripper camera to the requested viewpoint (closed-form IK of the IRB 120, planned with
 the CALIBRATED hand-eye X; platform moves if the arm cannot reach), applies the camera
-settings, grabs an image, undistorts it with the CALIBRATED K and distortion and localises
-the workpiece (:func:`probrob.recovery.localisation.localise`); with ``motion_stereo`` a
+settings, grabs an image and undistorts it with the CALIBRATED K and distortion (``capture``;
+calling it also localises the workpiece, :func:`probrob.recovery.observations.observe`); with ``motion_stereo`` a
 second image after a known sideways move of the camera joins the refinement (the move
 ``T_c2_c1`` from the flange poses and the calibrated X,
 :func:`probrob.recovery.pose.camera_motion`). The context is the expected image region
@@ -55,7 +55,7 @@ from probrob.core.se3 import invert, make_transform
 from probrob.core.seeding import RNGLike, as_generator
 from probrob.recovery.camera import look_at, project
 from probrob.recovery.indicators import IndicatorContext
-from probrob.recovery.localisation import localise
+from probrob.recovery.observations import ImageObservation, observe
 from probrob.recovery.planner import CameraSettings, Observation, PerceptionRequest
 from probrob.recovery.pose import camera_motion
 from probrob.recovery.recognition import ViewModel
@@ -188,7 +188,7 @@ def make_episode(world: RecoveryWorld, view_model: ViewModel, faults=(), rng: RN
 
 
 class SimRecoveryPerception:
-    """The :class:`~probrob.recovery.planner.Perception` of one episode in the world.
+    """The :class:`~probrob.recovery.observations.Perception` of one episode in the world.
 
     Parameters
     ----------
@@ -271,7 +271,7 @@ class SimRecoveryPerception:
         return IndicatorContext(w.lens.image_size, (int(a[0]), int(a[1]), int(b[0] - a[0]), int(b[1] - a[1])),
                                 float((T_ce @ np.append(m.centre, 1.0))[2]))
 
-    def __call__(self, request: PerceptionRequest) -> Observation:
+    def capture(self, request: PerceptionRequest) -> ImageObservation:
         if not isinstance(request, PerceptionRequest):
             raise ValueError(f"request: expected a PerceptionRequest, got {type(request).__name__}")
         self.apply_scene()
@@ -294,12 +294,12 @@ class SimRecoveryPerception:
             if im2 is None:
                 raise RuntimeError("motion stereo: neither sideways move is reachable")
             extra = ((camera_motion(T_wf1, im2.T_world_flange, self.X), rect2),)
-        loc = localise(rect, self.K, self.view_model, preprocessing=request.preprocessing,
-                       interpretation=request.interpretation, first_hypothesis=request.first_hypothesis,
-                       extra_views=extra)
         self.truth = truth
         self.last_raw = im.image
-        return Observation(rect, loc, self.context(v, T_wf1))
+        return ImageObservation(rect, self.K, self.context(v, T_wf1), request, T_wf1 @ self.X, extra)
+
+    def __call__(self, request: PerceptionRequest) -> Observation:
+        return observe(self.capture(request), self.view_model)
 
 
 class SimPerceptionFactory:

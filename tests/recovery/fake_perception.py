@@ -10,7 +10,7 @@ import numpy as np
 from probrob.core.se3 import invert
 from probrob.recovery.camera import look_at, project
 from probrob.recovery.indicators import IndicatorContext
-from probrob.recovery.localisation import localise
+from probrob.recovery.observations import ImageObservation, observe
 from probrob.recovery.planner import Observation, PerceptionRequest
 from probrob.recovery.recognition import ViewModel
 from probrob.recovery.render import add_noise, add_occluder, add_reflection, blur, render_model, scale_contrast
@@ -46,7 +46,7 @@ class FakePerception:
         m = self.view_model.model
         return invert(look_at(m.centre + np.asarray(self.eyes[viewpoint % len(self.eyes)]), m.centre, up=(0, 0, 1)))
 
-    def __call__(self, request: PerceptionRequest) -> Observation:
+    def capture(self, request: PerceptionRequest) -> ImageObservation:
         self.calls += 1
         if self.raises:
             raise RuntimeError("camera unplugged")
@@ -78,8 +78,8 @@ class FakePerception:
         if request.motion_stereo:
             T2 = self.pose(v + 1)
             extra = ((T2 @ invert(T), render_model(m, T2 @ invert(T_expected) @ T, K, SIZE)),)
-        loc = localise(img, K, self.view_model, preprocessing=request.preprocessing,
-                       interpretation=request.interpretation, first_hypothesis=request.first_hypothesis,
-                       extra_views=extra)
         self.truth = T
-        return Observation(img, loc, ctx)
+        return ImageObservation(img, K, ctx, request, invert(T_expected), extra)
+
+    def __call__(self, request: PerceptionRequest) -> Observation:
+        return observe(self.capture(request), self.view_model)

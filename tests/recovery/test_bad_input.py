@@ -4,6 +4,8 @@ hang or a silent wrong pose."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -11,8 +13,9 @@ from probrob.recovery.images import ImageProblem
 from probrob.recovery.indicators import FaultKind
 from probrob.recovery.localisation import LocalisationStatus, localise
 from probrob.recovery.models import wedge
-from probrob.recovery.planner import (CameraSettings, ErrorHandling, Observation, PerceptionRequest, RecoveryLimits,
-                                      RecoveryOperator, StopReason, run_recovery)
+from probrob.recovery.loop import run_recovery
+from probrob.recovery.planner import (CameraSettings, ErrorHandling, PerceptionRequest, RecoveryLimits,
+                                      RecoveryOperator, StopReason)
 from probrob.recovery.pose import pose_error
 from probrob.recovery.recognition import build_view_model
 
@@ -27,21 +30,19 @@ def vm():
 class Saturating(FakePerception):
     """A sensor that saturates completely at exposure >= 1 (too much light)."""
 
-    def __call__(self, request):
-        obs = super().__call__(request)
+    def capture(self, request):
+        obs = super().capture(request)
         if request.camera.exposure < 1.0:
             return obs
-        img = np.full_like(obs.image, 255)
-        return Observation(img, localise(img, K, self.view_model), obs.context)
+        return replace(obs, image=np.full_like(obs.image, 255))
 
 
 class WrongSize(FakePerception):
     """A camera that delivers half-size images (a driver misconfigured)."""
 
-    def __call__(self, request):
-        obs = super().__call__(request)
-        img = np.ascontiguousarray(obs.image[::2, ::2])
-        return Observation(img, localise(img, K, self.view_model), obs.context)
+    def capture(self, request):
+        obs = super().capture(request)
+        return replace(obs, image=np.ascontiguousarray(obs.image[::2, ::2]))
 
 
 def test_saturated_image_cleared_by_a_lower_exposure(vm):
@@ -85,9 +86,8 @@ def test_localise_never_returns_a_pose_from_a_bad_image(vm):
 
 def test_uncalibrated_camera_at_every_level(vm):
     class Uncalibrated(FakePerception):
-        def __call__(self, request):
-            obs = super().__call__(request)
-            return Observation(obs.image, localise(obs.image, None, self.view_model), obs.context)
+        def capture(self, request):
+            return replace(super().capture(request), K=None)
 
     for mode in ErrorHandling:
         out = run_recovery(Uncalibrated(vm), mode=mode)

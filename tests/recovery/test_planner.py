@@ -9,8 +9,9 @@ import pytest
 from probrob.recovery.images import ImageProblem
 from probrob.recovery.indicators import FaultKind, IndicatorResult
 from probrob.recovery.models import wedge
+from probrob.recovery.loop import run_recovery
 from probrob.recovery.planner import (CameraSettings, Decision, ErrorHandling, PerceptionRequest, RecoveryLimits,
-                                      RecoveryOperator, StopReason, plan_recovery, run_recovery)
+                                      RecoveryOperator, StopReason, plan_recovery)
 from probrob.recovery.pose import pose_error
 from probrob.recovery.recognition import build_view_model
 
@@ -133,13 +134,11 @@ def test_modes_and_failing_perception(vm):
 
 
 def test_uncalibrated_camera_reported(vm):
-    from probrob.recovery.localisation import localise
-    from probrob.recovery.planner import Observation
+    from dataclasses import replace as with_fields
 
     class Uncalibrated(FakePerception):
-        def __call__(self, request):
-            obs = super().__call__(request)
-            return Observation(obs.image, localise(obs.image, None, self.view_model), obs.context)
+        def capture(self, request):
+            return with_fields(super().capture(request), K=None)
 
     out = run_recovery(Uncalibrated(vm))
     assert out.stop is StopReason.REPORTED and out.decisions[0].faults[0] is FaultKind.UNCALIBRATED

@@ -10,7 +10,8 @@ import pytest
 from probrob.recovery.episodes import run_episode, run_episodes, summarise
 from probrob.recovery.indicators import FaultKind
 from probrob.recovery.models import wedge
-from probrob.recovery.planner import ErrorHandling, StopReason, decide, run_recovery
+from probrob.recovery.loop import run_recovery
+from probrob.recovery.planner import ErrorHandling, StopReason, decide
 from probrob.recovery.pose import pose_error
 from probrob.recovery.recognition import build_view_model
 from probrob.recovery.synthetic import EXPECTED_FAULT, InjectedFault, SyntheticPerception, make_scene

@@ -40,8 +40,9 @@ Return ``Decision(reliable, tuple(faults), indicators, image_problem, message)``
 Use the helpers named above; do not import the library's ``decide``: it is what the tests
 compare you with.
 
-The loop of ``probrob.recovery.planner.run_recovery`` calls this after every image; with your
-function in place of the library's the closed loop would behave the same.
+The recovery estimator (``probrob.recovery.estimator.RecoveryEstimator.update``) calls this
+after every image; with your function in place of the library's the closed loop would
+behave the same.
 
 What the tests check
 --------------------
