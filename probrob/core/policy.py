@@ -64,8 +64,7 @@ class Policy(Parameterised):
 
     def propose(self, belief: Any) -> Any:
         """The action for ``belief`` (validated first: ``ValueError`` names what is wrong)."""
-        if not hasattr(self, "rng_"):
-            raise NotResetError(f"{type(self).__name__}.propose() called before reset()")
+        self._check_is_reset("propose")
         return self._propose(belief)
 
     # -- what a subclass writes ----------------------------------------------------------
@@ -75,3 +74,8 @@ class Policy(Parameterised):
     def _propose(self, belief: Any) -> Any:
         """Return the action; raise ``ValueError`` for a bad belief before any draw."""
         raise NotImplementedError
+
+    # -- helpers ------------------------------------------------------------------------
+    def _check_is_reset(self, method: str) -> None:
+        if not hasattr(self, "rng_"):
+            raise NotResetError(f"{type(self).__name__}.{method}() called before reset()")

@@ -7,19 +7,24 @@ RBPF tracker's belief. Each run:
    runs see every object twice; symmetric ones are where a good view matters) and an
    approach of :class:`~probrob.sim.tracking.TrackingScenario`, tracked by the single-view
    RBPF (the robot camera, the one the robot can move; :class:`TrackingRBPF`);
-2. at the end of the approach the planner (:class:`~probrob.tracking.nbv.NextBestView`,
-   its noise model calibrated on the object's codebook renders) scores the candidate moves
-   of :func:`~probrob.sim.tracking_nbv.orbit_candidates` about the *estimated* object;
-3. the strategies branch from the same filter (copies, same generator state): ``nbv``
-   (the lowest expected entropy), ``fixed`` (an orbit of 30 degrees,
-   :data:`~probrob.sim.tracking_nbv.FIXED_MOVE`), ``none`` (stay and look again) and two
-   more baselines, ``closer`` (straight towards the object to 3/4 of the distance,
+2. at the end of the approach the strategies, each a :class:`~probrob.core.policy.Policy`
+   on the filter's belief over the candidate moves of
+   :func:`~probrob.sim.tracking_nbv.orbit_candidates` about the *estimated* object,
+   propose a move: ``nbv`` (:class:`~probrob.tracking.nbv.NextBestView`, the lowest
+   expected entropy, its noise model calibrated on the object's codebook renders; it
+   scores every candidate, and its scores give every strategy's expected reduction),
+   ``fixed`` (an orbit of 30 degrees, :data:`~probrob.sim.tracking_nbv.FIXED_MOVE`,
+   :class:`~probrob.tracking.nbv.FixedMovePolicy`), ``none`` (stay and look again,
+   :class:`~probrob.tracking.nbv.StayPolicy`) and two more baselines, ``closer``
+   (straight towards the object to 3/4 of the distance,
    :data:`~probrob.sim.tracking_nbv.CLOSER_MOVE`: is nbv more than "go closer"?) and
-   ``random`` (a seeded random candidate move); each executes its move
-   (:func:`~probrob.sim.tracking_nbv.execute_move`, same noise seed) and runs one filter
-   step on the new view.
+   ``random`` (a seeded random candidate move, :class:`~probrob.tracking.nbv.RandomMovePolicy`);
+3. the strategies branch from the same filter (copies, same generator state): each
+   executes its move (:func:`~probrob.sim.tracking_nbv.execute_move`, same noise seed) and
+   the filter copy takes one step, ``predict`` with the move's control and ``update`` with
+   the new view.
 
-Metrics per strategy and run (entropies in nats, see :mod:`probrob.tracking.nbv`):
+Metrics per strategy and run (entropies in nats, see :mod:`probrob.tracking.entropy`):
 ``entropy_{before,after}_nats`` (total), ``orientation_entropy_{before,after}_nats``,
 ``translation_entropy_{before,after}_nats``, ``expected_reduction_nats`` (the planner's
 ``H(b) - E[H | v]`` for the strategy's move), its two parts
@@ -138,10 +143,11 @@ def _run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | No
                      strategies: tuple) -> dict[str, Any]:
     from probrob.sim.tracking import TrackingScenario
     from probrob.sim.tracking_nbv import (CLOSER_MOVE, FIXED_MOVE, calibrate_observation_model,
-                                          execute_move, find_move, object_estimate_world,
-                                          orbit_candidates)
+                                          execute_move, object_estimate_world, orbit_candidates)
     from probrob.tracking import RotationGrid
-    from probrob.tracking.nbv import NextBestView, belief_entropy, clone_filter
+    from probrob.tracking.entropy import belief_entropy
+    from probrob.tracking.nbv import (FixedMovePolicy, NextBestView, RandomMovePolicy, StayPolicy,
+                                      clone_filter)
 
     s = SETTINGS[bool(fast)]
     world_name, _ = _pool(world, fast, ())
@@ -171,27 +177,31 @@ def _run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | No
             T_w_cr, object_estimate_world(T_w_cr, rbpf.belief_.translation_mean()),
             azimuths_deg=s["azimuths_deg"], elevations_deg=s["elevations_deg"],
             distance_scales=s["distance_scales"])
-        planner = NextBestView(s["n_hypotheses"], embedding_noise_std=cal["embedding_noise_std"],
-                               crop_offset_scale=cal["crop_offset_scale"],
-                               crop_zoom_scale=cal["crop_zoom_scale"])
+        policies = {
+            "nbv": NextBestView(rbpf, candidates, s["n_hypotheses"],
+                                embedding_noise_std=cal["embedding_noise_std"],
+                                crop_offset_scale=cal["crop_offset_scale"],
+                                crop_zoom_scale=cal["crop_zoom_scale"]).reset(rng=_child(run_seed, 3)),
+            "fixed": FixedMovePolicy(candidates, FIXED_MOVE).reset(),
+            "none": StayPolicy(candidates).reset(),
+            "closer": FixedMovePolicy(candidates, CLOSER_MOVE).reset(),
+            "random": RandomMovePolicy(candidates).reset(rng=_child(run_seed, 5))}
         start = time.perf_counter()
-        decision = planner.score(rbpf, candidates, rng=_child(run_seed, 3))
+        planned = policies["nbv"].propose(rbpf.belief_)           # scores every candidate
         plan_ms = 1e3 * (time.perf_counter() - start)
-        choice = {"nbv": decision.best, "fixed": find_move(candidates, FIXED_MOVE), "none": 0,
-                  "closer": find_move(candidates, CLOSER_MOVE),
-                  "random": int(np.random.default_rng(_child(run_seed, 5)).integers(
-                      1, len(candidates)))}
+        decision = planned.decision
         points = sc.model_points()
         adds0 = add_metrics(est0, info["truth"], points)[1]
         out: dict[str, Any] = {"run": run, "object": obj, "object_index": objects.index(obj),
                                "calibration": cal, "candidates": [c.name for c in candidates],
                                "strategies": {}}
         for name in strategies:
-            k = choice[name]
             f = clone_filter(rbpf)
-            move = execute_move(sc, info, candidates[k], seed=_child(run_seed, 4))
+            choice = planned if name == "nbv" else policies[name].propose(f.belief_)
+            k = choice.index
+            move = execute_move(sc, info, choice.candidate, seed=_child(run_seed, 4))
             start = time.perf_counter()
-            f.step(move.control, move.observation)
+            f.predict(move.control).update(move.observation)
             step_ms = 1e3 * (time.perf_counter() - start)
             after = belief_entropy(f.belief_)
             state = f.estimate().state[:6]

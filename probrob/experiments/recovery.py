@@ -6,16 +6,22 @@ a decision says whether the pose is reliable enough to grasp, and a recovery pla
 the detected faults into actions (next hypothesis, preprocessing, interpretation, camera
 settings, camera moves, reporting) run in a closed loop (:mod:`probrob.recovery.planner`).
 
-The comparison is not the passive ``Estimator`` pattern: every level acts on the world, so
-the spec has a ``run`` hook (:func:`run_recovery_comparison`). For every fault set
+Every level acts on the world, so the spec has a ``run`` hook
+(:func:`run_recovery_comparison`) that runs estimator-and-policy pairs in the closed loop
+(:func:`~probrob.recovery.loop.run_closed_loop`: ``estimator.update(image)``,
+``policy.propose(estimator.belief_)``, the action carried out by the perception,
+``estimator.predict(executed action)``). For every fault set
 (:data:`~probrob.recovery.episodes.DEFAULT_FAULT_SETS`: none, each injected fault alone and
 two combinations) and every run ``i`` one scene with seed ``seed + i`` is built, and each
-selected level runs on that same scene (the same seed: paired episodes). The estimators
-of the spec are the levels:
+selected level runs on that same scene (the same seed: paired episodes). The estimator is
+the same for every level, :class:`~probrob.recovery.estimator.RecoveryEstimator` on the
+world's workpiece; the "estimators" of the spec are the levels' policies:
 
-* ``none`` -- :attr:`ErrorHandling.NONE`: the first verified pose is taken unchecked;
-* ``indicators`` -- :attr:`ErrorHandling.INDICATORS`: detection only, a fault is reported;
-* ``full`` -- :attr:`ErrorHandling.FULL`: detection and the closed recovery loop.
+* ``none`` -- :class:`~probrob.recovery.policies.AcceptUnchecked`: never acts, the first
+  verified pose is taken unchecked;
+* ``indicators`` -- :class:`~probrob.recovery.policies.ReportFaults`: detection only, a
+  fault is reported;
+* ``full`` -- :class:`~probrob.recovery.policies.RecoveryPlanner`: detection and recovery.
 
 Worlds: ``synthetic`` (the fault-injecting :class:`~probrob.recovery.synthetic.SyntheticPerception`,
 the wedge; ``synthetic:box`` etc. for another workpiece of
@@ -70,18 +76,21 @@ import numpy as np
 from probrob.experiments.registry import ScenarioSpec, register_scenario
 from probrob.experiments.runner import _execute, summarise_runs, versions
 from probrob.experiments.tables import _fmt
-from probrob.recovery.episodes import DEFAULT_FAULT_SETS, run_episode, synthetic_factory
+from probrob.core.policy import Policy
+from probrob.recovery.episodes import DEFAULT_FAULT_SETS, run_pair_episode, synthetic_factory
+from probrob.recovery.estimator import RecoveryEstimator
 from probrob.recovery.evaluation import calibration_chain
 from probrob.recovery.models import WORKPIECES
-from probrob.recovery.planner import ErrorHandling
+from probrob.recovery.policies import AcceptUnchecked, RecoveryPlanner, ReportFaults
 from probrob.recovery.recognition import build_view_model
+from probrob.recovery.synthetic import InjectedFault
 
 __all__ = ["LEVELS", "SYNTHETIC_WORLD", "DEFAULT_WORLD", "FAST_EPISODES", "TOLERANCE_MM", "TARGETS",
            "fault_set_name", "resolve_world", "run_scene", "run_calibration", "run_recovery_comparison",
            "recovery_table", "RECOVERY"]
 
-#: the levels of error handling, the spec's "estimators"
-LEVELS = {"none": ErrorHandling.NONE, "indicators": ErrorHandling.INDICATORS, "full": ErrorHandling.FULL}
+#: the levels of error handling, the spec's "estimators": policies on the recovery estimator
+LEVELS = {"none": AcceptUnchecked(), "indicators": ReportFaults(), "full": RecoveryPlanner()}
 SYNTHETIC_WORLD = "synthetic"
 #: the PyBullet world of the simulation layer (used when ``--world`` names it)
 DEFAULT_WORLD = SYNTHETIC_WORLD
@@ -96,7 +105,7 @@ CALIBRATION_VIEWS = {False: 12, True: 8}
 
 def fault_set_name(faults: Sequence[Any]) -> str:
     """``"reflection+blur"``, ``"none"`` for the clean set."""
-    return "+".join(getattr(f, "value", str(f)) for f in faults) or "none"
+    return "+".join(InjectedFault(f).value for f in faults) or "none"
 
 
 # -- worlds -----------------------------------------------------------------------------------
@@ -129,6 +138,7 @@ def _view_model(workpiece: str):
 
 
 def _sim_module():
+    """:mod:`probrob.sim.recovery` (imported here: it loads pybullet)."""
     try:
         return importlib.import_module("probrob.sim.recovery")
     except ImportError as exc:
@@ -137,16 +147,10 @@ def _sim_module():
 
 
 def _sim_factory(path: str) -> tuple[Any, Callable]:
-    """(view_model, perception_factory) of a simulation world file."""
-    sim = _sim_module()
-    make = getattr(sim, "make_perception_factory", None)
-    if make is None:
-        raise ValueError("world: probrob.sim.recovery has no make_perception_factory(world_path)")
-    out = make(path)
-    if isinstance(out, tuple):
-        return out
-    piece = getattr(out, "workpiece", "wedge")
-    return _view_model(piece), out
+    """(view_model, perception_factory) of a simulation world file: its
+    :class:`~probrob.sim.recovery_perception.SimPerceptionFactory` and its workpiece."""
+    factory = _sim_module().make_perception_factory(path)
+    return _view_model(factory.workpiece), factory
 
 
 def _factory(world: dict[str, Any]) -> tuple[Any, Callable]:
@@ -156,16 +160,17 @@ def _factory(world: dict[str, Any]) -> tuple[Any, Callable]:
 
 
 # -- one scene, all levels ------------------------------------------------------------------------
-def run_scene(world: dict[str, Any], faults: Sequence[str], scene_seed: int, levels: Sequence[str],
+def run_scene(world: dict[str, Any], faults: Sequence[str], scene_seed: int, levels: Mapping[str, Policy],
               tolerance_mm: float = TOLERANCE_MM) -> dict[str, Any]:
-    """One scene under every level in ``levels`` (the same seed): a JSON-able episode record."""
+    """One scene under every level in ``levels`` (name -> policy; the same seed): the
+    recovery estimator on the world's workpiece with each policy, a JSON-able episode record."""
     view_model, factory = _factory(world)
     out: dict[str, Any] = {"faults": list(faults), "fault_set": fault_set_name(faults),
                            "scene_seed": int(scene_seed), "levels": {}}
-    for name in levels:
+    for name, policy in levels.items():
         start = time.perf_counter()
-        rec = run_episode(view_model, faults, LEVELS[name], seed=int(scene_seed), tolerance_mm=tolerance_mm,
-                          perception_factory=factory)
+        rec = run_pair_episode(RecoveryEstimator(view_model), policy.clone(), faults, seed=int(scene_seed),
+                               level=name, tolerance_mm=tolerance_mm, perception_factory=factory)
         d = asdict(rec)
         d["episode_ms"] = 1e3 * (time.perf_counter() - start)
         for key in ("faults", "mode"):
@@ -178,10 +183,7 @@ def run_scene(world: dict[str, Any], faults: Sequence[str], scene_seed: int, lev
 def run_calibration(world: dict[str, Any], seed: int, n_views: int) -> dict[str, Any]:
     """One calibration stage: intrinsics and hand-eye (every method) errors against the truth."""
     if world["kind"] == "sim":
-        sim = _sim_module()
-        fn = getattr(sim, "calibration_scores", None)
-        if fn is not None:
-            return fn(world["path"], n_views=n_views, rng=seed)
+        return _sim_module().calibration_scores(world["path"], n_views=n_views, rng=seed)
     res = calibration_chain(n_views, rng=np.random.SeedSequence([int(seed), 31]))
     i = res.intrinsics
     return {"intrinsics": {"focal_error_px": i.focal_error_px, "principal_point_error_px": i.principal_point_error_px,
@@ -279,8 +281,9 @@ def run_recovery_comparison(spec: ScenarioSpec, *, runs: int, seed: int, jobs: i
     world : str or None
         ``"synthetic"`` (default), ``"synthetic:WORKPIECE"`` or a simulation world file.
     fast : bool
-    estimators : mapping of level name -> ErrorHandling, optional
-        The selected levels (all three by default).
+    estimators : mapping of level name -> Policy, optional
+        The selected levels (all three of :data:`LEVELS` by default); any policy proposing
+        recovery actions from the :class:`~probrob.recovery.estimator.RecoveryBelief` runs.
     fault_sets : sequence of fault tuples, optional
         Instead of :data:`DEFAULT_FAULT_SETS`.
     calibration : bool, default True
@@ -289,14 +292,16 @@ def run_recovery_comparison(spec: ScenarioSpec, *, runs: int, seed: int, jobs: i
     from joblib import delayed
 
     where = resolve_world(world)
-    names = list(estimators) if estimators is not None else list(LEVELS)
-    unknown = [n for n in names if n not in LEVELS]
-    if unknown:
-        raise ValueError(f"estimators: unknown level {unknown}; known: {', '.join(LEVELS)}")
+    levels = dict(LEVELS if estimators is None else estimators)
+    bad = [n for n, p in levels.items() if not isinstance(p, Policy)]
+    if bad or not levels:
+        raise ValueError(f"estimators: expected a mapping of level name -> Policy (known: {', '.join(LEVELS)}), "
+                         f"got {bad or 'none'}")
+    names = list(levels)
     n_eps = min(int(runs), FAST_EPISODES) if fast else int(runs)
     sets = DEFAULT_FAULT_SETS if fault_sets is None else tuple(tuple(f) for f in fault_sets)
-    sets = [[getattr(f, "value", f) for f in fs] for fs in sets]
-    tasks = [delayed(run_scene)(where, fs, seed + i, names) for fs in sets for i in range(n_eps)]
+    sets = [[InjectedFault(f).value for f in fs] for fs in sets]
+    tasks = [delayed(run_scene)(where, fs, seed + i, levels) for fs in sets for i in range(n_eps)]
     n_cal = CALIBRATION_RUNS[bool(fast)] if calibration else 0
     tasks += [delayed(run_calibration)(where, seed + i, CALIBRATION_VIEWS[bool(fast)]) for i in range(n_cal)]
     results = _execute(tasks, int(jobs), progress, f"{spec.name}: {len(tasks)} tasks")

@@ -29,7 +29,8 @@ from probrob.sim.camera import Camera
 from probrob.sim.corridor import child_seeds
 from probrob.sim.tracking import TrackingScenario, render_view_crops
 from probrob.tracking import CameraMotion, CameraView, CropAugmenter, MultiViewObservation
-from probrob.tracking.nbv import ViewCandidate, embedding_noise_from_codes
+from probrob.tracking.expected_entropy import embedding_noise_from_codes
+from probrob.tracking.nbv import ViewCandidate
 from probrob.tracking.rotations import RotationGrid
 from probrob.tracking.synthetic import look_at
 
@@ -222,11 +223,11 @@ def calibrate_observation_model(scenario: TrackingScenario, encoder: Any, *,
                                 codebook: Any = None, shift_fraction: float = 0.1,
                                 zoom_log: float = 0.1, n_crops: int = 200,
                                 step_deg: float = 30.0, rng: Any = 0) -> dict:
-    """sigma, rho and rho_z of :class:`~probrob.tracking.nbv.ObservationModel` for the
+    """sigma, rho and rho_z of :class:`~probrob.tracking.expected_entropy.ObservationModel` for the
     scenario's object, from its renders on a coarse grid (``step_deg``), not from any
     episode:
 
-    * sigma: :func:`~probrob.tracking.nbv.embedding_noise_from_codes` of augmented crops
+    * sigma: :func:`~probrob.tracking.expected_entropy.embedding_noise_from_codes` of augmented crops
       (pixel noise, light gain and bias, small occluders) against their clean crops' codes;
     * rho: crops shifted by ``shift_fraction`` of their side in a random direction keep a
       fraction ``cos`` of their similarity, ``cos = exp(-d / rho)`` gives

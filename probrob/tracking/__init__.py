@@ -22,6 +22,9 @@ Layers:
   :class:`CameraMotion`, :class:`TranslationPrior` (``from_detections``, ``from_pixels``)
 * :mod:`~probrob.tracking.belief`, :mod:`~probrob.tracking.rbpf` -- :class:`RBPFBelief`,
   :class:`MultiViewRBPF` (single view: ``cameras=("robot",)``)
+* :mod:`~probrob.tracking.entropy`, :mod:`~probrob.tracking.expected_entropy`,
+  :mod:`~probrob.tracking.nbv` -- the belief's entropy, its expectation after a camera move,
+  and the next-best view (and its baselines) as Policies
 * :mod:`~probrob.tracking.synthetic` -- a point object rendered by numpy, for tests
 * :mod:`~probrob.tracking.bench` -- one filter step against the float32 matmul rate
 """

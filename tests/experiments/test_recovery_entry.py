@@ -1,6 +1,7 @@
 """``probrob compare recovery``: the document, the paired levels, the table, figures and CLI."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -12,8 +13,12 @@ from probrob.experiments.recovery import (LEVELS, fault_set_name, recovery_table
                                           run_recovery_comparison)
 from probrob.recovery.episodes import DEFAULT_FAULT_SETS, run_episode
 from probrob.recovery.models import wedge
+from probrob.core import Policy
+from probrob.recovery import (RecoveryAction, RecoveryBelief, RecoveryEstimator, RecoveryOperator, Stop,
+                              StopReason, SyntheticPerception, make_scene)
 from probrob.recovery.planner import ErrorHandling
 from probrob.recovery.recognition import build_view_model
+from probrob.testing import CheckBeliefs, check_policy
 
 SMALL = [(), ("reflection",), ("low light",)]
 
@@ -118,3 +123,47 @@ def test_cli_list_and_one_line_errors():
         res = runner.invoke(main, ["compare", "recovery", *args])
         assert res.exit_code != 0 and text in res.output, res.output
         assert "Traceback" not in res.output
+
+
+class MoveOnce(Policy):
+    """A user's policy on the recovery estimator's belief: hand a reliable pose over, else
+    move the camera to the next viewpoint once, else report."""
+
+    action_type = (RecoveryAction, Stop)
+
+    def __init__(self):
+        pass
+
+    def _propose(self, belief):
+        if not isinstance(belief, RecoveryBelief) or belief.decision is None:
+            raise ValueError("belief: expected a RecoveryBelief after an image")
+        if belief.reliable:
+            return Stop(StopReason.RELIABLE, "reliable")
+        if belief.actions:
+            return Stop(StopReason.REPORTED, "still not reliable after one move")
+        fault = belief.faults[0]
+        return RecoveryAction(RecoveryOperator.MOVE_CAMERA, fault, "viewpoint 1",
+                              replace(belief.request, viewpoint=1), ("move",))
+
+
+def test_a_policy_of_ones_own_runs_beside_the_levels():
+    check_policy(MoveOnce(), CheckBeliefs([_first_belief()], bad_beliefs=[None]))
+    spec = get_scenario("recovery")
+    doc = run_recovery_comparison(spec, runs=1, seed=5, jobs=1, world="synthetic", fast=False,
+                                  fault_sets=[(), ("reflection",)], calibration=False,
+                                  estimators={"full": LEVELS["full"], "move once": MoveOnce()})
+    assert list(doc["estimators"]) == ["full", "move once"]
+    eps = {e["fault_set"]: e["levels"]["move once"] for e in doc["episodes"]}
+    assert eps["none"]["n_camera_moves"] == 0 and eps["none"]["stop"] == "reliable"
+    assert eps["reflection"]["n_camera_moves"] == 1 and eps["reflection"]["n_images"] == 2
+    assert eps["reflection"]["success"]                      # the move leaves the highlight behind
+    with pytest.raises(ValueError, match="Policy"):
+        run_recovery_comparison(spec, runs=1, seed=5, jobs=1, world="synthetic", fast=True,
+                                calibration=False, estimators={"full": ErrorHandling.FULL})
+
+
+def _first_belief():
+    vm = build_view_model(wedge())
+    scene = make_scene(vm, ("reflection",), rng=5)
+    est = RecoveryEstimator(vm).reset(rng=0)
+    return est.update(SyntheticPerception(scene).capture(scene.initial_request())).belief_

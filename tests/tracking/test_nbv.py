@@ -13,11 +13,14 @@ from scipy.stats import multivariate_normal
 from probrob.tracking import (CameraMotion, Codebook, MultiViewRBPF, PCAEncoder, RBPFBelief,
                               RotationGrid, TranslationPrior, build_codebook)
 from probrob.tracking import kernels as K
-from probrob.tracking.nbv import (NextBestView, ObservationModel, ViewCandidate, belief_entropy,
-                                  change_frame, clone_filter, embedding_noise_from_codes,
-                                  expected_entropy, histogram_entropy, marginal_support,
-                                  posterior_entropies, predicted_similarities, sample_hypotheses,
-                                  translation_bandwidth, translation_entropy)
+from probrob.tracking.entropy import belief_entropy, histogram_entropy, translation_entropy
+from probrob.tracking.expected_entropy import (ObservationModel, embedding_noise_from_codes,
+                                               expected_entropy, marginal_support,
+                                               posterior_entropies, predicted_similarities,
+                                               sample_hypotheses, translation_bandwidth)
+from probrob.tracking.nbv import (FixedMovePolicy, NextBestView, RandomMovePolicy, StayPolicy,
+                                  ViewCandidate, ViewChoice, change_frame, clone_filter)
+from probrob.testing import CheckBeliefs, check_policy
 from probrob.tracking.codebook import inplane_crops
 from probrob.tracking.synthetic import approach_sequence, codebook_crops, look_at, molecule
 
@@ -223,7 +226,7 @@ def test_planner_picks_the_disambiguating_view(rng):
                                  crop_size_m=0.3)
     cands = [ViewCandidate("stay", np.eye(4)), ViewCandidate("roll", roll),
              ViewCandidate("stay_again", np.eye(4))]
-    d = NextBestView(16, predict=False).score(rbpf, cands, rng=3)
+    d = NextBestView(rbpf, cands, 16, predict=False).reset(rng=3).score(belief)
     assert d.best == 1 and d.scores[1].name == "roll"
     assert d.expected_reduction(1) > 0.6 > d.expected_reduction(0)
     # common random numbers: the two identical candidates score the same
@@ -287,11 +290,11 @@ def test_scoring_leaves_the_filter_unchanged_and_is_deterministic(tracked):
     center = b.translation_mean()
     cands = [ViewCandidate("stay", np.eye(4))] + \
         [ViewCandidate(f"orbit{a}", _orbit(a, center)) for a in (-40, 40)]
-    planner = NextBestView(6)
-    d1 = planner.score(tracked, cands, rng=11)
+    planner = NextBestView(tracked, cands, 6)
+    d1 = planner.reset(rng=11).score(b)
     assert tracked.belief_ is b and tracked.rng_.bit_generator.state == state
-    d2 = planner.score(tracked, cands, rng=11)
-    d3 = planner.score(tracked, cands, rng=12)
+    d2 = planner.reset(rng=11).score(b)
+    d3 = planner.reset(rng=12).score(b)
     assert [s.expected for s in d1.scores] == [s.expected for s in d2.scores]
     assert [s.expected for s in d1.scores] != [s.expected for s in d3.scores]
     assert d1.best == int(np.argmin([s.expected.total for s in d1.scores]))
@@ -316,13 +319,56 @@ def test_change_frame_equals_predicting_through_the_move(tracked):
                                through.orientation().as_matrix(), atol=1e-9)
 
 
-def test_planner_rejects_bad_candidates(tracked):
-    planner = NextBestView(4)
+def test_planner_rejects_bad_candidates_and_beliefs(tracked):
     with pytest.raises(ValueError, match="candidates"):
-        planner.score(tracked, [])
+        NextBestView(tracked, [], 4).reset()
     bent = np.eye(4)
     bent[0, 0] = 2.0
     with pytest.raises(ValueError, match=r"candidates\[0\].pose"):
-        planner.score(tracked, [ViewCandidate("bent", bent)])
-    with pytest.raises(ValueError, match="rbpf"):
-        planner.score(types.SimpleNamespace(), [ViewCandidate("stay", np.eye(4))])
+        NextBestView(tracked, [ViewCandidate("bent", bent)], 4).reset()
+    planner = NextBestView(tracked, [ViewCandidate("stay", np.eye(4))], 4).reset(rng=0)
+    with pytest.raises(ValueError, match="belief"):
+        planner.propose(types.SimpleNamespace())
+    coarse = RotationGrid(45.0)                                     # not the codebook's grid
+    other = RBPFBelief(np.zeros((3, 3)), np.zeros(3), np.full((3, coarse.n_rotations), 1.0, np.float32),
+                       np.zeros(3, int), coarse)
+    with pytest.raises(ValueError, match="codebook"):
+        planner.propose(other)
+
+
+# -- the policies ----------------------------------------------------------------------------
+def _moves(tracked):
+    center = tracked.belief_.translation_mean()
+    return [ViewCandidate("stay", np.eye(4), {"azimuth_deg": 0.0})] + \
+        [ViewCandidate(f"orbit{a}", _orbit(a, center), {"azimuth_deg": float(a)}) for a in (-40, 40, 80)]
+
+
+def test_policies_pass_check_policy(tracked):
+    cands = _moves(tracked)
+    f = clone_filter(tracked)
+    beliefs = [tracked.belief_, f.predict(CameraMotion(np.eye(4))).belief_]
+    case = CheckBeliefs(beliefs, bad_beliefs=[None, np.zeros(6), beliefs[0].translations])
+    for policy in (NextBestView(tracked, cands, 4), StayPolicy(cands),
+                   FixedMovePolicy(cands, {"azimuth_deg": 40.0}), RandomMovePolicy(cands)):
+        check_policy(policy, case)
+
+
+def test_each_policy_chooses_its_move(tracked):
+    cands = _moves(tracked)
+    b = tracked.belief_
+    planner = NextBestView(tracked, cands, 6)
+    choice = planner.reset(rng=5).propose(b)
+    decision = planner.reset(rng=5).score(b)
+    assert isinstance(choice, ViewChoice) and choice.index == decision.best
+    assert choice.candidate is cands[decision.best]
+    assert [s.expected for s in choice.decision.scores] == [s.expected for s in decision.scores]
+    assert StayPolicy(cands).reset().propose(b).index == 0
+    assert FixedMovePolicy(cands, {"azimuth_deg": 80.0}).reset().propose(b).candidate.name == "orbit80"
+    picks = {RandomMovePolicy(cands).reset(rng=s).propose(b).index for s in range(40)}
+    assert picks == {1, 2, 3}                                       # every move, never "stay"
+    with pytest.raises(ValueError, match="params"):
+        FixedMovePolicy(cands, {"azimuth_deg": 10.0}).reset()
+    with pytest.raises(ValueError, match="identity"):
+        StayPolicy(cands[1:]).reset()
+    with pytest.raises(ValueError, match="moves the camera"):
+        RandomMovePolicy(cands[:1]).reset()
