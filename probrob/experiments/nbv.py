@@ -1,7 +1,9 @@
 """``probrob compare recovery_nbv``: next-best-view against a fixed camera move and no move.
 
-Issue 6, "Beyond the paper": the controlled camera move as next-best-view selection on the
-RBPF tracker's belief. Each run:
+Beyond the paper: Blessing, Lanser and Zierl's controlled camera move ("Vision-based
+handling with a mobile robot", sec. "Error-Handling") as a next-best-view choice on the
+belief of the RBPF tracker (Naik et al., "Multi-view object pose distribution tracking for
+pre-grasp planning on mobile robots"). Each run:
 
 1. one object of ``worlds/tracking_table.toml`` (run ``i`` tracks ``objects[i % 8]``, so 16
    runs see every object twice; symmetric ones are where a good view matters) and an
@@ -332,7 +334,7 @@ def _not_by_runner(*args: Any) -> Any:
 RECOVERY_NBV = register_scenario(ScenarioSpec(
     name="recovery_nbv",
     description="Next-best-view camera move from the RBPF belief's expected entropy, against "
-                "a fixed move and no move (issue 6, beyond the paper)",
+                "a fixed move and no move (beyond Blessing, Lanser and Zierl's controlled move)",
     make_scenario=_not_by_runner,
     estimators={name: name for name in STRATEGIES},
     default_estimators=STRATEGIES,
