@@ -357,12 +357,13 @@ from probrob.viz.recovery import episode_figure, episode_table
 
 
 class Recording:
-    # the perception, unchanged; remembers every request and observation
+    # the perception, unchanged; remembers every request and the image it took
     def __init__(self, perception):
         self.perception, self.log = perception, []
+        self.view_model = perception.view_model
 
-    def __call__(self, request):
-        obs = self.perception(request)
+    def capture(self, request):
+        obs = self.perception.capture(request)
         self.log.append((request, obs))
         return obs
 
@@ -414,8 +415,10 @@ for mode in rc.ErrorHandling:
 show_table(["error handling", "stop", "actions", "camera moves", "ADD-S of the returned pose (mm)"], rows)
 
 # %% [markdown]
-# The loop only sees the `Perception` protocol: a request in, an image, its localisation and
-# the context out. The PyBullet world of the simulation layer
+# The loop only sees the `Perception` protocol: a request in, the image and how it was taken
+# (settings, camera pose, the expected region and distance) out; the recovery estimator
+# recognises the workpiece in it and runs the indicators, and the level's policy decides.
+# The PyBullet world of the simulation layer
 # (`probrob.sim.recovery_perception`: the IRB 120 on its mobile platform, the calibration
 # table on the robot, a toolbox, a lamp with specular highlights, occluders) implements the
 # same protocol, so the same loop runs there unchanged. It is not run here: it calibrates
