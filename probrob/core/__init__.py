@@ -12,7 +12,7 @@ from probrob.core.metrics import (BiasStd, angle_error, bias_std_split, combine_
 from probrob.core.resampling import (Resampler, get_resampler, multinomial_resample, residual_resample,
                                      stratified_resample, systematic_resample)
 from probrob.core.scenario import Scenario
-from probrob.core.seeding import as_generator, spawn_seeds
+from probrob.core.seeding import as_generator, child_seeds
 from probrob.core.stats import (ChiSquareInterval, HZResult, average_nees, chi2_bounds, henze_zirkler,
                                 nees, nis)
 from probrob.core.weights import check_weights, effective_sample_size, normalize_log_weights
@@ -21,7 +21,7 @@ __all__ = [
     "se3",
     "Belief", "GaussianBelief", "GridBelief", "ParticleBelief",
     "ClosedError", "NotResetError", "ProbrobError", "WorldError",
-    "Estimate", "Estimator", "Scenario", "as_generator", "spawn_seeds",
+    "Estimate", "Estimator", "Scenario", "as_generator", "child_seeds",
     "BiasStd", "angle_error", "bias_std_split", "combine_rms", "position_error", "rate", "rms",
     "rotation_angle_error", "summary", "wrap_angle",
     "Resampler", "get_resampler", "multinomial_resample", "residual_resample",

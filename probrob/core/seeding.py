@@ -39,9 +39,28 @@ def as_generator(rng: RNGLike = None) -> np.random.Generator:
     )
 
 
-def spawn_seeds(seed: int | np.random.SeedSequence, n: int) -> list[np.random.SeedSequence]:
-    """``n`` independent child seed sequences of ``seed`` (one per run of a comparison)."""
-    if n < 0:
-        raise ValueError(f"n: expected a non-negative number of children, got {n}")
-    root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    return root.spawn(n)
+def child_seeds(seed: int | np.integer | np.random.SeedSequence | None, n: int
+                ) -> list[np.random.SeedSequence]:
+    """``n`` independent child seed sequences of ``seed``, the same however often it is called.
+
+    For an ``int`` (or ``None``: fresh OS entropy) the children are those of
+    ``SeedSequence(seed).spawn(n)``. Unlike ``SeedSequence.spawn`` this does not advance the
+    parent's spawn counter, so a ``SeedSequence`` passed twice to a scenario's ``reset``
+    gives the same episode twice (Gymnasium's ``reset(seed=...)`` contract).
+
+    Examples
+    --------
+    >>> root = np.random.SeedSequence(3)
+    >>> [c.spawn_key for c in child_seeds(root, 2)] == [c.spawn_key for c in child_seeds(root, 2)]
+    True
+    """
+    if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 0:
+        raise ValueError(f"n: expected a non-negative number of children, got {n!r}")
+    if isinstance(seed, np.random.SeedSequence):
+        root = seed
+    elif seed is None or (isinstance(seed, numbers.Integral) and not isinstance(seed, bool) and seed >= 0):
+        root = np.random.SeedSequence(None if seed is None else int(seed))
+    else:
+        raise ValueError(f"seed: expected None, a non-negative int or a SeedSequence, got {seed!r}")
+    return [np.random.SeedSequence(root.entropy, spawn_key=(*root.spawn_key, i), pool_size=root.pool_size)
+            for i in range(int(n))]

@@ -45,7 +45,7 @@ from probrob.arm.dh import DH_TABLES, forward_kinematics
 from probrob.arm.slam.rgbd import RGBDFrame
 from probrob.arm.trajectories import Trajectory, move_j, move_lin, move_rnd, move_rot
 from probrob.core.errors import NotResetError, WorldError
-from probrob.sim.corridor import child_seeds
+from probrob.core.seeding import child_seeds
 from probrob.sim.paths import resolve_world_path
 from probrob.sim.schema import Field, check_table, world_error
 from probrob.sim.transforms import invert_pose

@@ -51,7 +51,7 @@ from probrob.cooperative.estimator import TeamMotion, TeamObservation, team_stat
 from probrob.cooperative.synthetic import add_depth_noise, punch_holes
 from probrob.core.errors import NotResetError
 from probrob.core.se3 import invert, pose_to_vector
-from probrob.sim.corridor import child_seeds
+from probrob.core.seeding import child_seeds
 from probrob.sim.paths import resolve_world_path
 from probrob.sim.schema import Field, check_table, world_error
 from probrob.sim.transforms import pose_matrix

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from probrob.core.errors import NotResetError, WorldError
+from probrob.core.seeding import child_seeds
 from probrob.corridor.detector import DoorDetector
 from probrob.corridor.models import CorridorMap, DetectorModel, DoorObservation, OdometryNoise
 from probrob.sim.paths import resolve_world_path
@@ -56,22 +57,6 @@ _DETECTOR_FIELDS = {
 }
 _MODEL_FIELDS = {"p_hit": Field("float"), "p_false_alarm": Field("float"),
                  "offset_std_m": Field("float"), "edge_width_m": Field("float", 0.0, minimum=0.0)}
-
-
-def child_seeds(seed: int | np.random.SeedSequence | None, n: int) -> list[np.random.SeedSequence]:
-    """``n`` child seed sequences of ``seed``, the same however often it is called.
-
-    Unlike ``SeedSequence.spawn`` this does not advance the parent's spawn counter, so a
-    ``SeedSequence`` passed twice to ``reset`` gives the same episode twice.
-    """
-    if isinstance(seed, np.random.SeedSequence):
-        root = seed
-    elif seed is None or (isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) and seed >= 0):
-        root = np.random.SeedSequence(None if seed is None else int(seed))
-    else:
-        raise ValueError(f"seed: expected None, a non-negative int or a SeedSequence, got {seed!r}")
-    return [np.random.SeedSequence(root.entropy, spawn_key=(*root.spawn_key, i), pool_size=root.pool_size)
-            for i in range(n)]
 
 
 class CorridorScenario:

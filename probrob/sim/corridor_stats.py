@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from probrob.sim.corridor import CorridorScenario, child_seeds
+from probrob.core.seeding import child_seeds
+from probrob.sim.corridor import CorridorScenario
 
 
 @dataclass(frozen=True)

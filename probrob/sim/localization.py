@@ -29,12 +29,12 @@ from typing import Any
 import numpy as np
 
 from probrob.core.errors import NotResetError
+from probrob.core.seeding import child_seeds
 from probrob.localization import Action, CameraImages, EigenspaceModel, TransitionModel, grey_from_rgb
-from probrob.sim.corridor import child_seeds
 from probrob.sim.localization_config import (ActuatorNoise, LocalizationConfig, PoseModel, TestBase,
                                              read_localization_config)
 from probrob.sim.localization_database import (build_space_model, build_transition_model,
-                                               default_cache_dir, light_settings, place_robot,
+                                               light_settings, place_robot,
                                                recognition_rate, render_database,
                                                render_test_base, space_model_fingerprint,
                                                test_base_distances, test_base_offsets)
@@ -46,7 +46,7 @@ from probrob.sim.worldfile import read_world_file
 
 __all__ = [
     "ActuatorNoise", "LocalizationConfig", "LocalizationScenario", "PoseModel", "PyBulletExecutor",
-    "TestBase", "build_space_model", "build_transition_model", "default_cache_dir",
+    "TestBase", "build_space_model", "build_transition_model",
     "nearest_states", "place_robot", "read_localization_config", "recognition_rate",
     "render_database", "render_test_base", "sample_transitions", "space_model_fingerprint",
     "test_base_distances", "test_base_offsets",
@@ -75,7 +75,7 @@ class LocalizationScenario:
         Default ``[localization] pose_model``.
     cache_dir : path-like, optional
         Where the space and transition models are cached (default
-        :func:`~probrob.sim.localization_database.default_cache_dir`).
+        :func:`~probrob.sim.cache.default_cache_dir`).
     gui : bool, default False
 
     Attributes

@@ -6,7 +6,7 @@ database "with other lighting condition and shift position": the same states, ea
 shifted within its cell by a test-base offset, under any light.
 
 Space models and transition models are cached as ``.npz`` files (no pickle) in
-:func:`default_cache_dir`, keyed by a fingerprint of the world file, the files it names,
+:func:`probrob.sim.cache.default_cache_dir`, keyed by a fingerprint of the world file, the files it names,
 the camera and the pybullet version; a changed world file gives a new key, so a stale
 model is never loaded.
 """
@@ -20,26 +20,18 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
-import pybullet as p
 from numpy.typing import ArrayLike, NDArray
 
 from probrob.core.seeding import RNGLike, as_generator
 from probrob.localization import (EigenspaceModel, GridStateSpace, SpaceModelInfo,
                                   TransitionModel, estimate_transitions, grey_from_rgb,
                                   make_fingerprint)
+from probrob.sim.cache import cache_folder, cached, world_fingerprint_bytes
 from probrob.sim.localization_config import LocalizationConfig, read_localization_config
 from probrob.sim.localization_motion import sample_transitions
 from probrob.sim.worldfile import LightSpec
 
 LightLike = str | Mapping[str, Any] | LightSpec | None
-
-
-def default_cache_dir() -> Path:
-    """``$PROBROB_CACHE_DIR``, else ``$XDG_CACHE_HOME/probrob``, else ``~/.cache/probrob``."""
-    if os.environ.get("PROBROB_CACHE_DIR"):
-        return Path(os.environ["PROBROB_CACHE_DIR"]).expanduser()
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base).expanduser() / "probrob"
 
 
 def place_robot(world: Any, config: LocalizationConfig, pose: ArrayLike) -> None:
@@ -163,19 +155,6 @@ def recognition_rate(model: EigenspaceModel, images: ArrayLike) -> float:
     return float(np.mean(np.array(nearest) == np.arange(model.n_states)))
 
 
-def world_fingerprint_bytes(world: Any) -> bytes:
-    """The world file's bytes, then every file it names (URDFs, textures), then pybullet's API version."""
-    spec = world.spec
-    h = hashlib.sha256(Path(spec.path).read_bytes())
-    assets = sorted({str(b.urdf) for b in spec.bodies if b.urdf is not None}
-                    | {str(b.texture) for b in spec.bodies if b.texture is not None}
-                    | {str(r.urdf) for r in spec.robots})
-    for asset in assets:
-        h.update(Path(asset).read_bytes())
-    h.update(str(p.getAPIVersion()).encode())
-    return h.digest()
-
-
 def space_model_fingerprint(world: Any, camera: str) -> str:
     """:func:`probrob.localization.make_fingerprint` of the world (and its assets) and a camera.
 
@@ -188,27 +167,6 @@ def space_model_fingerprint(world: Any, camera: str) -> str:
     camera_vector = np.concatenate([cam.K.ravel(), [cam.width, cam.height, cam.near, cam.far],
                                     cam.mount_from_camera.ravel(), noise])
     return make_fingerprint(world_fingerprint_bytes(world), camera_vector)
-
-
-def _cached(path: Path, load, build, save):
-    """Load ``path`` if it is readable and valid, else build, save atomically and return."""
-    if path.is_file():
-        try:
-            return load(path)
-        except (OSError, ValueError, KeyError):
-            pass
-    value = build()
-    tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.npz")
-    try:                                    # write whole, then rename: parallel runs are safe
-        path.parent.mkdir(parents=True, exist_ok=True)
-        save(value, tmp)
-        os.replace(tmp, path)
-    except OSError:                         # a read-only cache: use the model uncached
-        try:
-            tmp.unlink(missing_ok=True)
-        except OSError:
-            pass
-    return value
 
 
 def build_space_model(world: Any, camera: str, n_components: int | None = None, *,
@@ -228,7 +186,7 @@ def build_space_model(world: Any, camera: str, n_components: int | None = None, 
     seed : int, default 0
         Camera noise of the database images.
     cache_dir : path-like, optional
-        Default :func:`default_cache_dir`; the file is
+        Default :func:`probrob.sim.cache.default_cache_dir`; the file is
         ``<world>-<camera>-<light>-k<n>-s<seed>-<fingerprint[:16]>.npz``.
     use_cache : bool, default True
         ``False`` always renders and fits (and writes nothing).
@@ -258,9 +216,9 @@ def build_space_model(world: Any, camera: str, n_components: int | None = None, 
 
     if not use_cache:
         return build()
-    directory = Path(cache_dir).expanduser() if cache_dir is not None else default_cache_dir()
+    directory = cache_folder(cache_dir)
     path = directory / "localization" / f"{world.name}-{camera}-{light}-k{k}-s{seed}-{fingerprint[:16]}.npz"
-    return _cached(path, load, build, lambda m, tmp: m.save(tmp))
+    return cached(path, load, build, lambda m, tmp: m.save(tmp))
 
 
 def build_transition_model(world: Any, n_per_state_action: int | None = None, *,
@@ -282,9 +240,9 @@ def build_transition_model(world: Any, n_per_state_action: int | None = None, *,
     if not use_cache:
         return build()
     key = hashlib.sha256(world_fingerprint_bytes(world) + f"{n}/{seed}/{alpha!r}".encode()).hexdigest()
-    directory = Path(cache_dir).expanduser() if cache_dir is not None else default_cache_dir()
+    directory = cache_folder(cache_dir)
     path = directory / "localization" / f"{world.name}-transitions-n{n}-s{seed}-{key[:16]}.npz"
-    return _cached(path, lambda f: TransitionModel.load(f, space), build, lambda m, tmp: m.save(tmp))
+    return cached(path, lambda f: TransitionModel.load(f, space), build, lambda m, tmp: m.save(tmp))
 
 
 def test_base_distances(world: Any, model: EigenspaceModel, light: str = "training",
@@ -309,7 +267,7 @@ def test_base_distances(world: Any, model: EigenspaceModel, light: str = "traini
         return model.project(images, "images")
 
     if use_cache:
-        directory = Path(cache_dir).expanduser() if cache_dir is not None else default_cache_dir()
+        directory = cache_folder(cache_dir)
         key = hashlib.sha256(model.weights.tobytes() + model.components.tobytes()).hexdigest()
         path = directory / "localization" / (f"{world.name}-{camera}-testbase-{light}-s{seed}-"
                                               f"{fingerprint[:12]}-{key[:12]}.npz")
@@ -321,7 +279,7 @@ def test_base_distances(world: Any, model: EigenspaceModel, light: str = "traini
                 raise ValueError("cached weights of another size")
             return w
 
-        W = _cached(path, load, build, lambda w, tmp: np.savez(tmp, weights=w))
+        W = cached(path, load, build, lambda w, tmp: np.savez(tmp, weights=w))
     else:
         W = build()
     return np.stack([model.distances_from_weights(w) for w in W])

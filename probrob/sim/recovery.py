@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from pathlib import Path
 
 import cv2
 import numpy as np
@@ -54,7 +53,7 @@ from probrob.recovery.calibration import CircleGrid
 from probrob.recovery.models import WORKPIECES, PolyhedralModel
 from probrob.recovery.planner import CameraSettings
 from probrob.sim.camera import depth_from_zbuffer, projection_matrix_from_K, view_matrix_from_pose
-from probrob.sim.localization_database import default_cache_dir
+from probrob.sim.cache import cache_folder
 from probrob.sim.paths import resolve_world_path
 from probrob.sim.recovery_assets import write_grid_table, write_workpiece_obj
 from probrob.sim.recovery_camera import (LensModel, blinn_phong_specular, circle_of_confusion, defocus,
@@ -123,7 +122,7 @@ class RecoveryWorld:
         A world name (``"recovery_cell"``) or a world file with a ``[recovery]`` table.
     cache_dir : path-like, optional
         Where the workpiece meshes and the table texture are written
-        (default :func:`probrob.sim.localization_database.default_cache_dir` / ``recovery``).
+        (default :func:`probrob.sim.cache.default_cache_dir` / ``recovery``).
     gui : bool
 
     Attributes
@@ -160,7 +159,7 @@ class RecoveryWorld:
         self.path = path
         self.cfg = cfg
         self.dh = IRB120
-        self._cache = Path(cache_dir).expanduser() if cache_dir is not None else default_cache_dir() / "recovery"
+        self._cache = cache_folder(cache_dir, "recovery")
         cams = {c.name: c for c in spec.cameras}
         if cfg["camera"] not in cams:
             raise world_error(path, "recovery.camera", f"no camera named {cfg['camera']!r}")

@@ -13,7 +13,6 @@ Files are named by a hash of their content and written once (same model, same fi
 
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
 
 import cv2
@@ -22,6 +21,7 @@ from numpy.typing import NDArray
 
 from probrob.recovery.calibration import CircleGrid, grid_image
 from probrob.recovery.models import PolyhedralModel
+from probrob.sim.cache import digest
 
 __all__ = ["triangulate_polygon", "workpiece_obj", "write_workpiece_obj", "write_grid_table"]
 
@@ -92,17 +92,10 @@ def workpiece_obj(model: PolyhedralModel) -> str:
     return "\n".join(lines + faces) + "\n"
 
 
-def _digest(*parts) -> str:
-    h = hashlib.sha1()
-    for p in parts:
-        h.update(repr(p).encode() if not isinstance(p, bytes) else p)
-    return h.hexdigest()[:16]
-
-
 def write_workpiece_obj(model: PolyhedralModel, directory: Path) -> Path:
     """Write (once) and return ``directory/workpiece_<name>_<hash>.obj``."""
     text = workpiece_obj(model)
-    path = Path(directory) / f"workpiece_{model.name}_{_digest(text)}.obj"
+    path = Path(directory) / f"workpiece_{model.name}_{digest(text)}.obj"
     if not path.is_file():
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(".tmp")
@@ -119,7 +112,7 @@ def write_grid_table(grid: CircleGrid, directory: Path, pixels_per_metre: float 
     ``X = -(margin + 0.5 / ppm)`` and 1 at ``X = (w - 0.5) / ppm - margin``; row 0 (v = 1)
     is at the smallest Y.
     """
-    key = _digest(grid, float(pixels_per_metre))
+    key = digest(grid, float(pixels_per_metre))
     d = Path(directory)
     obj = d / f"grid_table_{key}.obj"
     if obj.is_file():

@@ -39,7 +39,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from probrob.core.errors import NotResetError
-from probrob.sim.corridor import child_seeds
+from probrob.core.seeding import child_seeds
 from probrob.sim.paths import resolve_world_path
 from probrob.sim.schema import Field, check_table, world_error
 from probrob.sim.tracking_codebook import (DAE_AUGMENTER, DAE_FAST_OPTIONS, DAE_OPTIONS,

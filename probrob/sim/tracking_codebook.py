@@ -23,7 +23,6 @@ so PCA and DAE codebooks coexist.
 
 from __future__ import annotations
 
-import hashlib
 import time
 from enum import Enum
 from pathlib import Path
@@ -35,7 +34,7 @@ from scipy.spatial.transform import Rotation
 
 from probrob.sim.assets import urdf_asset_paths
 from probrob.sim.camera import projection_matrix_from_K, view_matrix_from_pose
-from probrob.sim.localization_database import _cached, default_cache_dir
+from probrob.sim.cache import cache_folder, cached, digest
 from probrob.tracking import (COARSE_GRID, Codebook, CropAugmenter, DenoisingAutoencoder,
                               PCAEncoder, RotationGrid, build_codebook, codebook_path)
 from probrob.tracking.crops import crop_at
@@ -56,14 +55,9 @@ def _body(spec: Any, name: str) -> Any:
 def model_fingerprint(spec: Any, name: str, *extra: Any) -> str:
     """sha1 of the body's URDF and the files it names, its scale and ``extra`` (16 hex)."""
     body = _body(spec, name)
-    h = hashlib.sha1(Path(body.urdf).read_bytes())
-    for _, candidates in urdf_asset_paths(Path(body.urdf)):
-        for c in candidates:
-            if c.is_file():
-                h.update(c.read_bytes())
-                break
-    h.update(repr((float(body.scale), *extra)).encode())
-    return h.hexdigest()[:16]
+    assets = [next((c.read_bytes() for c in candidates if c.is_file()), b"")
+              for _, candidates in urdf_asset_paths(Path(body.urdf))]
+    return digest(Path(body.urdf).read_bytes(), *assets, (float(body.scale), *extra))
 
 
 def _mesh_vertices(spec: Any, name: str) -> np.ndarray:
@@ -275,7 +269,7 @@ def object_codebook(spec: Any, name: str, grid: RotationGrid = COARSE_GRID, *,
     kind = EncoderKind.PCA if isinstance(enc, PCAEncoder) else EncoderKind.DAE
     if n_train is None:
         n_train = 3000 if kind is EncoderKind.PCA else DAE_TRAIN["full"]
-    folder = Path(cache_dir) if cache_dir is not None else default_cache_dir() / "tracking"
+    folder = cache_folder(cache_dir, "tracking")
     key = model_fingerprint(spec, name, "centred", crop_size_m, distance_m, crop_pixels,
                             tuple(spec.light.__dict__.values()))
     info: dict[str, Any] = {"object": name, "grid": grid.key, "encoder": kind.value}
@@ -295,7 +289,7 @@ def object_codebook(spec: Any, name: str, grid: RotationGrid = COARSE_GRID, *,
         with open(path, "wb") as fh:
             np.savez(fh, crops=v)
 
-    views = _cached(folder / f"renders__{name}__{grid.key}__{key}.npz", load_views, render,
+    views = cached(folder / f"renders__{name}__{grid.key}__{key}.npz", load_views, render,
                     save_views)
     info["render_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
@@ -304,7 +298,7 @@ def object_codebook(spec: Any, name: str, grid: RotationGrid = COARSE_GRID, *,
             built.append("encoder")
             return enc.fit(_training_crops(views, grid, int(n_train), seed), rng=seed)
 
-        aug = hashlib.sha1(repr(PCA_AUGMENTER).encode()).hexdigest()[:8]
+        aug = digest(PCA_AUGMENTER)[:8]
         prefix, settings = "pca_encoder", f"{enc.cache_key}-aug{aug}"
         load = _pca_loader(enc.n_components, views)
     else:
@@ -315,7 +309,7 @@ def object_codebook(spec: Any, name: str, grid: RotationGrid = COARSE_GRID, *,
             return enc.fit(clean, rng=g)
 
         prefix, settings, load = "encoder", enc.cache_key, DenoisingAutoencoder.load
-    enc = _cached(folder / f"{prefix}__{name}__{grid.key}__{key}__{settings}"
+    enc = cached(folder / f"{prefix}__{name}__{grid.key}__{key}__{settings}"
                            f"__s{seed}n{int(n_train)}.npz", load, train, lambda e, f: e.save(f))
     info["encoder_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
@@ -325,7 +319,7 @@ def object_codebook(spec: Any, name: str, grid: RotationGrid = COARSE_GRID, *,
         return build_codebook(views, grid, enc, name)
 
     path = codebook_path(folder, name, grid, enc.fingerprint)
-    codebook = _cached(path, lambda f: Codebook.load(f, object_name=name, grid=grid,
+    codebook = cached(path, lambda f: Codebook.load(f, object_name=name, grid=grid,
                                                      encoder_fingerprint=enc.fingerprint),
                        build, lambda cb, f: cb.save(f))
     info["codebook_s"] = time.perf_counter() - t0

@@ -24,9 +24,8 @@ from typing import Any, Sequence
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from probrob.core.seeding import as_generator
+from probrob.core.seeding import as_generator, child_seeds
 from probrob.sim.camera import Camera
-from probrob.sim.corridor import child_seeds
 from probrob.sim.tracking import TrackingScenario, render_view_crops
 from probrob.tracking import CameraMotion, CameraView, CropAugmenter, MultiViewObservation
 from probrob.tracking.nbv import ViewCandidate, embedding_noise_from_codes
