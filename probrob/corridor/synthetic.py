@@ -2,7 +2,7 @@
 
 For unit tests and for the first cells of the notebook: the same motion and detector
 models the filters assume, so a filter that is right must localize here. The PyBullet
-scenario (:class:`probrob.sim.corridor.CorridorScenario`) renders real images instead.
+scenario (:class:`probrob.sim.corridor.scenario.CorridorScenario`) renders real images instead.
 """
 
 from __future__ import annotations

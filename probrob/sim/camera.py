@@ -168,7 +168,7 @@ class Mount(Protocol):
 
 
 class Camera:
-    """A pinhole camera in a :class:`probrob.sim.World`, built from a ``[[cameras]]`` entry.
+    """A pinhole camera in a :class:`probrob.sim.world.World`, built from a ``[[cameras]]`` entry.
 
     Parameters
     ----------

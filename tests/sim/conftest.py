@@ -40,7 +40,7 @@ def corridor_text() -> str:
 @pytest.fixture(scope="module")
 def corridor():
     """The packaged corridor scenario, reset once (shared by a test module; close at the end)."""
-    from probrob.sim import CorridorScenario
+    from probrob.sim.corridor import CorridorScenario
 
     with CorridorScenario("corridor") as scenario:
         scenario.reset(0)

@@ -11,7 +11,7 @@ import pytest
 from probrob.core import ClosedError, NotResetError, WorldError
 from probrob.core.scenario import Scenario
 from probrob.corridor.models import CorridorMap, DetectorModel, DoorObservation, OdometryNoise
-from probrob.sim import CorridorScenario
+from probrob.sim.corridor import CorridorScenario
 
 
 def run(scenario, seed, n=None):
@@ -146,7 +146,7 @@ def test_corridor_table_is_checked(write_world, corridor_text):
 
 
 def test_measured_detector_statistics_match_the_world_file(corridor):
-    from probrob.sim.corridor_stats import measure_detector
+    from probrob.sim.corridor.stats import measure_detector
 
     stats = measure_detector(corridor, n_poses=80, seed=3)
     model = corridor.detector_model

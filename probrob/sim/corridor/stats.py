@@ -1,6 +1,6 @@
 """Measuring the corridor door detector against ground truth (for the ``[corridor.detector_model]``).
 
-Run ``python -m probrob.sim.corridor_stats [world] [n_poses] [seed]`` to print the numbers
+Run ``python -m probrob.sim.corridor.stats [world] [n_poses] [seed]`` to print the numbers
 that belong in the world file's ``[corridor.detector_model]`` table.
 """
 
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from probrob.core.seeding import child_seeds
-from probrob.sim.corridor import CorridorScenario
+from probrob.sim.corridor.scenario import CorridorScenario
 
 
 @dataclass(frozen=True)
