@@ -12,7 +12,7 @@ Four registered scenarios share the estimators and the metrics:
   localization; the neighbourhood methods then begin with the nearest image over the map).
 
 The ``prior`` of a spec applies to all its estimators. The start is published by
-:class:`~probrob.sim.localization.LocalizationScenario` as ``announced_start`` (a public
+:class:`~probrob.sim.localization.scenario.LocalizationScenario` as ``announced_start`` (a public
 fact, "the robot leaves its dock here", set at ``reset``), never read from ``info``.
 
 Estimators (all through the :class:`~probrob.core.Estimator` interface, same space model):

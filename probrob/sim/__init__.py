@@ -8,7 +8,6 @@ from probrob.sim.camera import (
     Camera, Frame, apply_noise, decode_segmentation, depth_from_zbuffer, projection_matrix_from_K,
     view_matrix_from_pose,
 )
-from probrob.sim.localization import LocalizationScenario
 from probrob.sim.paths import resolve_world_path, worlds_dir
 from probrob.sim.robots import BaseMount, LinkMount, Robot, WorldMount
 from probrob.sim.world import World, load_world
@@ -18,7 +17,7 @@ from probrob.sim.worldfile import (
 
 __all__ = [
     "Camera", "Frame", "apply_noise", "decode_segmentation", "depth_from_zbuffer", "projection_matrix_from_K",
-    "view_matrix_from_pose", "LocalizationScenario", "resolve_world_path", "worlds_dir",
+    "view_matrix_from_pose", "resolve_world_path", "worlds_dir",
     "BaseMount", "LinkMount", "Robot", "WorldMount", "World", "load_world",
     "BodySpec", "CameraSpec", "LightSpec", "NoiseSpec", "RobotSpec", "WorldSpec",
     "read_world_file",

@@ -27,8 +27,8 @@ from probrob.localization import (EigenspaceModel, GridStateSpace, SpaceModelInf
                                   TransitionModel, estimate_transitions, grey_from_rgb,
                                   make_fingerprint)
 from probrob.sim.cache import cache_folder, cached, world_fingerprint_bytes
-from probrob.sim.localization_config import LocalizationConfig, read_localization_config
-from probrob.sim.localization_motion import sample_transitions
+from probrob.sim.localization.config import LocalizationConfig, read_localization_config
+from probrob.sim.localization.motion import sample_transitions
 from probrob.sim.worldfile import LightSpec
 
 LightLike = str | Mapping[str, Any] | LightSpec | None

@@ -61,7 +61,7 @@ class PoseModel(Enum):
 
 @dataclass(frozen=True)
 class ActuatorNoise:
-    """How :class:`~probrob.sim.localization_motion.PyBulletExecutor` executes a move.
+    """How :class:`~probrob.sim.localization.motion.PyBulletExecutor` executes a move.
 
     Forward: distance ``D (1 + N(0, forward_std_frac))``, or with ``slip_probability`` only
     ``U(0, slip_max_fraction) D``; heading change ``N(0, heading_drift_std_deg)``; sideways

@@ -5,7 +5,7 @@ Poses are ``(x, y, heading)`` in the map frame of the grid (world ``x, y`` minus
 
 A forward move goes one cell along the grid heading nearest to the robot's heading
 (``forward_m``, or ``forward_diagonal_m`` on a diagonal heading), with the noise of
-:class:`~probrob.sim.localization_config.ActuatorNoise`::
+:class:`~probrob.sim.localization.config.ActuatorNoise`::
 
     D' = D (1 + e_D)               e_D ~ N(0, forward_std_frac)   (or U(0, slip_max) D on a slip)
     delta ~ N(0, heading_drift)    the rotation during the move
@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from probrob.core.seeding import RNGLike, as_generator
 from probrob.localization import ACTIONS, Action
 from probrob.localization.states import nearest_states
-from probrob.sim.localization_config import LocalizationConfig, read_localization_config
+from probrob.sim.localization.config import LocalizationConfig, read_localization_config
 
 _RAY_HEIGHT_M = 0.15          # chassis height of the mobile base (its box spans 0.08..0.24 m)
 _HALF_WIDTH_M = 0.18          # half the chassis width: the side rays

@@ -1,7 +1,7 @@
 """The grid POMDP localization scenario (Gechter, Thomas & Charpillet): a robot patrols a room.
 
 The world file's ``[localization]`` table (see ``worlds/pca_room.toml`` and
-:mod:`probrob.sim.localization_config`) gives the grid, the moves, the actuator noise, the
+:mod:`probrob.sim.localization.config`) gives the grid, the moves, the actuator noise, the
 test-base offsets and the lights. An episode::
 
     scenario = LocalizationScenario("pca_room", light="changed", kidnap_at=30)
@@ -13,7 +13,7 @@ test-base offsets and the lights. An episode::
 The models the estimators need are public on the scenario: ``state_space``,
 :meth:`LocalizationScenario.transition_model` (T estimated from executed moves) and
 :meth:`LocalizationScenario.space_model` (the eigenspace of a camera's database, always
-under the training light); both are cached on disk (:mod:`probrob.sim.localization_database`).
+under the training light); both are cached on disk (:mod:`probrob.sim.localization.database`).
 
 Seeding: ``reset(seed)`` derives independent child streams (start, policy, actuator noise,
 test-base offsets, kidnapping, camera noise); the camera noise of step ``t`` has its own
@@ -31,26 +31,17 @@ import numpy as np
 from probrob.core.errors import NotResetError
 from probrob.core.seeding import child_seeds
 from probrob.localization import Action, CameraImages, EigenspaceModel, TransitionModel, grey_from_rgb
-from probrob.sim.localization_config import (ActuatorNoise, LocalizationConfig, PoseModel, TestBase,
-                                             read_localization_config)
-from probrob.sim.localization_database import (build_space_model, build_transition_model,
-                                               light_settings, place_robot,
-                                               recognition_rate, render_database,
-                                               render_test_base, space_model_fingerprint,
-                                               test_base_distances, test_base_offsets)
 from probrob.localization.states import nearest_states
-from probrob.sim.localization_motion import PyBulletExecutor, sample_transitions
+from probrob.sim.localization.config import PoseModel, read_localization_config
+from probrob.sim.localization.database import (build_space_model, build_transition_model, light_settings,
+                                               place_robot, recognition_rate, render_test_base,
+                                               space_model_fingerprint, test_base_distances)
+from probrob.sim.localization.motion import PyBulletExecutor
 from probrob.sim.paths import resolve_world_path
 from probrob.sim.world import World
 from probrob.sim.worldfile import read_world_file
 
-__all__ = [
-    "ActuatorNoise", "LocalizationConfig", "LocalizationScenario", "PoseModel", "PyBulletExecutor",
-    "TestBase", "build_space_model", "build_transition_model",
-    "nearest_states", "place_robot", "read_localization_config", "recognition_rate",
-    "render_database", "render_test_base", "sample_transitions", "space_model_fingerprint",
-    "test_base_distances", "test_base_offsets",
-]
+__all__ = ["LocalizationScenario"]
 
 _STREAMS = ("start", "policy", "actuator", "offset", "kidnap", "camera")
 
@@ -148,7 +139,7 @@ class LocalizationScenario:
 
     def recognition_rate(self, light: str = "training", camera: str | None = None) -> float:
         """PCA-alone recognition rate on the test base under ``light`` (see
-        :func:`~probrob.sim.localization_database.recognition_rate`)."""
+        :func:`~probrob.sim.localization.database.recognition_rate`)."""
         name = self.config.forward_camera if camera is None else camera
         images = render_test_base(self.world, light, cameras=[name])[name]
         return recognition_rate(self.space_model(name), images)
@@ -157,7 +148,7 @@ class LocalizationScenario:
                               camera: str | None = None) -> np.ndarray:
         """Distances of a calibration base (shifted positions, its own ``seed``) to every
         state, shape (n_states, n_states): fit kernel scales and thresholds on these, not on
-        the episodes (:func:`~probrob.sim.localization_database.test_base_distances`)."""
+        the episodes (:func:`~probrob.sim.localization.database.test_base_distances`)."""
         return test_base_distances(self.world, self.space_model(camera), light, seed,
                                    cache_dir=self.cache_dir)
 
