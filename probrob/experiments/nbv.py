@@ -5,18 +5,18 @@ RBPF tracker's belief. Each run:
 
 1. one object of ``worlds/tracking_table.toml`` (run ``i`` tracks ``objects[i % 8]``, so 16
    runs see every object twice; symmetric ones are where a good view matters) and an
-   approach of :class:`~probrob.sim.tracking.TrackingScenario`, tracked by the single-view
+   approach of :class:`~probrob.sim.tracking.scenario.TrackingScenario`, tracked by the single-view
    RBPF (the robot camera, the one the robot can move; :class:`TrackingRBPF`);
 2. at the end of the approach the planner (:class:`~probrob.tracking.nbv.NextBestView`,
    its noise model calibrated on the object's codebook renders) scores the candidate moves
-   of :func:`~probrob.sim.tracking_nbv.orbit_candidates` about the *estimated* object;
+   of :func:`~probrob.sim.tracking.nbv.orbit_candidates` about the *estimated* object;
 3. the strategies branch from the same filter (copies, same generator state): ``nbv``
    (the lowest expected entropy), ``fixed`` (an orbit of 30 degrees,
-   :data:`~probrob.sim.tracking_nbv.FIXED_MOVE`), ``none`` (stay and look again) and two
+   :data:`~probrob.sim.tracking.nbv.FIXED_MOVE`), ``none`` (stay and look again) and two
    more baselines, ``closer`` (straight towards the object to 3/4 of the distance,
-   :data:`~probrob.sim.tracking_nbv.CLOSER_MOVE`: is nbv more than "go closer"?) and
+   :data:`~probrob.sim.tracking.nbv.CLOSER_MOVE`: is nbv more than "go closer"?) and
    ``random`` (a seeded random candidate move); each executes its move
-   (:func:`~probrob.sim.tracking_nbv.execute_move`, same noise seed) and runs one filter
+   (:func:`~probrob.sim.tracking.nbv.execute_move`, same noise seed) and runs one filter
    step on the new view.
 
 Metrics per strategy and run (entropies in nats, see :mod:`probrob.tracking.nbv`):
@@ -137,7 +137,7 @@ def run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | Non
 def _run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | None, fast: bool,
                      strategies: tuple) -> dict[str, Any]:
     from probrob.sim.tracking import TrackingScenario
-    from probrob.sim.tracking_nbv import (CLOSER_MOVE, FIXED_MOVE, calibrate_observation_model,
+    from probrob.sim.tracking.nbv import (CLOSER_MOVE, FIXED_MOVE, calibrate_observation_model,
                                           execute_move, find_move, object_estimate_world,
                                           orbit_candidates)
     from probrob.tracking import RotationGrid

@@ -2,7 +2,7 @@
 
 Naik et al., "Multi-view object pose distribution tracking for pre-grasp planning on mobile
 robots" (ICRA 2022): the robot's camera approaches an object on a table
-(:class:`~probrob.sim.tracking.TrackingScenario`, ``worlds/tracking_table.toml``); two
+(:class:`~probrob.sim.tracking.scenario.TrackingScenario`, ``worlds/tracking_table.toml``); two
 stationary external cameras with known poses watch it too. Estimators (the same filter, the
 same code path, :class:`~probrob.tracking.MultiViewRBPF`):
 
@@ -13,8 +13,8 @@ same code path, :class:`~probrob.tracking.MultiViewRBPF`):
 * ``multi_view_dae``, ``single_view_dae`` -- the same two with the de-noising auto-encoder
   (PoseRBPF's encoder, :class:`~probrob.tracking.DenoisingAutoencoder`, trained on
   augmented renders of the object, weights cached as ``.npz``) in place of PCA: options
-  :data:`~probrob.sim.tracking.DAE_OPTIONS` (``--fast``: the small
-  :data:`~probrob.sim.tracking.DAE_FAST_OPTIONS`, trained in seconds). Measured on the 10
+  :data:`~probrob.sim.tracking.codebook.DAE_OPTIONS` (``--fast``: the small
+  :data:`~probrob.sim.tracking.codebook.DAE_FAST_OPTIONS`, trained in seconds). Measured on the 10
   degree grid (``--runs 16 --seed 22``, 6 of the 8 objects drawn): final ADD-S multi view
   8.6 mm with PCA vs 12.9 mm with the DAE, single view 19.0 vs 46.7 mm; PCA stays the
   default. The DAE

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import probrob.sim.tracking as tracking
-import probrob.sim.tracking_codebook as tracking_codebook
+import probrob.sim.tracking.codebook as tracking_codebook
 from probrob.sim.paths import resolve_world_path
-from probrob.sim.tracking_codebook import _training_crops, object_codebook
+from probrob.sim.tracking.codebook import _training_crops, object_codebook
 from probrob.sim.worldfile import read_world_file
 from probrob.tracking import PCAEncoder, RotationGrid
 

@@ -7,7 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from probrob.sim.tracking import TrackingScenario, render_view_crops
-from probrob.sim.tracking_nbv import (FIXED_MOVE, calibrate_observation_model, execute_move,
+from probrob.sim.tracking.nbv import (FIXED_MOVE, calibrate_observation_model, execute_move,
                                       find_move, object_estimate_world, orbit_candidates)
 from probrob.tracking import CameraMotion, PCAEncoder, RotationGrid
 from probrob.tracking.nbv import ViewCandidate

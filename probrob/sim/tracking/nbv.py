@@ -1,6 +1,6 @@
-"""Camera moves for next-best-view in the tracking world (issue 6, "Beyond the paper").
+"""Camera moves for next-best-view in the tracking world (a step beyond Naik et al., ICRA 2022).
 
-After an episode of :class:`~probrob.sim.tracking.TrackingScenario` the robot camera may
+After an episode of :class:`~probrob.sim.tracking.scenario.TrackingScenario` the robot camera may
 move once more before the next filter step:
 
 * :func:`orbit_candidates` -- the reachable moves: orbits about the *estimated* object
@@ -26,7 +26,8 @@ from scipy.spatial.transform import Rotation
 
 from probrob.core.seeding import as_generator, child_seeds
 from probrob.sim.camera import Camera
-from probrob.sim.tracking import TrackingScenario, render_view_crops
+from probrob.sim.tracking.codebook import render_view_crops
+from probrob.sim.tracking.scenario import TrackingScenario
 from probrob.tracking import CameraMotion, CameraView, CropAugmenter, MultiViewObservation
 from probrob.tracking.nbv import ViewCandidate, embedding_noise_from_codes
 from probrob.tracking.rotations import RotationGrid
@@ -145,7 +146,7 @@ def execute_move(scenario: TrackingScenario, info: dict, candidate: ViewCandidat
     robot's own pose estimate follows the command. The robot camera renders from its new
     pose (a camera of the same spec on a mount placed there: the arm's camera), the
     external cameras from theirs; the scenario's robot base is not moved, so
-    :meth:`~probrob.sim.tracking.TrackingScenario.step` may not be called afterwards.
+    :meth:`~probrob.sim.tracking.scenario.TrackingScenario.step` may not be called afterwards.
 
     Parameters
     ----------

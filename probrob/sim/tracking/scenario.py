@@ -1,4 +1,4 @@
-"""Multi-view object pose tracking scenario (Naik et al., ICRA 2022; issue 4) and codebooks.
+"""Multi-view object pose tracking scenario (Naik et al., ICRA 2022) and codebooks.
 
 The world ``worlds/tracking_table.toml``: eight ``pybullet_data`` objects on a table, a
 mobile robot whose camera approaches one of them, two stationary external cameras with
@@ -23,10 +23,11 @@ the mask size, the intrinsics and ``T^{cr_t}_c``: the identity for the robot cam
 ``(T^w_{cr_t})^-1 T^w_{ce}`` for an external camera, with ``T^w_{cr_t}`` from the *noisy*
 odometry (the robot camera's true pose is only in ``info``).
 
-Codebooks (:mod:`probrob.sim.tracking_codebook`, re-exported here): renders of the object
-model alone from every viewpoint of a :class:`~probrob.tracking.RotationGrid`
-(:func:`render_view_crops`), the encoder (PCA by default, or the de-noising auto-encoder)
-and the codebook, all cached on disk by :func:`object_codebook`.
+Codebooks (:mod:`probrob.sim.tracking.codebook`): renders of the object model alone from
+every viewpoint of a :class:`~probrob.tracking.RotationGrid`
+(:func:`~probrob.sim.tracking.codebook.render_view_crops`), the encoder (PCA by default, or
+the de-noising auto-encoder) and the codebook, all cached on disk by
+:func:`~probrob.sim.tracking.codebook.object_codebook`.
 """
 
 from __future__ import annotations
@@ -42,20 +43,15 @@ from probrob.core.errors import NotResetError
 from probrob.core.seeding import child_seeds
 from probrob.sim.paths import resolve_world_path
 from probrob.sim.schema import Field, check_table, world_error
-from probrob.sim.tracking_codebook import (DAE_AUGMENTER, DAE_FAST_OPTIONS, DAE_OPTIONS,
-                                           DAE_TRAIN, PCA_AUGMENTER, EncoderKind, _body,
-                                           make_encoder, model_center, model_fingerprint,
-                                           model_points, object_codebook, render_view_crops)
+from probrob.sim.tracking.codebook import (EncoderKind, _body, make_encoder, model_center,
+                                           model_points, object_codebook)
 from probrob.sim.transforms import pose_matrix
 from probrob.sim.world import World
 from probrob.sim.worldfile import read_world_file
 from probrob.tracking import (COARSE_GRID, CameraMotion, CameraView, Codebook,
                               MultiViewObservation, RotationGrid, TranslationPrior)
 
-__all__ = ["TrackingConfig", "TrackingScenario", "read_tracking_config", "render_view_crops",
-           "object_codebook", "model_points", "model_center", "detect", "EncoderKind",
-           "make_encoder", "DAE_OPTIONS", "DAE_FAST_OPTIONS", "DAE_AUGMENTER", "DAE_TRAIN",
-           "camera_look_at", "model_fingerprint", "PCA_AUGMENTER"]
+__all__ = ["TrackingConfig", "TrackingScenario", "read_tracking_config", "detect", "camera_look_at"]
 
 _FIELDS = {
     "robot": Field("str", "robot"),
