@@ -1,6 +1,6 @@
 """``probrob compare arm``: the eye-in-hand arm estimators on the paper's test motions.
 
-The scenarios (:class:`probrob.sim.arm_cell.ArmCellScenario`, world ``arm_cell``):
+The scenarios (:class:`probrob.sim.arm.scenario.ArmCellScenario`, world ``arm_cell``):
 
 Other arms: ``--world worlds/arm_cell_xarm6.toml`` (UFactory xArm 6) or
 ``--world worlds/arm_cell_iiwa.toml`` (KUKA iiwa, 7 joints) with any of them; the world
@@ -56,7 +56,7 @@ def make_arm(trajectory: str = "move_lin", **kwargs: Any):
     """``make_scenario(world, fast)`` for one of the paper's motions."""
 
     def make(world: str | None, fast: bool) -> Any:
-        from probrob.sim.arm_cell import ArmCellScenario
+        from probrob.sim.arm import ArmCellScenario
 
         n_steps = FAST_STEPS if fast else None
         return ArmCellScenario(world or "arm_cell", trajectory, n_steps, stride=STRIDE, **kwargs)

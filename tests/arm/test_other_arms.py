@@ -91,7 +91,7 @@ WORLDS = {"xarm6": "arm_cell_xarm6.toml", "kuka_iiwa": "arm_cell_iiwa.toml"}
 @pytest.mark.parametrize("arm", sorted(WORLDS))
 def test_the_cell_runs_each_arm_and_its_urdf_matches_the_dh_table(arm):
     from probrob.arm.charuco import estimate_board_pose
-    from probrob.sim.arm_cell import ArmCellScenario
+    from probrob.sim.arm import ArmCellScenario
 
     world = Path(__file__).resolve().parents[2] / "worlds" / WORLDS[arm]
     with ArmCellScenario(world, "move_j", n_steps=2, stride=100) as sc:
@@ -128,7 +128,7 @@ def test_compare_arm_runs_on_the_other_arms(arm):
 
 def test_a_world_whose_start_joints_do_not_fit_its_dh_table_is_refused(tmp_path):
     from probrob.core.errors import WorldError
-    from probrob.sim.arm_cell import ArmCellScenario
+    from probrob.sim.arm import ArmCellScenario
 
     worlds = Path(__file__).resolve().parents[2] / "worlds"
     (tmp_path / "assets").symlink_to(worlds / "assets")

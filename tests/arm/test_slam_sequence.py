@@ -16,7 +16,7 @@ pytest.importorskip("pybullet")
 @pytest.fixture(scope="module")
 def sequence():
     """40 steps of Move_lin's first axis (stride 5: 1.7 mm per frame), QVGA, seed 0."""
-    from probrob.sim.arm_cell import ArmCellScenario
+    from probrob.sim.arm import ArmCellScenario
 
     with ArmCellScenario("arm_cell", "move_lin", n_steps=40, stride=5) as sc:
         obs, info = sc.reset(seed=0)

@@ -11,7 +11,7 @@ from probrob.arm.frames import anchor_camera_pose
 from probrob.arm.slam import RGBDFrame, backproject
 from probrob.core.errors import NotResetError
 from probrob.core.se3 import invert
-from probrob.sim.arm_cell import ArmCellScenario
+from probrob.sim.arm import ArmCellScenario
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,7 @@ of the texture (as :func:`probrob.arm.charuco.render_board_view`),
 and its depth the plane's along each pixel's ray: with the plane n'p + d = 0 in the camera
 frame (n = R e_z, d = -n't) and the ray p = lambda K^-1 [u, v, 1]' (z-component 1),
 depth = lambda = -d / (n' K^-1 [u, v, 1]'). For the SLAM benchmark at any resolution and
-for tests that need no PyBullet; the simulated cell is :mod:`probrob.sim.arm_cell`.
+for tests that need no PyBullet; the simulated cell is :mod:`probrob.sim.arm`.
 """
 
 from __future__ import annotations
