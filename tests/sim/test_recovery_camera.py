@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from probrob.recovery.evaluation import DEFAULT_DIST, DEFAULT_K
-from probrob.sim.recovery_camera import (LensModel, blinn_phong_specular, circle_of_confusion, defocus, disc_kernel,
+from probrob.sim.recovery.camera import (LensModel, blinn_phong_specular, circle_of_confusion, defocus, disc_kernel,
                                         exposure_image, normals_from_depth, render_intrinsics, sensor_maps,
                                         undistort_rays)
 

@@ -15,7 +15,7 @@ from probrob.recovery.models import box
 from probrob.recovery.planner import CameraSettings, PerceptionRequest
 from probrob.recovery.pose import pose_error
 from probrob.recovery.synthetic import EXPECTED_FAULT
-from probrob.sim.recovery_perception import SimPerceptionFactory
+from probrob.sim.recovery.perception import SimPerceptionFactory
 
 
 @pytest.fixture(scope="module")

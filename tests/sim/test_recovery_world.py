@@ -16,7 +16,7 @@ from probrob.recovery import CameraSettings, box, find_grid
 from probrob.recovery.camera import look_at
 from probrob.sim.paths import worlds_dir
 from probrob.sim.recovery import RecoveryWorld
-from probrob.sim.recovery_assets import triangulate_polygon, workpiece_obj
+from probrob.sim.recovery.assets import triangulate_polygon, workpiece_obj
 from probrob.recovery.models import l_block
 
 

@@ -31,7 +31,7 @@ OCCLUSION      a sheet (toolbox grey) on a bracket in the line of sight of viewp
                the camera, hiding 60 % of the workpiece's width (clear of it from the other views)
 =============  ==============================================================================
 
-:class:`SimPerceptionFactory` owns one :class:`~probrob.sim.recovery.RecoveryWorld`
+:class:`SimPerceptionFactory` owns one :class:`~probrob.sim.recovery.world.RecoveryWorld`
 (one pybullet client; close it), calibrates it once (:func:`calibrate_in_world`) and is
 the ``perception_factory`` of :func:`probrob.recovery.episodes.run_episode`::
 
@@ -61,8 +61,8 @@ from probrob.recovery.pose import camera_motion
 from probrob.recovery.recognition import ViewModel
 from probrob.recovery.synthetic import InjectedFault
 from probrob.sim.paths import resolve_world_path
-from probrob.sim.recovery import RecoveryWorld
-from probrob.sim.recovery_calibration import WorldCalibration, calibrate_in_world
+from probrob.sim.recovery.world import RecoveryWorld
+from probrob.sim.recovery.calibration import WorldCalibration, calibrate_in_world
 
 __all__ = ["EpisodeConfig", "RecoveryEpisode", "make_episode", "SimRecoveryPerception", "SimPerceptionFactory",
            "make_perception_factory", "close_perception_factories", "calibration_scores"]

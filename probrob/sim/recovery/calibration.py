@@ -33,7 +33,7 @@ from probrob.recovery.calibration import IntrinsicsResult, IntrinsicsScore, cali
 from probrob.recovery.evaluation import calibration_viewpoints
 from probrob.recovery.handeye import HandEyeMethod, calibrate_hand_eye, score_hand_eye
 from probrob.recovery.planner import CameraSettings
-from probrob.sim.recovery import RecoveryWorld
+from probrob.sim.recovery.world import RecoveryWorld
 
 __all__ = ["WorldCalibration", "calibrate_in_world"]
 

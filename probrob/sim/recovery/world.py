@@ -29,7 +29,7 @@ The ``[recovery]`` table (all keys but the workpieces and shiny lists required):
     [[recovery.shiny]]       body, specular, shininess
     [[recovery.workpieces]]  model (a key of probrob.recovery.WORKPIECES), position, yaw_deg, color
 
-Rendering: see :mod:`probrob.sim.recovery_camera` (specular, distortion, defocus,
+Rendering: see :mod:`probrob.sim.recovery.camera` (specular, distortion, defocus,
 exposure, noise).
 """
 
@@ -54,38 +54,14 @@ from probrob.recovery.models import WORKPIECES, PolyhedralModel
 from probrob.recovery.planner import CameraSettings
 from probrob.sim.camera import depth_from_zbuffer, projection_matrix_from_K, view_matrix_from_pose
 from probrob.sim.cache import cache_folder
-from probrob.sim.paths import resolve_world_path
-from probrob.sim.recovery_assets import write_grid_table, write_workpiece_obj
-from probrob.sim.recovery_camera import (LensModel, blinn_phong_specular, circle_of_confusion, defocus,
+from probrob.sim.recovery.assets import write_grid_table, write_workpiece_obj
+from probrob.sim.recovery.camera import (LensModel, blinn_phong_specular, circle_of_confusion, defocus,
                                         exposure_image, normals_from_depth, render_intrinsics, sensor_maps)
-from probrob.sim.schema import Field, check_table, check_table_list, world_error
+from probrob.sim.recovery.config import read_recovery_table
 from probrob.sim.transforms import pose_matrix, pose_parts
 from probrob.sim.world import World
-from probrob.sim.worldfile import read_world_file
 
-__all__ = ["RecoveryWorld", "SimImage", "make_perception_factory", "calibration_scores"]
-
-_FIELDS = {
-    "arm": Field("str"), "camera": Field("str"), "platform_group": Field("str"),
-    "dist": Field("vector", length=(4, 5)),
-    "focal_length_mm": Field("float", minimum=1e-3), "noise_std": Field("float", minimum=0.0),
-    "supersample": Field("int", minimum=1),
-    "hand_eye_nominal_position": Field("vector", length=3), "hand_eye_nominal_rpy": Field("vector", length=3),
-    "grid_cols": Field("int", minimum=3), "grid_rows": Field("int", minimum=3),
-    "grid_spacing": Field("float", minimum=1e-4), "grid_radius": Field("float", minimum=1e-5),
-    "grid_margin": Field("float", minimum=0.0),
-    "calibration_table_centre": Field("vector", length=3), "calibration_table_yaw_deg": Field("float"),
-    "part_expected": Field("vector", length=3), "part_color": Field("vector", length=3, minimum=0.0),
-    "part_specular": Field("float", minimum=0.0), "part_shininess": Field("float", minimum=0.0),
-    "lamp_body": Field("str"), "lamp_intensity": Field("float", minimum=0.0),
-    "room_light": Field("float", minimum=0.0), "ring_light": Field("float", 0.0, minimum=0.0), "workpiece": Field("str", "box", choices=tuple(WORKPIECES)),
-}
-_SHINY_FIELDS = {"body": Field("str"), "specular": Field("float", minimum=0.0),
-                 "shininess": Field("float", minimum=0.0)}
-_WORKPIECE_FIELDS = {"model": Field("str", choices=tuple(WORKPIECES)), "position": Field("vector", length=3),
-                     "yaw_deg": Field("float", 0.0), "color": Field("vector", (0.6, 0.6, 0.6), length=3,
-                                                                    minimum=0.0)}
-
+__all__ = ["RecoveryWorld", "SimImage"]
 
 @dataclass(frozen=True, eq=False)
 class SimImage:
@@ -146,34 +122,13 @@ class RecoveryWorld:
 
     def __init__(self, world: str | os.PathLike = "recovery_cell", *, cache_dir: str | os.PathLike | None = None,
                  gui: bool = False) -> None:
-        path = resolve_world_path(world)
-        spec = read_world_file(path)
-        if spec.scenario != "recovery":
-            raise world_error(path, "world.scenario", f"expected 'recovery' for RecoveryWorld, got {spec.scenario!r}")
-        raw = dict(spec.scenario_table)
-        lists = {k: raw.pop(k, []) for k in ("shiny", "workpieces")}
-        cfg = check_table(raw, _FIELDS, where="recovery", file=path)
-        shiny = check_table_list(lists["shiny"], _SHINY_FIELDS, where="recovery.shiny", file=path)
-        pieces = check_table_list(lists["workpieces"], _WORKPIECE_FIELDS, where="recovery.workpieces",
-                                  file=path)
+        spec, cfg, shiny, pieces = read_recovery_table(world)
+        path = spec.path
+        cam = {c.name: c for c in spec.cameras}[cfg["camera"]]
         self.path = path
         self.cfg = cfg
         self.dh = IRB120
         self._cache = cache_folder(cache_dir, "recovery")
-        cams = {c.name: c for c in spec.cameras}
-        if cfg["camera"] not in cams:
-            raise world_error(path, "recovery.camera", f"no camera named {cfg['camera']!r}")
-        cam = cams[cfg["camera"]]
-        if cam.mount != "link" or cam.robot != cfg["arm"] or cam.link != "flange":
-            raise world_error(path, "recovery.camera", "expected a camera on the arm's 'flange' link")
-        if cfg["arm"] not in {r.name for r in spec.robots}:
-            raise world_error(path, "recovery.arm", f"no robot named {cfg['arm']!r}")
-        names = {b.name for b in spec.bodies}
-        for i, s in enumerate(shiny):
-            if s["body"] not in names:
-                raise world_error(path, f"recovery.shiny[{i}].body", f"no body named {s['body']!r}")
-        if cfg["lamp_body"] not in names:
-            raise world_error(path, "recovery.lamp_body", f"no body named {cfg['lamp_body']!r}")
         try:
             self.grid = CircleGrid(cfg["grid_cols"], cfg["grid_rows"], cfg["grid_spacing"], cfg["grid_radius"],
                                    cfg["grid_margin"])
@@ -475,7 +430,7 @@ class RecoveryWorld:
         return ldir / np.linalg.norm(ldir)
 
     def render(self, settings: CameraSettings = CameraSettings(), rng: RNGLike = None) -> SimImage:
-        """The gripper camera's grey image now (see :mod:`probrob.sim.recovery_camera`).
+        """The gripper camera's grey image now (see :mod:`probrob.sim.recovery.camera`).
 
         Parameters
         ----------
@@ -528,18 +483,3 @@ class RecoveryWorld:
     def __repr__(self) -> str:
         return f"RecoveryWorld({str(self.path)!r}, {'closed' if self.closed else 'open'})"
 
-
-def make_perception_factory(world: str | os.PathLike = "recovery_cell", **kwargs):
-    """The calibrated perception factory of ``world`` (see
-    :func:`probrob.sim.recovery_perception.make_perception_factory`)."""
-    from probrob.sim.recovery_perception import make_perception_factory as make
-
-    return make(world, **kwargs)
-
-
-def calibration_scores(world: str | os.PathLike = "recovery_cell", *, n_views: int = 12, rng: RNGLike = None) -> dict:
-    """Calibration errors of one run in ``world`` (see
-    :func:`probrob.sim.recovery_perception.calibration_scores`)."""
-    from probrob.sim.recovery_perception import calibration_scores as scores
-
-    return scores(world, n_views=n_views, rng=rng)
