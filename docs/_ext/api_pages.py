@@ -18,14 +18,25 @@ ORDER = ("core", "corridor", "localization", "tracking", "arm", "recovery", "coo
          "sim", "experiments", "viz", "testing", "bench", "exercises")
 #: Packages documented by their ``__init__`` only (their sub-packages are exercise folders).
 INIT_ONLY = ("exercises",)
+#: Packages whose sub-packages' modules are listed on the package's page (probrob.sim: the
+#: world kernel and one sub-package per capability).
+NESTED = ("sim",)
 #: Top-level modules of ``probrob`` documented on the ``probrob`` page.
 SKIP_TOP = ("__main__",)
 
 
-def _public_modules(package: str) -> list[str]:
+def _public_modules(package: str, nested: bool = False) -> list[str]:
+    """Public modules of ``package``; with ``nested``, those of its sub-packages too, as
+    dotted names relative to it (``corridor``, ``corridor.scenario``)."""
     module = importlib.import_module(package)
-    return sorted(info.name for info in pkgutil.iter_modules(module.__path__)
-                  if not info.name.startswith("_"))
+    names = []
+    for info in pkgutil.iter_modules(module.__path__):
+        if info.name.startswith("_"):
+            continue
+        names.append(info.name)
+        if nested and info.ispkg:
+            names += [f"{info.name}.{m}" for m in _public_modules(f"{package}.{info.name}", True)]
+    return sorted(names)
 
 
 def _page(package: str, modules: list[str], members: bool) -> str:
@@ -49,7 +60,8 @@ def write_api_pages(out_dir: Path) -> list[Path]:
     packages.sort(key=lambda p: (rank.get(p, len(ORDER)), p))
     written = []
     pages = [("probrob", plain, False)] + [
-        (f"probrob.{p}", [] if p in INIT_ONLY else _public_modules(f"probrob.{p}"), p in INIT_ONLY)
+        (f"probrob.{p}", [] if p in INIT_ONLY else _public_modules(f"probrob.{p}", p in NESTED),
+         p in INIT_ONLY)
         for p in packages]
     for i, (package, modules, members) in enumerate(pages):
         path = out_dir / f"api_{i:02d}_{package}.md"

@@ -2,6 +2,16 @@
 
 This is the only layer that imports pybullet. The capability packages
 (:mod:`probrob.corridor`, ...) never do, so their estimators run on real images too.
+
+The modules at the top of this package are the world kernel: :mod:`~probrob.sim.world`,
+:mod:`~probrob.sim.worldfile` and :mod:`~probrob.sim.schema` (the TOML world file),
+:mod:`~probrob.sim.camera`, :mod:`~probrob.sim.robots`, :mod:`~probrob.sim.paths`,
+:mod:`~probrob.sim.assets`, :mod:`~probrob.sim.transforms`, :mod:`~probrob.sim.cache` (the
+disk cache) and :mod:`~probrob.sim.scenario` (:class:`~probrob.sim.scenario.ScenarioBase`).
+Each capability has a subpackage with its scenario: :mod:`probrob.sim.corridor`,
+:mod:`probrob.sim.localization`, :mod:`probrob.sim.tracking`, :mod:`probrob.sim.arm`,
+:mod:`probrob.sim.recovery`, :mod:`probrob.sim.cooperative`; it imports only the kernel,
+:mod:`probrob.core` and its own lecture package.
 """
 
 from probrob.sim.camera import (
