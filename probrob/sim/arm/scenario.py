@@ -36,6 +36,7 @@ pose, so the first solve must be told which of the self-motion's postures to sta
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -44,36 +45,35 @@ from probrob.arm.charuco import CharucoSpec
 from probrob.arm.dh import DH_TABLES, forward_kinematics
 from probrob.arm.slam.rgbd import RGBDFrame
 from probrob.arm.trajectories import Trajectory, move_j, move_lin, move_rnd, move_rot
-from probrob.core.errors import NotResetError, WorldError
-from probrob.core.seeding import child_seeds
-from probrob.sim.paths import resolve_world_path
-from probrob.sim.schema import Field, check_table, world_error
+from probrob.sim.scenario import ScenarioBase, check_count, setting, table_errors
+from probrob.sim.schema import world_error
 from probrob.sim.transforms import invert_pose
-from probrob.sim.world import World
-from probrob.sim.worldfile import read_world_file
 
-__all__ = ["ArmCellScenario", "TRAJECTORIES"]
+__all__ = ["ArmCellScenario", "ArmCellConfig", "TRAJECTORIES"]
 
-_ARM_FIELDS = {
-    "robot": Field("str", "irb120"),
-    "dh": Field("str", "irb120", choices=tuple(DH_TABLES)),
-    "flange_link": Field("str", "flange"),
-    "camera": Field("str", "flange_rgbd"),
-    "board_body": Field("str", "charuco_board"),
-    "board_squares": Field("vector", (7, 5), length=2),
-    "board_square_length_m": Field("float", 0.04, minimum=0.0),
-    "board_marker_length_m": Field("float", 0.03, minimum=0.0),
-    "board_dictionary": Field("str", "DICT_5X5_100"),
-    "q_start": Field("vector", None, length=(6, 7)),
-    "q_ik_seed": Field("vector", None, length=(6, 7)),
-    "rate_hz": Field("float", 30.0, minimum=1e-3),
-}
+@dataclass(frozen=True, kw_only=True)
+class ArmCellConfig:
+    """The checked ``[arm_cell]`` table (keys as the fields; see the module docstring)."""
+
+    robot: str = setting("str", "irb120")
+    dh: str = setting("str", "irb120", choices=tuple(DH_TABLES))
+    flange_link: str = setting("str", "flange")
+    camera: str = setting("str", "flange_rgbd")
+    board_body: str = setting("str", "charuco_board")
+    board_squares: tuple[float, float] = setting("vector", (7, 5), length=2)
+    board_square_length_m: float = setting("float", 0.04, minimum=0.0)
+    board_marker_length_m: float = setting("float", 0.03, minimum=0.0)
+    board_dictionary: str = setting("str", "DICT_5X5_100")
+    q_start: tuple[float, ...] | None = setting("vector", None, length=(6, 7))
+    q_ik_seed: tuple[float, ...] | None = setting("vector", None, length=(6, 7))
+    rate_hz: float = setting("float", 30.0, minimum=1e-3)
+
 
 #: The paper's four motions by keyword.
 TRAJECTORIES = ("move_lin", "move_rot", "move_j", "move_rnd")
 
 
-class ArmCellScenario:
+class ArmCellScenario(ScenarioBase):
     """Episodes of the eye-in-hand cell rendered in PyBullet.
 
     Parameters
@@ -109,10 +109,13 @@ class ArmCellScenario:
     K : ndarray of shape (3, 3)
     dt : float
         Time between steps (s).
+    config : ArmCellConfig
+        The checked ``[arm_cell]`` table.
     world : World
     """
 
-    name = "arm_cell"
+    name = table = "arm_cell"
+    config_class = ArmCellConfig
 
     def __init__(self, world: str | os.PathLike = "arm_cell", trajectory: str = "move_lin",
                  n_steps: int | None = None, *, stride: int = 1, camera: str | None = None,
@@ -120,40 +123,30 @@ class ArmCellScenario:
                  gui: bool = False) -> None:
         if trajectory not in TRAJECTORIES:
             raise ValueError(f"trajectory: expected one of {TRAJECTORIES}, got {trajectory!r}")
-        if isinstance(stride, bool) or not isinstance(stride, (int, np.integer)) or stride < 1:
-            raise ValueError(f"stride: expected a positive int, got {stride!r}")
-        if n_steps is not None and (isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer))
-                                    or n_steps < 0):
-            raise ValueError(f"n_steps: expected a non-negative int or None, got {n_steps!r}")
-        path = resolve_world_path(world)
-        spec = read_world_file(path)
-        if spec.scenario != "arm_cell":
-            raise world_error(path, "world.scenario", f"expected 'arm_cell' for ArmCellScenario, "
-                                                      f"got {spec.scenario!r}")
-        cfg = check_table(spec.scenario_table, _ARM_FIELDS, where="arm_cell", file=path)
-        self.world_path = str(path)
-        self.dh = DH_TABLES[cfg["dh"]]
-        self.flange_link = cfg["flange_link"]
-        self.rate_hz = cfg["rate_hz"]
-        self.stride = int(stride)
+        stride = check_count("stride", stride, 1)
+        n_steps = check_count("n_steps", n_steps, 0, optional=True)
+        spec = self._load(world)
+        cfg, path = self.config, spec.path
+        self.dh = DH_TABLES[cfg.dh]
+        self.flange_link = cfg.flange_link
+        self.rate_hz = cfg.rate_hz
+        self.stride = stride
         self.dt = self.stride / self.rate_hz
-        try:
-            sx, sy = (int(v) for v in cfg["board_squares"])
-            self.board = CharucoSpec(sx, sy, cfg["board_square_length_m"],
-                                     cfg["board_marker_length_m"], cfg["board_dictionary"])
-        except ValueError as err:
-            raise WorldError(f"{path}: [arm_cell]: {err}") from None
-        if cfg["q_start"] is None and cfg["dh"] != "irb120":
+        with table_errors(path, "arm_cell"):
+            sx, sy = (int(v) for v in cfg.board_squares)
+            self.board = CharucoSpec(sx, sy, cfg.board_square_length_m,
+                                     cfg.board_marker_length_m, cfg.board_dictionary)
+        if cfg.q_start is None and cfg.dh != "irb120":
             raise world_error(path, "arm_cell.q_start", f"expected the start joints of "
                                                         f"{self.dh.name} (the board in view)")
-        q_start = cfg["q_start"] if cfg["q_start"] is not None else \
+        q_start = cfg.q_start if cfg.q_start is not None else \
             (0.0, 0.2, 0.2, 0.0, np.pi / 2 - 0.4, 0.0)
         if len(q_start) != self.dh.n_joints:
             raise world_error(path, "arm_cell.q_start", f"expected {self.dh.n_joints} joints "
                                                         f"for {self.dh.name}, got {len(q_start)}")
         self.q_start = np.array(q_start, dtype=np.float64)
         # the IK's first guess (a redundant arm's elbow angle is invisible to the camera)
-        seed_q = cfg["q_ik_seed"]
+        seed_q = cfg.q_ik_seed
         if seed_q is not None and len(seed_q) != self.dh.n_joints:
             raise world_error(path, "arm_cell.q_ik_seed", f"expected {self.dh.n_joints} "
                                                           f"joints, got {len(seed_q)}")
@@ -163,17 +156,11 @@ class ArmCellScenario:
         self.rnd_scale = float(rnd_scale)
         self.trajectory = self._trajectory(trajectory, duration_s, trajectory_seed)
         n_available = (len(self.trajectory) - 1) // self.stride
-        self.n_steps = n_available if n_steps is None else int(n_steps)
+        self.n_steps = n_available if n_steps is None else n_steps
         if self.n_steps > n_available:
             raise ValueError(f"n_steps: expected at most {n_available} steps of {trajectory} "
                              f"at stride {self.stride}, got {n_steps}")
-        self.world = World(spec, gui=gui)
-        try:
-            self._setup(cfg, path, camera)
-        except BaseException:
-            self.world.close()
-            raise
-        self._k: int | None = None
+        self._open_world(spec, gui=gui, setup=lambda: self._setup(cfg, path, camera))
 
     def _trajectory(self, name: str, duration_s: float, seed: int) -> Trajectory:
         if name == "move_lin":
@@ -193,16 +180,16 @@ class ArmCellScenario:
         return Trajectory("Move_rnd", rnd.t, q, forward_kinematics(self.dh, q), rnd.segment,
                           rnd.active)
 
-    def _setup(self, cfg: dict, path: os.PathLike, camera: str | None) -> None:
+    def _setup(self, cfg: ArmCellConfig, path: os.PathLike, camera: str | None) -> None:
         world = self.world
-        if cfg["robot"] not in world.robots:
-            raise world_error(path, "arm_cell.robot", f"no robot named {cfg['robot']!r}")
-        cam_name = cfg["camera"] if camera is None else camera
+        if cfg.robot not in world.robots:
+            raise world_error(path, "arm_cell.robot", f"no robot named {cfg.robot!r}")
+        cam_name = cfg.camera if camera is None else camera
         if cam_name not in world.cameras:
             raise ValueError(f"camera: expected one of {sorted(world.cameras)}, got {cam_name!r}")
-        if cfg["board_body"] not in world.bodies:
-            raise world_error(path, "arm_cell.board_body", f"no body named {cfg['board_body']!r}")
-        self.robot = world.robots[cfg["robot"]]
+        if cfg.board_body not in world.bodies:
+            raise world_error(path, "arm_cell.board_body", f"no body named {cfg.board_body!r}")
+        self.robot = world.robots[cfg.robot]
         self.camera = world.cameras[cam_name]
         joints = set(self.robot.link_names)             # link names; joints checked on set
         fl = self.flange_link
@@ -212,14 +199,14 @@ class ArmCellScenario:
         self.robot.set_joint_positions(dict(zip(self.dh.names, self.q_start)))
         T_world_base = self.robot.base_pose
         self._T_base_world = invert_pose(T_world_base)
-        board = next(b for b in world.spec.bodies if b.name == cfg["board_body"])
+        board = next(b for b in world.spec.bodies if b.name == cfg.board_body)
         self.T_base_board = self._T_base_world @ board.pose
         self.T_flange_camera = self.camera.mount_from_camera.copy()
         self.K = self.camera.K.copy()
 
     # -- episode ------------------------------------------------------------------------
     def _observe(self) -> tuple[RGBDFrame, dict[str, Any]]:
-        i = self._k * self.stride
+        i = self._t * self.stride
         q = self.trajectory.q[i]
         self.robot.set_joint_positions(dict(zip(self.dh.names, q)))
         frame = self.camera.render()
@@ -227,7 +214,7 @@ class ArmCellScenario:
         T_bc = self._T_base_world @ self.camera.pose
         T_bf = self._T_base_world @ self.robot.link_pose(self.flange_link)
         info = {"truth": q.copy(), "T_base_camera": T_bc, "T_base_flange": T_bf,
-                "t": float(self.trajectory.t[i]), "step": self._k,
+                "t": float(self.trajectory.t[i]), "step": self._t,
                 "segment": int(self.trajectory.segment[i]),
                 "active": float(self.trajectory.active[i])}
         return obs, info
@@ -242,10 +229,8 @@ class ArmCellScenario:
             ``"truth"`` (joints, (n_joints,)), ``"T_base_camera"``, ``"T_base_flange"`` ((4, 4)),
             ``"t"`` (s), ``"step"``, ``"segment"`` and ``"active"`` (of the trajectory).
         """
-        self.world._check_open()
-        (camera_seed,) = child_seeds(seed, 1)
+        (camera_seed,) = self._begin_episode(seed, 1)
         self.camera.reset(camera_seed)
-        self._k = 0
         return self._observe()
 
     def step(self) -> tuple[float, RGBDFrame, dict]:
@@ -259,26 +244,9 @@ class ArmCellScenario:
         info : dict
             As for :meth:`reset`.
         """
-        self.world._check_open()
-        if self._k is None:
-            raise NotResetError("ArmCellScenario.step: call reset(seed) first")
-        if self._k >= self.n_steps:
-            raise ValueError(f"step: the episode has {self.n_steps} steps; call reset(seed)")
-        self._k += 1
+        self._advance()
         obs, info = self._observe()
         return self.dt, obs, info
 
-    def close(self) -> None:
-        """Close the world (safe twice)."""
-        self.world.close()
-
-    def __enter__(self) -> "ArmCellScenario":
-        self.world._check_open()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-    def __repr__(self) -> str:
-        return (f"ArmCellScenario({self.world_path!r}, trajectory={self.trajectory.name!r}, "
-                f"n_steps={self.n_steps}, stride={self.stride})")
+    def _repr_fields(self) -> dict[str, Any]:
+        return {"trajectory": self.trajectory.name, "n_steps": self.n_steps, "stride": self.stride}

@@ -40,6 +40,7 @@ bit for bit, whatever else was rendered.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -49,11 +50,11 @@ import numpy as np
 
 from probrob.cooperative.estimator import TeamMotion, TeamObservation, team_state_layout
 from probrob.cooperative.synthetic import add_depth_noise, punch_holes
-from probrob.core.errors import NotResetError
 from probrob.core.se3 import invert, pose_to_vector
 from probrob.core.seeding import child_seeds
 from probrob.sim.paths import resolve_world_path
-from probrob.sim.schema import Field, check_table, world_error
+from probrob.sim.scenario import ScenarioBase, check_count, setting
+from probrob.sim.schema import world_error
 from probrob.sim.transforms import pose_matrix
 from probrob.sim.world import World
 from probrob.sim.worldfile import WorldSpec, read_world_file
@@ -64,36 +65,26 @@ __all__ = ["CooperativeConfig", "CooperativeScenario", "read_cooperative_config"
 #: The five data sets of ``probrob compare cooperative``, in the paper's order of ranges.
 DEFAULT_DATASETS = ("coop_room", "coop_lab", "coop_corridor", "coop_clutter", "coop_far")
 
-_FIELDS = {
-    "robots": Field("str_list", None),
-    "cameras": Field("str_list", None),
-    "min_range_m": Field("float", 0.5, minimum=0.0),
-    "max_range_m": Field("float", 8.0, minimum=0.0),
-    "depth_noise_scale": Field("float", 1.0, minimum=0.0),
-    "hole_fraction": Field("float", 0.01, minimum=0.0),
-    "depth_quantization": Field("float", 0.0, minimum=0.0),
-    "n_snapshots": Field("int", 1, minimum=1),
-    "jitter_m": Field("float", 0.05, minimum=0.0),
-    "jitter_deg": Field("float", 4.0, minimum=0.0),
-}
-
-
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class CooperativeConfig:
-    """The checked ``[cooperative]`` table of one data set (fields as in the module doc)."""
+    """The checked ``[cooperative]`` table of one data set (fields as in the module doc).
+
+    ``name`` and ``path`` are the world's; ``robots`` and ``cameras`` default to every robot
+    of the world and their ``<robot>_rgbd`` cameras.
+    """
 
     name: str
     path: str
-    robots: tuple[str, ...]
-    cameras: tuple[str, ...]
-    min_range_m: float
-    max_range_m: float
-    depth_noise_scale: float
-    hole_fraction: float
-    depth_quantization: float
-    n_snapshots: int
-    jitter_m: float
-    jitter_deg: float
+    robots: tuple[str, ...] | None = setting("str_list", None)
+    cameras: tuple[str, ...] | None = setting("str_list", None)
+    min_range_m: float = setting("float", 0.5, minimum=0.0)
+    max_range_m: float = setting("float", 8.0, minimum=0.0)
+    depth_noise_scale: float = setting("float", 1.0, minimum=0.0)
+    hole_fraction: float = setting("float", 0.01, minimum=0.0)
+    depth_quantization: float = setting("float", 0.0, minimum=0.0)
+    n_snapshots: int = setting("int", 1, minimum=1)
+    jitter_m: float = setting("float", 0.05, minimum=0.0)
+    jitter_deg: float = setting("float", 4.0, minimum=0.0)
 
     @property
     def n_robots(self) -> int:
@@ -108,34 +99,7 @@ def read_cooperative_config(spec: WorldSpec) -> CooperativeConfig:
     probrob.core.errors.WorldError
         Naming the file and the key.
     """
-    table = spec.scenario_table if spec.scenario == "cooperative" else None
-    if table is None:
-        raise world_error(spec.path, "cooperative", "expected [world] scenario = \"cooperative\" "
-                          "and a [cooperative] table")
-    values = check_table(table, _FIELDS, where="cooperative", file=spec.path)
-    robot_names = [r.name for r in spec.robots]
-    cams = {c.name: c for c in spec.cameras}
-    robots = tuple(values["robots"] or robot_names)
-    cameras = tuple(values["cameras"] or [f"{r}_rgbd" for r in robots])
-    if len(robots) < 2 or len(set(robots)) != len(robots):
-        raise world_error(spec.path, "cooperative.robots", f"expected two or more distinct robot "
-                          f"names, got {list(robots)}")
-    if len(cameras) != len(robots):
-        raise world_error(spec.path, "cooperative.cameras", f"expected one camera per robot "
-                          f"({len(robots)}), got {len(cameras)}")
-    for r, c in zip(robots, cameras):
-        if r not in robot_names:
-            raise world_error(spec.path, "cooperative.robots", f"no robot named {r!r} "
-                              f"(robots: {robot_names})")
-        if c not in cams or cams[c].mount != "base" or cams[c].robot != r:
-            raise world_error(spec.path, "cooperative.cameras", f"expected {c!r} to be a camera "
-                              f"mounted on the base of robot {r!r}")
-    if not values["min_range_m"] < values["max_range_m"]:
-        raise world_error(spec.path, "cooperative.max_range_m", "expected min_range_m < max_range_m")
-    if values["hole_fraction"] > 1:
-        raise world_error(spec.path, "cooperative.hole_fraction", "expected a fraction in [0, 1]")
-    return CooperativeConfig(spec.name, str(spec.path), robots, cameras,
-                             **{k: values[k] for k in _FIELDS if k not in ("robots", "cameras")})
+    return CooperativeScenario.read_config(spec)
 
 
 def quantize_depth(depth: np.ndarray, step: float) -> np.ndarray:
@@ -161,7 +125,7 @@ def sensing_range(depths: Sequence[np.ndarray]) -> tuple[float, float]:
     return (float(z.max()), float(z.mean())) if z.size else (float("nan"), float("nan"))
 
 
-class CooperativeScenario:
+class CooperativeScenario(ScenarioBase):
     """Snapshots of robot teams in one or more data sets (world files with ``[cooperative]``).
 
     Parameters
@@ -189,22 +153,21 @@ class CooperativeScenario:
         (data set index, snapshot) of every step 0..n_steps.
     """
 
-    name = "cooperative"
+    name = table = "cooperative"
+    config_class = CooperativeConfig
 
     def __init__(self, worlds: Any = DEFAULT_DATASETS, *, n_snapshots: int | None = None,
                  max_robots: int | None = None, gui: bool = False) -> None:
-        for key, value, low in (("n_snapshots", n_snapshots, 1), ("max_robots", max_robots, 2)):
-            if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer))
-                                      or value < low):
-                raise ValueError(f"{key}: expected an int >= {low} or None, got {value!r}")
+        n_snapshots = check_count("n_snapshots", n_snapshots, 1, optional=True)
+        max_robots = check_count("max_robots", max_robots, 2, optional=True)
         if isinstance(worlds, (str, os.PathLike)):
             worlds = [worlds]
         worlds = list(worlds)
         if not worlds:
             raise ValueError("worlds: expected at least one data set")
         self.specs = tuple(read_world_file(resolve_world_path(w)) for w in worlds)
-        self.configs = tuple(read_cooperative_config(s) for s in self.specs)
-        self.max_robots = None if max_robots is None else int(max_robots)
+        self.configs = tuple(self.read_config(s) for s in self.specs)
+        self.max_robots = max_robots
         self.gui = gui
         self.team_sizes = tuple(c.n_robots if max_robots is None else min(c.n_robots, max_robots)
                                 for c in self.configs)
@@ -214,12 +177,39 @@ class CooperativeScenario:
         self.n_steps = len(self.steps) - 1
         self.world_path = ",".join(str(s.path) for s in self.specs)
         self._episode: list[tuple[TeamObservation, dict]] | None = None
-        self._t = 0
+
+    @classmethod
+    def read_config(cls, spec: WorldSpec, **extra: Any) -> CooperativeConfig:
+        """The ``[cooperative]`` table of one data set, checked against its robots and cameras."""
+        config = super().read_config(spec, name=spec.name, path=str(spec.path), **extra)
+        robot_names = [r.name for r in spec.robots]
+        cams = {c.name: c for c in spec.cameras}
+        robots = tuple(config.robots or robot_names)
+        cameras = tuple(config.cameras or [f"{r}_rgbd" for r in robots])
+        if len(robots) < 2 or len(set(robots)) != len(robots):
+            raise world_error(spec.path, "cooperative.robots", f"expected two or more distinct robot "
+                              f"names, got {list(robots)}")
+        if len(cameras) != len(robots):
+            raise world_error(spec.path, "cooperative.cameras", f"expected one camera per robot "
+                              f"({len(robots)}), got {len(cameras)}")
+        for r, c in zip(robots, cameras):
+            if r not in robot_names:
+                raise world_error(spec.path, "cooperative.robots", f"no robot named {r!r} "
+                                  f"(robots: {robot_names})")
+            if c not in cams or cams[c].mount != "base" or cams[c].robot != r:
+                raise world_error(spec.path, "cooperative.cameras", f"expected {c!r} to be a camera "
+                                  f"mounted on the base of robot {r!r}")
+        if not config.min_range_m < config.max_range_m:
+            raise world_error(spec.path, "cooperative.max_range_m", "expected min_range_m < max_range_m")
+        if config.hole_fraction > 1:
+            raise world_error(spec.path, "cooperative.hole_fraction", "expected a fraction in [0, 1]")
+        return dataclasses.replace(config, robots=robots, cameras=cameras)
 
     # -- public facts (from the observations, never the truth) ----------------------------
     def describe(self) -> dict:
         """JSON-able facts of the last episode: data sets, team sizes, sensing ranges per step."""
-        self._check_reset()
+        self._check_open()
+        self._check_reset("describe")
         steps = []
         for (k, s), (obs, _) in zip(self.steps, self._episode):
             hi, mean = sensing_range(obs.depth)
@@ -232,7 +222,7 @@ class CooperativeScenario:
     def reset(self, seed: int | np.random.SeedSequence | None = None
               ) -> tuple[TeamObservation, dict]:
         """Render every snapshot of the episode; return the first."""
-        seeds = child_seeds(seed, len(self.steps))
+        seeds = self._begin_episode(seed, len(self.steps))
         episode = []
         for k, config in enumerate(self.configs):
             world = World(self.specs[k], gui=self.gui)
@@ -244,25 +234,18 @@ class CooperativeScenario:
             finally:
                 world.close()
         self._episode = episode
-        self._t = 0
         return episode[0]
 
     def step(self) -> tuple[TeamMotion, TeamObservation, dict]:
         """The next snapshot (control: the robots moved)."""
-        self._check_reset()
-        if self._t >= self.n_steps:
-            raise ValueError(f"step: the episode has {self.n_steps} steps; call reset()")
-        self._t += 1
+        self._advance()
         obs, info = self._episode[self._t]
         return TeamMotion.MOVED, obs, info
 
     def close(self) -> None:
-        """Nothing stays open between calls (each data set's world is closed after rendering)."""
+        """Drop the episode (safe twice; each data set's world is closed after rendering)."""
+        super().close()
         self._episode = None
-
-    def _check_reset(self) -> None:
-        if self._episode is None:
-            raise NotResetError("CooperativeScenario: call reset() first")
 
     def _snapshot(self, world: World, config: CooperativeConfig, n: int,
                   seed: np.random.SeedSequence, k: int, s: int) -> tuple[TeamObservation, dict]:
@@ -312,6 +295,8 @@ class CooperativeScenario:
         return {"truth": truth, "T_world_camera": T_world_camera, "dataset": dataset,
                 "snapshot": snapshot}
 
-    def __repr__(self) -> str:
-        return (f"CooperativeScenario({[c.name for c in self.configs]}, n_robots={self.n_robots}, "
-                f"n_steps={self.n_steps})")
+    def _repr_world(self) -> list[str]:
+        return [c.name for c in self.configs]
+
+    def _repr_fields(self) -> dict[str, Any]:
+        return {"n_robots": self.n_robots, "n_steps": self.n_steps}

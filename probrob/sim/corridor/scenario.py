@@ -17,49 +17,72 @@ streams as they were.
 
 from __future__ import annotations
 
+import dataclasses
 import os
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from probrob.core.errors import NotResetError, WorldError
-from probrob.core.seeding import child_seeds
 from probrob.corridor.detector import DoorDetector
 from probrob.corridor.models import CorridorMap, DetectorModel, DoorObservation, OdometryNoise
-from probrob.sim.paths import resolve_world_path
-from probrob.sim.schema import Field, check_table, world_error
-from probrob.sim.world import World
-from probrob.sim.worldfile import read_world_file
+from probrob.sim.scenario import ScenarioBase, check_count, setting, table_errors
+from probrob.sim.schema import world_error
 
-_CORRIDOR_FIELDS = {
-    "length_m": Field("float", minimum=0.0),
-    "door_width_m": Field("float", minimum=0.0),
-    "door_centers_m": Field("vector"),
-    "door_plane_y_m": Field("float"),
-    "drivable_m": Field("vector", length=2),
-    "step_m": Field("float", 0.25, minimum=0.0),
-    "n_steps": Field("int", 60, minimum=0),
-    "robot": Field("str", "robot"),
-    "camera": Field("str", "side"),
-    "actuator_noise": Field("table", None),
-    "odometry_noise": Field("table", None),
-    "detector": Field("table", None),
-    "detector_model": Field("table"),
-}
-_NOISE_FIELDS = {"std_m": Field("float", 0.0, minimum=0.0),
-                 "proportional": Field("float", 0.0, minimum=0.0)}
-_DETECTOR_FIELDS = {
-    "door_color": Field("vector", length=3, minimum=0.0),
-    "hue_tol_deg": Field("float", 12.0, minimum=0.0),
-    "min_saturation": Field("float", 0.35, minimum=0.0),
-    "min_value": Field("float", 0.08, minimum=0.0),
-    "min_center_fraction": Field("float", 0.5, minimum=0.0),
-}
-_MODEL_FIELDS = {"p_hit": Field("float"), "p_false_alarm": Field("float"),
-                 "offset_std_m": Field("float"), "edge_width_m": Field("float", 0.0, minimum=0.0)}
+__all__ = ["CorridorScenario", "CorridorConfig", "MotionNoise", "DetectorSettings", "DetectorStatistics"]
 
 
-class CorridorScenario:
+@dataclass(frozen=True, kw_only=True)
+class MotionNoise:
+    """``[corridor.actuator_noise]`` / ``[corridor.odometry_noise]``: a displacement u is
+    executed (or read) as ``u (1 + proportional e_0) + std_m e_1``, e ~ N(0, 1)."""
+
+    std_m: float = setting("float", 0.0, minimum=0.0)
+    proportional: float = setting("float", 0.0, minimum=0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class DetectorSettings:
+    """``[corridor.detector]``: the door colour and the thresholds of the HSV door detector."""
+
+    door_color: tuple[float, float, float] = setting("vector", length=3, minimum=0.0)
+    hue_tol_deg: float = setting("float", 12.0, minimum=0.0)
+    min_saturation: float = setting("float", 0.35, minimum=0.0)
+    min_value: float = setting("float", 0.08, minimum=0.0)
+    min_center_fraction: float = setting("float", 0.5, minimum=0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class DetectorStatistics:
+    """``[corridor.detector_model]``: the detector's statistics the filters assume (measured
+    with :mod:`probrob.sim.corridor.stats`)."""
+
+    p_hit: float = setting("float")
+    p_false_alarm: float = setting("float")
+    offset_std_m: float = setting("float")
+    edge_width_m: float = setting("float", 0.0, minimum=0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class CorridorConfig:
+    """The checked ``[corridor]`` table (keys as the fields)."""
+
+    length_m: float = setting("float", minimum=0.0)
+    door_width_m: float = setting("float", minimum=0.0)
+    door_centers_m: tuple[float, ...] = setting("vector")
+    door_plane_y_m: float = setting("float")
+    drivable_m: tuple[float, float] = setting("vector", length=2)
+    step_m: float = setting("float", 0.25, minimum=0.0)
+    n_steps: int = setting("int", 60, minimum=0)
+    robot: str = setting("str", "robot")
+    camera: str = setting("str", "side")
+    actuator_noise: MotionNoise = setting(MotionNoise, None)
+    odometry_noise: MotionNoise = setting(MotionNoise, None)
+    detector: DetectorSettings = setting(DetectorSettings, None)
+    detector_model: DetectorStatistics = setting(DetectorStatistics)
+
+
+class CorridorScenario(ScenarioBase):
     """Episodes of the corridor lecture rendered in PyBullet.
 
     Parameters
@@ -78,6 +101,8 @@ class CorridorScenario:
     ----------
     name : str
         ``"corridor"``.
+    config : CorridorConfig
+        The world file's ``[corridor]`` table.
     corridor_map : CorridorMap
         What the robot knows: length, door centres and width.
     odometry_noise : OdometryNoise
@@ -96,58 +121,38 @@ class CorridorScenario:
         ``(x_min, x_max)``: start poses are drawn uniformly from it.
     """
 
-    name = "corridor"
+    name = table = "corridor"
+    config_class = CorridorConfig
 
     def __init__(self, world: str | os.PathLike = "corridor", *, n_steps: int | None = None,
                  keep_images: bool = False, gui: bool = False) -> None:
-        if n_steps is not None and (isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer))
-                                    or n_steps < 0):
-            raise ValueError(f"n_steps: expected a non-negative int or None, got {n_steps!r}")
-        path = resolve_world_path(world)
-        spec = read_world_file(path)
-        if spec.scenario != "corridor":
-            raise world_error(path, "world.scenario", f"expected 'corridor' for CorridorScenario, "
-                                                      f"got {spec.scenario!r}")
-        cfg = check_table(spec.scenario_table, _CORRIDOR_FIELDS, where="corridor", file=path)
-        self.world_path = str(path)
+        n_steps = check_count("n_steps", n_steps, 0, optional=True)
+        spec = self._load(world)
+        cfg, path = self.config, spec.path
         self.keep_images = bool(keep_images)
-        self.n_steps = int(n_steps) if n_steps is not None else cfg["n_steps"]
-        self.step_m = cfg["step_m"]
-        try:
-            self.corridor_map = CorridorMap(cfg["length_m"], cfg["door_centers_m"], cfg["door_width_m"])
-            self.odometry_noise = OdometryNoise(**self._sub(cfg, "odometry_noise", _NOISE_FIELDS, path))
-            self.actuator_noise = OdometryNoise(**self._sub(cfg, "actuator_noise", _NOISE_FIELDS, path))
-        except WorldError:
-            raise
-        except ValueError as err:
-            raise WorldError(f"{path}: [corridor]: {err}") from None
-        lo, hi = cfg["drivable_m"]
+        self.n_steps = cfg.n_steps if n_steps is None else n_steps
+        self.step_m = cfg.step_m
+        with table_errors(path, "corridor"):
+            self.corridor_map = CorridorMap(cfg.length_m, cfg.door_centers_m, cfg.door_width_m)
+            self.odometry_noise = OdometryNoise(**dataclasses.asdict(cfg.odometry_noise))
+            self.actuator_noise = OdometryNoise(**dataclasses.asdict(cfg.actuator_noise))
+        lo, hi = cfg.drivable_m
         if not 0 <= lo < hi <= self.corridor_map.length:
             raise world_error(path, "corridor.drivable_m",
                               f"expected 0 <= min < max <= length_m, got {[lo, hi]}")
         self.drivable = (lo, hi)
-        self.world = World(spec, gui=gui)
-        try:
-            self._setup(cfg, path)
-        except BaseException:
-            self.world.close()
-            raise
+        self._open_world(spec, gui=gui, setup=lambda: self._setup(cfg, path))
         self._x: float | None = None
-        self._t = 0
         self._direction = 1.0
 
-    @staticmethod
-    def _sub(cfg: dict, key: str, fields: dict, path: os.PathLike) -> dict:
-        return check_table(cfg[key] if cfg[key] is not None else {}, fields, where=f"corridor.{key}", file=path)
-
-    def _setup(self, cfg: dict, path: os.PathLike) -> None:
+    def _setup(self, cfg: CorridorConfig, path: os.PathLike) -> None:
         world = self.world
-        if cfg["robot"] not in world.robots:
-            raise world_error(path, "corridor.robot", f"no robot named {cfg['robot']!r}")
-        if cfg["camera"] not in world.cameras:
-            raise world_error(path, "corridor.camera", f"no camera named {cfg['camera']!r}")
-        self.robot = world.robots[cfg["robot"]]
-        self.camera = world.cameras[cfg["camera"]]
+        if cfg.robot not in world.robots:
+            raise world_error(path, "corridor.robot", f"no robot named {cfg.robot!r}")
+        if cfg.camera not in world.cameras:
+            raise world_error(path, "corridor.camera", f"no camera named {cfg.camera!r}")
+        self.robot = world.robots[cfg.robot]
+        self.camera = world.cameras[cfg.camera]
         self._check_doors(path)
         # The side camera must look across the corridor with its x axis along the motion.
         T_cam, T_base = self.camera.pose, self.robot.base_pose
@@ -158,23 +163,21 @@ class CorridorScenario:
         if abs(T_cam[0, 3] - T_base[0, 3]) > 1e-3:
             raise world_error(path, "corridor.camera", "expected the camera above the base's "
                                                        "origin in x (the truth is the base's x)")
-        wall_distance = (cfg["door_plane_y_m"] - T_cam[1, 3]) * z_axis[1]
+        wall_distance = (cfg.door_plane_y_m - T_cam[1, 3]) * z_axis[1]
         if not wall_distance > 0:
             raise world_error(path, "corridor.door_plane_y_m", "expected the door wall in front of the camera")
         self.wall_distance_m = float(wall_distance)
         self._offset_sign = float(np.sign(x_axis[0]))            # door_x - camera_x in world x
         self._base_T = T_base
-        det = self._sub(cfg, "detector", _DETECTOR_FIELDS, path)
-        model = check_table(cfg["detector_model"], _MODEL_FIELDS, where="corridor.detector_model", file=path)
-        try:
-            self.detector = DoorDetector(self.camera.K, self.wall_distance_m, det["door_color"],
-                                         hue_tol_deg=det["hue_tol_deg"], min_saturation=det["min_saturation"],
-                                         min_value=det["min_value"],
-                                         min_center_fraction=det["min_center_fraction"])
+        det = cfg.detector
+        with table_errors(path, "corridor"):
+            self.detector = DoorDetector(self.camera.K, self.wall_distance_m, det.door_color,
+                                         hue_tol_deg=det.hue_tol_deg, min_saturation=det.min_saturation,
+                                         min_value=det.min_value,
+                                         min_center_fraction=det.min_center_fraction)
             half_width = float(self.wall_distance_m * (self.camera.width / 2.0) / self.camera.K[0, 0])
-            self.detector_model = DetectorModel(view_half_width_m=half_width, **model)
-        except ValueError as err:
-            raise WorldError(f"{path}: [corridor]: {err}") from None
+            self.detector_model = DetectorModel(view_half_width_m=half_width,
+                                                **dataclasses.asdict(cfg.detector_model))
 
     def _check_doors(self, path: os.PathLike) -> None:
         """The bodies of group "door" must be where [corridor] says the doors are."""
@@ -213,7 +216,7 @@ class CorridorScenario:
         x = float(x)
         if not 0 <= x <= self.corridor_map.length:
             raise ValueError(f"x: expected a position in [0, {self.corridor_map.length}], got {x}")
-        self.world._check_open()
+        self._check_open()
         self._place(x)
         return self._observe()
 
@@ -232,14 +235,12 @@ class CorridorScenario:
         info : dict
             ``"truth"``: ndarray (1,) true x; ``"t"``: 0; ``"image"`` if ``keep_images``.
         """
-        self.world._check_open()
-        start, actuator, odometry, camera = child_seeds(seed, 4)
+        start, actuator, odometry, camera = self._begin_episode(seed, 4)
         self._rng_actuator = np.random.default_rng(actuator)
         self._rng_odometry = np.random.default_rng(odometry)
         self.camera.reset(camera)
         lo, hi = self.drivable
         self._x = float(np.random.default_rng(start).uniform(lo, hi))
-        self._t = 0
         self._direction = 1.0
         self._place(self._x)
         obs, rgb = self._observe()
@@ -256,9 +257,7 @@ class CorridorScenario:
         info : dict
             ``"truth"``: ndarray (1,) true x after the step; ``"t"``: step index (1, 2, ...).
         """
-        self.world._check_open()
-        if self._x is None:
-            raise NotResetError("CorridorScenario.step: call reset(seed) first")
+        self._advance(bounded=False)           # a corridor episode may run past n_steps
         lo, hi = self.drivable
         u_cmd = self._direction * self.step_m
         if not lo <= self._x + u_cmd <= hi:                      # reverse at the ends
@@ -272,21 +271,6 @@ class CorridorScenario:
         e = self._rng_odometry.standard_normal(2)
         u_measured = u_true * (1 + o.proportional * e[0]) + o.std_m * e[1]
         self._x = x_new
-        self._t += 1
         self._place(x_new)
         obs, rgb = self._observe()
         return np.array([u_measured]), obs, self._info(rgb)
-
-    def close(self) -> None:
-        """Close the world (safe twice)."""
-        self.world.close()
-
-    def __enter__(self) -> "CorridorScenario":
-        self.world._check_open()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-    def __repr__(self) -> str:
-        return f"CorridorScenario({self.world_path!r}, n_steps={self.n_steps})"

@@ -28,25 +28,23 @@ from typing import Any
 
 import numpy as np
 
-from probrob.core.errors import NotResetError
-from probrob.core.seeding import child_seeds
 from probrob.localization import Action, CameraImages, EigenspaceModel, TransitionModel, grey_from_rgb
 from probrob.localization.states import nearest_states
-from probrob.sim.localization.config import PoseModel, read_localization_config
+from probrob.sim.localization.config import LocalizationConfig, PoseModel, read_localization_config
 from probrob.sim.localization.database import (build_space_model, build_transition_model, light_settings,
                                                place_robot, recognition_rate, render_test_base,
                                                space_model_fingerprint, test_base_distances)
 from probrob.sim.localization.motion import PyBulletExecutor
-from probrob.sim.paths import resolve_world_path
+from probrob.sim.scenario import ScenarioBase, check_count
 from probrob.sim.world import World
-from probrob.sim.worldfile import read_world_file
+from probrob.sim.worldfile import WorldSpec
 
 __all__ = ["LocalizationScenario"]
 
 _STREAMS = ("start", "policy", "actuator", "offset", "kidnap", "camera")
 
 
-class LocalizationScenario:
+class LocalizationScenario(ScenarioBase):
     """Episodes of a robot with a forward and a side camera patrolling a grid of states.
 
     Parameters
@@ -87,39 +85,41 @@ class LocalizationScenario:
         there (the state's centre plus a test-base offset); it is not read from ``info``.
     """
 
-    name = "localization"
+    name = table = "localization"
+    config_class = LocalizationConfig
 
     def __init__(self, world: Any = "pca_room", *, n_steps: int | None = None,
                  light: str = "training", kidnap_at: int | None = None,
                  pose_model: PoseModel | str | None = None,
                  cache_dir: str | os.PathLike | None = None, gui: bool = False) -> None:
-        if n_steps is not None and (isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer))
-                                    or n_steps < 0):
-            raise ValueError(f"n_steps: expected a non-negative int or None, got {n_steps!r}")
-        if kidnap_at is not None and (isinstance(kidnap_at, bool) or not isinstance(kidnap_at, (int, np.integer))
-                                      or kidnap_at < 1):
-            raise ValueError(f"kidnap_at: expected a step number >= 1 or None, got {kidnap_at!r}")
+        n_steps = check_count("n_steps", n_steps, 0, optional=True)
+        self.kidnap_at = check_count("kidnap_at", kidnap_at, 1, optional=True)
         if isinstance(world, World):
-            spec, self._owns_world = world.spec, False
+            spec = world.spec
+            self.world_path, self.config = str(spec.path), self.read_config(spec)
         else:
-            spec, self._owns_world = read_world_file(resolve_world_path(world)), True
-        config = read_localization_config(spec)
+            spec = self._load(world)
+        config = self.config
         light_settings(config, light)                      # ValueError for an unknown light
         self.pose_model = PoseModel(pose_model) if pose_model is not None else config.pose_model
-        self.config = config
         self.state_space = config.state_space()
         self.actions = config.actions
         self.side_heading_offset = config.side_heading_offset
-        self.n_steps = int(n_steps) if n_steps is not None else config.n_steps
+        self.n_steps = config.n_steps if n_steps is None else n_steps
         self.light = light
-        self.kidnap_at = None if kidnap_at is None else int(kidnap_at)
         self.cache_dir = cache_dir
-        self.world_path = str(spec.path)
-        self.world = world if not self._owns_world else World(spec, gui=gui)
+        if isinstance(world, World):
+            self.world, self._owns_world = world, False      # not closed by close()
+        else:
+            self._open_world(spec, gui=gui)
         self.executor = PyBulletExecutor(self.world, config)
         self._pose: np.ndarray | None = None
-        self._t = 0
         self.announced_start: int | None = None
+
+    @classmethod
+    def read_config(cls, spec: WorldSpec, **extra: Any) -> LocalizationConfig:
+        """The ``[localization]`` table (:func:`~probrob.sim.localization.config.read_localization_config`)."""
+        return read_localization_config(spec)
 
     # -- models for the estimators ------------------------------------------------------
     def space_model(self, camera: str | None = None, n_components: int | None = None) -> EigenspaceModel:
@@ -218,12 +218,10 @@ class LocalizationScenario:
             ``"truth"``: ndarray (3,) true ``(x, y, heading)`` in the map frame;
             ``"state_index"``: the nearest state; ``"t"``: 0; ``"kidnapped"``: False.
         """
-        self.world._check_open()
-        seeds = child_seeds(seed, len(_STREAMS))
+        seeds = self._begin_episode(seed, len(_STREAMS))
         self._rng = {name: np.random.default_rng(s) for name, s in zip(_STREAMS, seeds)}
         self._camera_seed = seeds[_STREAMS.index("camera")]
         self.world.set_light(**light_settings(self.config, self.light))
-        self._t = 0
         start = int(self._rng["start"].integers(self.state_space.n_states))
         self._pose = self._shifted_centre(start)
         self.announced_start = start
@@ -251,12 +249,9 @@ class LocalizationScenario:
         info : dict
             ``"truth"``, ``"state_index"``, ``"t"`` (1, 2, ...), ``"kidnapped"``.
         """
-        self.world._check_open()
-        if self._pose is None:
-            raise NotResetError("LocalizationScenario.step: call reset(seed) first")
+        self._advance(bounded=False)           # a patrol may run past n_steps
         action = self._choose_action(self._state())
         pose = self.executor.execute(self._pose, action, self._rng["actuator"])
-        self._t += 1
         if self.pose_model is PoseModel.GRID:
             pose = self._shifted_centre(int(nearest_states(self.state_space, pose[None])[0]))
         self._pose = pose
@@ -267,19 +262,5 @@ class LocalizationScenario:
             self._pose = self._shifted_centre(other + (other >= here))
         return action, self._observe(), self._info(kidnapped)
 
-    def close(self) -> None:
-        """Close the world if the scenario opened it (safe twice)."""
-        if self._owns_world:
-            self.world.close()
-
-    def __enter__(self) -> "LocalizationScenario":
-        self.world._check_open()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-    def __repr__(self) -> str:
-        return (f"LocalizationScenario({self.world_path!r}, n_steps={self.n_steps}, "
-                f"light={self.light!r}, kidnap_at={self.kidnap_at})")
-
+    def _repr_fields(self) -> dict[str, Any]:
+        return {"n_steps": self.n_steps, "light": self.light, "kidnap_at": self.kidnap_at}

@@ -39,60 +39,36 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from probrob.core.errors import NotResetError
-from probrob.core.seeding import child_seeds
-from probrob.sim.paths import resolve_world_path
-from probrob.sim.schema import Field, check_table, world_error
+from probrob.sim.scenario import ScenarioBase, check_count, setting
+from probrob.sim.schema import world_error
 from probrob.sim.tracking.codebook import (EncoderKind, _body, make_encoder, model_center,
                                            model_points, object_codebook)
 from probrob.sim.transforms import pose_matrix
-from probrob.sim.world import World
-from probrob.sim.worldfile import read_world_file
 from probrob.tracking import (COARSE_GRID, CameraMotion, CameraView, Codebook,
                               MultiViewObservation, RotationGrid, TranslationPrior)
 
 __all__ = ["TrackingConfig", "TrackingScenario", "read_tracking_config", "detect", "camera_look_at"]
 
-_FIELDS = {
-    "robot": Field("str", "robot"),
-    "robot_camera": Field("str", "robot"),
-    "external_cameras": Field("str_list", ()),
-    "objects": Field("str_list"),
-    "start_distance_m": Field("float", 1.7, minimum=0.1),
-    "stop_distance_m": Field("float", 0.75, minimum=0.1),
-    "approach_spread_deg": Field("float", 30.0, minimum=0.0),
-    "odometry_std_m": Field("float", 0.002, minimum=0.0),
-    "odometry_std_deg": Field("float", 0.1, minimum=0.0),
-    "min_object_pixels": Field("int", 30, minimum=1),
-    "crop_size_m": Field("float", 0.3, minimum=1e-3),
-    "codebook_distance_m": Field("float", 0.6, minimum=0.05),
-    "crop_pixels": Field("int", 32, minimum=8),
-    "arm_height_m": Field("vector", None, length=2, minimum=0.05),
-    "arm_sweep_m": Field("float", 0.0),
-    "arm_look_at_object": Field("bool", False),
-}
-
-
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class TrackingConfig:
     """The ``[tracking]`` table of a world file (see ``worlds/tracking_table.toml``)."""
 
-    robot: str
-    robot_camera: str
-    external_cameras: tuple[str, ...]
-    objects: tuple[str, ...]
-    start_distance_m: float
-    stop_distance_m: float
-    approach_spread_deg: float
-    odometry_std_m: float
-    odometry_std_deg: float
-    min_object_pixels: int
-    crop_size_m: float
-    codebook_distance_m: float
-    crop_pixels: int
-    arm_height_m: tuple[float, float] | None = None
-    arm_sweep_m: float = 0.0
-    arm_look_at_object: bool = False
+    robot: str = setting("str", "robot")                            # the mobile robot
+    robot_camera: str = setting("str", "robot")                     # its camera (on the arm)
+    external_cameras: tuple[str, ...] = setting("str_list", ())     # stationary, known poses
+    objects: tuple[str, ...] = setting("str_list")                  # URDF bodies to track
+    start_distance_m: float = setting("float", 1.7, minimum=0.1)    # base to object at step 0
+    stop_distance_m: float = setting("float", 0.75, minimum=0.1)    # ... at the last step
+    approach_spread_deg: float = setting("float", 30.0, minimum=0.0)  # approach within +-this
+    odometry_std_m: float = setting("float", 0.002, minimum=0.0)    # per step and axis
+    odometry_std_deg: float = setting("float", 0.1, minimum=0.0)    # per step, heading
+    min_object_pixels: int = setting("int", 30, minimum=1)          # fewer: the object is unseen
+    crop_size_m: float = setting("float", 0.3, minimum=1e-3)        # crop side at the object
+    codebook_distance_m: float = setting("float", 0.6, minimum=0.05)  # codebook render distance
+    crop_pixels: int = setting("int", 32, minimum=8)                # encoder crop side
+    arm_height_m: tuple[float, float] | None = setting("vector", None, length=2, minimum=0.05)
+    arm_sweep_m: float = setting("float", 0.0)                      # sideways swing (see below)
+    arm_look_at_object: bool = setting("bool", False)               # point the camera at it
 
     @property
     def has_arm(self) -> bool:
@@ -103,17 +79,7 @@ class TrackingConfig:
 
 def read_tracking_config(spec: Any) -> TrackingConfig:
     """Check a world spec's ``[tracking]`` table against its bodies and cameras."""
-    v = check_table(spec.scenario_table, _FIELDS, where="tracking", file=spec.path)
-    bodies = {b.name: b for b in spec.bodies}
-    cameras = {c.name for c in spec.cameras}
-    for name in v["objects"]:
-        if name not in bodies or bodies[name].urdf is None:
-            raise world_error(spec.path, "tracking.objects", f"{name!r} is not a URDF body")
-    for name in (v["robot_camera"], *v["external_cameras"]):
-        if name not in cameras:
-            raise world_error(spec.path, "tracking", f"no camera {name!r}")
-    v["external_cameras"], v["objects"] = tuple(v["external_cameras"]), tuple(v["objects"])
-    return TrackingConfig(**v)
+    return TrackingScenario.read_config(spec)
 
 
 # -- detection -------------------------------------------------------------------------------
@@ -153,7 +119,7 @@ def _truth(T: np.ndarray) -> np.ndarray:
 
 
 # -- the scenario ----------------------------------------------------------------------------
-class TrackingScenario:
+class TrackingScenario(ScenarioBase):
     """The robot's camera approaches one object on the table; two external cameras watch.
 
     Parameters
@@ -189,16 +155,15 @@ class TrackingScenario:
     object_name, prior (TranslationPrior from the first detection), T_world_object
     """
 
+    name = table = "tracking"
+    config_class = TrackingConfig
+
     def __init__(self, world: Any = "tracking_table", object: str | None = None, *,
                  n_steps: int = 15, cameras: Any = None, grid: RotationGrid = COARSE_GRID,
                  objects: Any = None, cache_dir: str | Path | None = None,
                  encoder: Any = EncoderKind.PCA, encoder_options: dict | None = None) -> None:
-        self.world_path = resolve_world_path(world)
-        self.spec = read_world_file(self.world_path)
-        self.config = read_tracking_config(self.spec)
-        if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 1:
-            raise ValueError(f"n_steps: expected an int >= 1, got {n_steps!r}")
-        self.n_steps = int(n_steps)
+        self.spec = self._load(world)
+        self.n_steps = check_count("n_steps", n_steps, 1)
         pool = self.config.objects if objects is None else tuple(objects)
         for name in pool + (() if object is None else (object,)):
             if name not in self.config.objects:
@@ -214,9 +179,22 @@ class TrackingScenario:
         self.grid, self.cache_dir = grid, cache_dir
         make_encoder(encoder, encoder_options)                   # validates both
         self.encoder, self.encoder_options = EncoderKind(encoder), encoder_options
-        self.world = World(self.spec)
-        self._t: int | None = None
+        self._open_world(self.spec)
         self._models: dict[str, tuple] = {}
+
+    @classmethod
+    def read_config(cls, spec: Any, **extra: Any) -> TrackingConfig:
+        """The ``[tracking]`` table, checked against the world's bodies and cameras."""
+        config = super().read_config(spec, **extra)
+        bodies = {b.name: b for b in spec.bodies}
+        cameras = {c.name for c in spec.cameras}
+        for name in config.objects:
+            if name not in bodies or bodies[name].urdf is None:
+                raise world_error(spec.path, "tracking.objects", f"{name!r} is not a URDF body")
+        for name in (config.robot_camera, *config.external_cameras):
+            if name not in cameras:
+                raise world_error(spec.path, "tracking", f"no camera {name!r}")
+        return config
 
     # -- public models ------------------------------------------------------------------------
     def codebook(self, encoder: Any = None, encoder_options: dict | None = None, *,
@@ -226,7 +204,7 @@ class TrackingScenario:
         ``encoder`` / ``encoder_options`` default to the scenario's; ``n_train`` as in
         :func:`object_codebook`. The build's timings are in ``codebook_info``.
         """
-        self._check_reset()
+        self._check_reset("codebook")
         name = self.object_name
         kind = self.encoder if encoder is None else EncoderKind(encoder)
         options = self.encoder_options if encoder is None else encoder_options
@@ -242,7 +220,7 @@ class TrackingScenario:
         return self._models[key][:2]
 
     def model_points(self) -> np.ndarray:
-        self._check_reset()
+        self._check_reset("model_points")
         return model_points(self.spec, self.object_name)
 
     def describe(self) -> dict:
@@ -254,7 +232,7 @@ class TrackingScenario:
     # -- episode ------------------------------------------------------------------------------
     def reset(self, seed: int | np.random.SeedSequence | None = None
               ) -> tuple[MultiViewObservation, dict]:
-        s_path, s_odo, s_cam = child_seeds(seed, 3)
+        s_path, s_odo, s_cam = self._begin_episode(seed, 3)
         if self._fixed_object is not None:
             self.object_name = self._fixed_object
         else:
@@ -273,27 +251,16 @@ class TrackingScenario:
         self._distances = np.linspace(c.start_distance_m, c.stop_distance_m, self.n_steps + 1)
         self._odo = np.random.default_rng(s_odo)
         self.world.reset_cameras(s_cam)
-        self._t = 0
         self._T_est = None
         obs, info = self._observe()
         self.prior = self._first_prior(obs)
         return obs, info
 
     def step(self) -> tuple[CameraMotion, MultiViewObservation, dict]:
-        self._check_reset()
-        if self._t >= self.n_steps:
-            raise ValueError(f"step: the episode has only {self.n_steps} steps")
+        self._advance()
         T_prev, T_est_prev = self._T_true, self._T_est
-        self._t += 1
         obs, info = self._observe(T_prev, T_est_prev)
         return self._control, obs, info
-
-    def close(self) -> None:
-        self.world.close()
-
-    def _check_reset(self) -> None:
-        if self._t is None:
-            raise NotResetError("TrackingScenario: call reset() first")
 
     def _place_robot(self) -> np.ndarray:
         c = self.config
@@ -373,6 +340,8 @@ class TrackingScenario:
             raise ValueError(f"object: {self.object_name!r} is seen by no camera at step 0")
         return TranslationPrior.from_pixels(obs.views, found, std_px=6.0, depth_std_m=0.05)
 
-    def __repr__(self) -> str:
-        return (f"TrackingScenario({self.spec.name!r}, object={self._fixed_object!r}, "
-                f"n_steps={self.n_steps}, cameras={self.cameras})")
+    def _repr_world(self) -> str:
+        return self.spec.name
+
+    def _repr_fields(self) -> dict[str, Any]:
+        return {"object": self._fixed_object, "n_steps": self.n_steps, "cameras": self.cameras}
