@@ -135,8 +135,8 @@ def check_count(name: str, value: Any, minimum: int, *, optional: bool = False) 
 class ScenarioBase:
     """The lifecycle of a PyBullet scenario (see the module docstring).
 
-    Class attributes of a subclass
-    ------------------------------
+    Class attributes a subclass sets
+    --------------------------------
     name : str
         The scenario's name (``probrob compare NAME``).
     table : str
