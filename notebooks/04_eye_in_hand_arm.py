@@ -27,7 +27,7 @@
 # The encoders are the ground truth. The equations and the full results (Table I beside the
 # paper's real robot, and the calibration-error bias analysis) are in the docs chapter
 # `docs/arm.md`. Everything below uses probrob's public API (`probrob.arm`,
-# `probrob.sim.arm_cell`). Set `PROBROB_FAST=1` for a short run (the test suite does).
+# `probrob.sim.arm`). Set `PROBROB_FAST=1` for a short run (the test suite does).
 
 # %%
 import os
@@ -45,7 +45,7 @@ from probrob.arm.kernels import lm_step, matrix_error, matrix_error_jacobian
 from probrob.arm.slam.pipeline import VisualJointEstimator
 from probrob.arm.trajectories import Trajectory
 from probrob.core.se3 import invert
-from probrob.sim.arm_cell import ArmCellScenario
+from probrob.sim.arm import ArmCellScenario
 
 FAST = os.environ.get("PROBROB_FAST", "0") == "1"
 SEED = 0

@@ -417,14 +417,14 @@ show_table(["error handling", "stop", "actions", "camera moves", "ADD-S of the r
 # %% [markdown]
 # The loop only sees the `Perception` protocol: a request in, an image, its localisation and
 # the context out. The PyBullet world of the simulation layer
-# (`probrob.sim.recovery_perception`: the IRB 120 on its mobile platform, the calibration
+# (`probrob.sim.recovery.perception`: the IRB 120 on its mobile platform, the calibration
 # table on the robot, a toolbox, a lamp with specular highlights, occluders) implements the
 # same protocol, so the same loop runs there unchanged. It is not run here: it calibrates
 # the camera in the world first and renders each image with defocus and highlights, which
 # takes far longer than the fast mode allows. To try it:
 #
 # ```python
-# from probrob.sim.recovery_perception import SimPerceptionFactory
+# from probrob.sim.recovery.perception import SimPerceptionFactory
 #
 # with SimPerceptionFactory() as factory:             # builds the world and calibrates it
 #     vm_world = rc.build_view_model(rc.WORKPIECES[factory.workpiece]())

@@ -17,7 +17,7 @@ FAST_STEPS = 12
 
 
 def make_short_corridor(world: str | None, fast: bool) -> Any:
-    from probrob.sim import CorridorScenario   # pybullet: only in the worker that runs it
+    from probrob.sim.corridor import CorridorScenario   # pybullet: only in the worker that runs it
 
     return CorridorScenario("short_corridor" if world is None else world,
                             n_steps=FAST_STEPS if fast else None)
