@@ -19,9 +19,6 @@ CAPABILITIES = {"corridor": "corridor", "localization": "localization", "trackin
                 "arm": "arm", "recovery": "recovery", "cooperative": "cooperative"}
 #: What every module may import besides the kernel: the core and the shared layer.
 SHARED = ("probrob.core", "probrob.geometry")
-#: Imports still to move to the shared layer (the arm's kinematics, used by the recovery
-#: cell's IRB 120). An entry no module needs any more fails the test: remove it then.
-PENDING = {"recovery": ("probrob.arm.analytic_ik", "probrob.arm.dh")}
 KERNEL = sorted(p.stem for p in SIM.glob("*.py") if p.stem != "__init__")
 
 
@@ -63,8 +60,7 @@ def _allowed(module: str, capability: str | None) -> bool:
     if capability is None:
         return False
     return (_within(module, f"probrob.sim.{capability}")
-            or _within(module, f"probrob.{CAPABILITIES[capability]}")
-            or any(_within(module, p) for p in PENDING.get(capability, ())))
+            or _within(module, f"probrob.{CAPABILITIES[capability]}"))
 
 
 def _sim_modules():
@@ -89,19 +85,13 @@ def test_module_imports_the_kernel_core_and_its_own_capability_only(path, capabi
     assert not bad, f"{path.relative_to(SIM.parents[1])} ({where}) imports {bad}"
 
 
-@pytest.mark.parametrize("capability", sorted(PENDING))
-def test_pending_exemptions_are_still_needed(capability):
-    used = {module for path in (SIM / capability).rglob("*.py") for _, module in _imports(path)}
-    for prefix in PENDING[capability]:
-        assert any(_within(m, prefix) for m in used), \
-            f"probrob.sim.{capability} no longer imports {prefix}: remove it from PENDING"
-
-
 def test_the_checker_catches_a_cross_capability_import(tmp_path):
     assert not _allowed("probrob.sim.localization.database", "tracking")
     assert not _allowed("probrob.localization", "tracking")
     assert not _allowed("probrob.tracking", None)            # the kernel imports no lecture
     assert not _allowed("probrob.sim.corridor", None)
+    assert not _allowed("probrob.arm.dh", "recovery")          # kinematics: probrob.geometry
+    assert _allowed("probrob.geometry.dh", "recovery")
     assert _allowed("probrob.sim.cache", "tracking") and _allowed("probrob.core.seeding", None)
     assert _allowed("probrob.sim.tracking.codebook", "tracking") and _allowed("numpy", None)
     fake = tmp_path / "probrob" / "sim" / "tracking" / "x.py"

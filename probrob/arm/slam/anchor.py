@@ -21,11 +21,12 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from probrob.arm.charuco import CharucoSpec, check_camera_matrix, estimate_board_pose
+from probrob.arm.charuco import CharucoSpec, estimate_board_pose
 from probrob.arm.frames import anchor_camera_pose
-from probrob.arm.slam.pnp import project, refine_pose_rgbd
+from probrob.arm.slam.pnp import refine_pose_rgbd
 from probrob.arm.slam.rgbd import depth_at
 from probrob.core.se3 import check_rigid, invert
+from probrob.geometry.camera import check_camera_matrix, project_from_pose
 
 __all__ = ["BoardAnchor"]
 
@@ -39,7 +40,7 @@ class BoardAnchor:
         The board's layout.
     T_base_board : array_like of shape (4, 4)
         The board's pose in the robot base frame (known from assembly, or wrong on purpose
-        for the paper's bias analysis, :func:`probrob.arm.frames.offset_pose`).
+        for the paper's bias analysis, :func:`probrob.geometry.frames.offset_pose`).
     min_corners : int
         Fewer ChArUco corners: no anchor.
     max_reprojection_px : float
@@ -115,7 +116,7 @@ class BoardAnchor:
         if best is None:
             return None, len(ids)
         # refine: corners (2-D) + the depth at the grid points (depth only)
-        uv_grid, _ = project(best, self._grid, K)
+        uv_grid, _ = project_from_pose(best, K, self._grid)
         z_grid = depth_at(depth, uv_grid)
         X = np.vstack([obj, self._grid])
         uv = np.vstack([pts, uv_grid])
