@@ -19,7 +19,7 @@
 # workpiece is a camera in the gripper. The pose of the part comes from one image and a CAD
 # model, and a lot can spoil that image: a reflection, a blurred image, low light, a part that
 # is not where it was expected, an occluder. S. Blessing, S. Lanser and C. Zierl, *Vision-based
-# handling with a mobile robot* (`shared/seeds/003`), add an **error-handling unit** to the
+# handling with a mobile robot*, add an **error-handling unit** to the
 # recognition: fault **indicators** check every image and the localisation result, a
 # **decision** says whether the pose is reliable enough to grasp, and a **recovery planner**
 # picks recovery **operators** (next hypothesis, other preprocessing or interpretation

@@ -1,4 +1,4 @@
-"""probrob.arm: eye-in-hand arm estimation (seed 002), the pure layer.
+"""probrob.arm: eye-in-hand arm estimation (*Eye-In-Hand Pose Estimation of Industrial Robots*), the pure layer.
 
 * The paper's Levenberg-Marquardt IK (:mod:`~probrob.arm.kernels`, :mod:`~probrob.arm.ik`);
   the kinematics it solves (DH tables, Jacobians, the closed-form IK that checks it, the

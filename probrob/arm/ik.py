@@ -21,7 +21,7 @@ silent wrong pose; an invalid target raises ``ValueError``.
 
 References
 ----------
-*Eye-In-Hand Pose Estimation of Industrial Robots* (``shared/seeds/002``), sec. II-C,
+*Eye-In-Hand Pose Estimation of Industrial Robots*, sec. II-C,
 eqs. (1)-(2). P. Corke, J. Haviland, "Not your grandmother's toolbox -- the Robotics
 Toolbox reinvented for Python", ICRA 2021 (``roboticstoolbox/robot/IK.py``).
 """

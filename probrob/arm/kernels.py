@@ -1,6 +1,6 @@
 """Inverse-kinematics kernels in the paper's notation (the exercise targets).
 
-Notation of *Eye-In-Hand Pose Estimation of Industrial Robots* (``shared/seeds/002``),
+Notation of *Eye-In-Hand Pose Estimation of Industrial Robots*,
 sec. II-C:
 
 ======================  =========================================================

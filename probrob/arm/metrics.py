@@ -28,7 +28,7 @@ between different axes of one kind, in percent.
 
 References
 ----------
-*Eye-In-Hand Pose Estimation of Industrial Robots* (``shared/seeds/002``), eqs. (3)-(6),
+*Eye-In-Hand Pose Estimation of Industrial Robots*, eqs. (3)-(6),
 Table I, sec. IV-C.
 """
 

@@ -1,6 +1,6 @@
 """The paper's four test motions as pure trajectories (joints and flange poses over time).
 
-Sec. IV of *Eye-In-Hand Pose Estimation of Industrial Robots* (``shared/seeds/002``), all
+Sec. IV of *Eye-In-Hand Pose Estimation of Industrial Robots*, all
 from the head-down configuration (the camera facing the base plate):
 
 * **Move_lin** -- translation along each axis of the end-effector frame in turn, range

@@ -2,7 +2,7 @@
 
 References
 ----------
-*Eye-In-Hand Pose Estimation of Industrial Robots* (``shared/seeds/002``), eqs. 3-6: RMS
+*Eye-In-Hand Pose Estimation of Industrial Robots*, eqs. 3-6: RMS
 error per component (3), RMS combined over scenarios or components (4), mean error (5) and
 standard deviation (6).
 """

@@ -226,7 +226,7 @@ def _spec(name: str, trajectory: str, description: str, **kwargs: Any) -> Scenar
         metrics_context=arm_context))
 
 
-ARM = _spec("arm", "move_lin", "Eye-in-hand IRB 120 (seed 002): RGB-D SLAM / VO -> LM IK joints "
+ARM = _spec("arm", "move_lin", "Eye-in-hand IRB 120 (Eye-In-Hand Pose Estimation of Industrial Robots): RGB-D SLAM / VO -> LM IK joints "
             "vs encoders on Move_lin, Table I metrics")
 ARM_MOVE_ROT = _spec("arm_move_rot", "move_rot", "Eye-in-hand IRB 120 on Move_rot (+-314 mrad "
                      "about the base axes), Table I metrics")

@@ -1,4 +1,4 @@
-"""probrob.recovery: vision fault detection and recovery (seed 003, Blessing/Lanser/Zierl), pure layer.
+"""probrob.recovery: vision fault detection and recovery (Blessing, Lanser & Zierl, *Vision-based handling with a mobile robot*), pure layer.
 
 * Calibration: internal parameters from K views of a circle grid
   (:mod:`~probrob.recovery.calibration`), the camera on the flange from known manipulator

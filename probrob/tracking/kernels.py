@@ -1,7 +1,7 @@
 """Kernels of the multi-view Rao-Blackwellised pose filter, in the papers' notation.
 
 Naik, Iversen, Kramberger, Wilm, Krueger, "Multi-view object pose distribution tracking for
-pre-grasp planning on mobile robots", ICRA 2022 (the slides in ``shared/seeds/000``), which
+pre-grasp planning on mobile robots", ICRA 2022 (the slides), which
 extends PoseRBPF (Deng, Mousavian, Xiang, Xia, Bretl, Fox, T-RO 37(5), 2021):
 
     P(T_t, R_t | Z_1:t) = P(T_t | Z_1:t) P(R_t | T_t, Z_1:t)

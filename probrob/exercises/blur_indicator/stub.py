@@ -1,6 +1,6 @@
 """Exercise blur_indicator: is the image of the workpiece sharp enough to be interpreted?
 
-*Vision-based handling with a mobile robot* (Blessing, Lanser & Zierl, ``shared/seeds/003``,
+*Vision-based handling with a mobile robot* (Blessing, Lanser & Zierl,
 "Error-Handling", Figs. 6 and 7) checks every image with low-level **fault indicators**
 before the pose found in it is trusted; one of the faults of Fig. 6 is *blurredness* (the
 camera focused at the wrong distance). A blurred image loses the edges the line extraction

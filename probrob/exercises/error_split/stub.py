@@ -1,6 +1,6 @@
 """Exercise error_split: the RMS error of a joint or TCP estimate, split into bias and spread.
 
-*Eye-In-Hand Pose Estimation of Industrial Robots* (``shared/seeds/002``, sec. IV) scores the
+*Eye-In-Hand Pose Estimation of Industrial Robots* (sec. IV) scores the
 camera-based joint estimates f_hat_k against the encoders f_k, k = 1 .. n, with
 
     e_k     = f_hat_k - f_k

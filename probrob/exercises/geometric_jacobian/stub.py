@@ -1,7 +1,7 @@
 """Exercise geometric_jacobian: the analytic geometric Jacobian of a serial arm in DH form.
 
-The inverse kinematics of the eye-in-hand arm (``shared/seeds/002``, eq. 1) needs the
-Jacobian of the flange pose with respect to the joints. For a serial arm of revolute joints
+The inverse kinematics of the eye-in-hand arm (*Eye-In-Hand Pose Estimation of Industrial
+Robots*, eq. 1) needs the Jacobian of the flange pose with respect to the joints. For a serial arm of revolute joints
 in standard Denavit-Hartenberg parameters (``probrob.geometry.dh``: frame i sits at the distal end
 of link i, joint i turns about the z axis of frame i - 1) the geometric Jacobian J(q), of
 shape (6, n), maps joint rates to the flange's linear and angular velocity, both in base

@@ -2,7 +2,7 @@
 
 The camera on the flange of an ABB IRB 120 tells where the flange is, T_D (4x4, base frame);
 the joint angles q that put it there come from inverse kinematics. *Eye-In-Hand Pose
-Estimation of Industrial Robots* (``shared/seeds/002``, sec. II-C) iterates from the current
+Estimation of Industrial Robots* (sec. II-C) iterates from the current
 joints q_C with the error vector of eq. (2)
 
     Delta_e = vec(T_D^-1 T_C(q_C) - I)              (12 entries; probrob.arm.kernels.matrix_error)

@@ -1,6 +1,6 @@
 """Exercise recovery_decision: is the pose reliable enough to grasp the workpiece?
 
-In *Vision-based handling with a mobile robot* (Blessing, Lanser & Zierl, ``shared/seeds/003``,
+In *Vision-based handling with a mobile robot* (Blessing, Lanser & Zierl,
 "Structure of the error-handling unit", Figs. 2 and 7) every image goes two ways: the object
 recognition unit localises the workpiece in it, and the fault-detection indicators analyse
 the image itself. "Based on the results of all indicators analyzing the current image as

@@ -42,7 +42,7 @@ References
 J. F. Blinn, "Models of light reflection for computer synthesized pictures", SIGGRAPH 1977;
 M. Potmesil, I. Chakravarty, "A lens and aperture camera model for synthetic image
 generation", SIGGRAPH 1981 (thin-lens circle of confusion); S. Blessing, S. Lanser,
-C. Zierl, "Vision-based handling with a mobile robot" (seed 003), Fig. 6.
+C. Zierl, "Vision-based handling with a mobile robot", Fig. 6.
 """
 
 from __future__ import annotations

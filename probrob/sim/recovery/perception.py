@@ -1,4 +1,4 @@
-"""The recovery loop's Perception over the PyBullet world (seed 003, Figs. 2, 6 and 9).
+"""The recovery loop's Perception over the PyBullet world (Blessing, Lanser & Zierl, *Vision-based handling with a mobile robot*, Figs. 2, 6 and 9).
 
 :class:`SimRecoveryPerception` implements :class:`probrob.recovery.observations.Perception`:
 for a :class:`~probrob.recovery.planner.PerceptionRequest` the robot guiding system moves

@@ -1,4 +1,4 @@
-"""The mobile manipulator world of the vision fault recovery (seed 003, Blessing/Lanser/Zierl).
+"""The mobile manipulator world of the vision fault recovery (Blessing, Lanser & Zierl, *Vision-based handling with a mobile robot*).
 
 ``worlds/recovery_cell.toml``: a kinematic mobile platform (box and wheels) carrying an
 IRB 120 (``worlds/assets/irb120.urdf``, :func:`probrob.geometry.urdf.dh_to_urdf`) with a CCD
