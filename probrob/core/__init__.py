@@ -5,7 +5,8 @@ numpy and scipy only: importing this package never imports pybullet or matplotli
 
 from probrob.core import se3
 from probrob.core.beliefs import Belief, GaussianBelief, GridBelief, ParticleBelief
-from probrob.core.errors import ClosedError, NotResetError, ProbrobError, WorldError
+from probrob.core.errors import (ClosedError, LikelihoodUnderflowError, NotResetError, ProbrobError,
+                                 WorldError)
 from probrob.core.estimator import Estimate, Estimator
 from probrob.core.metrics import (BiasStd, angle_error, bias_std_split, combine_rms, position_error,
                                   rate, rms, rotation_angle_error, summary, wrap_angle)
@@ -20,7 +21,7 @@ from probrob.core.weights import check_weights, effective_sample_size, normalize
 __all__ = [
     "se3",
     "Belief", "GaussianBelief", "GridBelief", "ParticleBelief",
-    "ClosedError", "NotResetError", "ProbrobError", "WorldError",
+    "ClosedError", "LikelihoodUnderflowError", "NotResetError", "ProbrobError", "WorldError",
     "Estimate", "Estimator", "Scenario", "as_generator", "spawn_seeds",
     "BiasStd", "angle_error", "bias_std_split", "combine_rms", "position_error", "rate", "rms",
     "rotation_angle_error", "summary", "wrap_angle",

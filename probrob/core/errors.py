@@ -17,3 +17,14 @@ class WorldError(ProbrobError, ValueError):
 
 class ClosedError(ProbrobError, RuntimeError):
     """A world, camera or scenario was used after ``close()``."""
+
+
+class LikelihoodUnderflowError(ProbrobError, ValueError):
+    """An observation's likelihood is zero (in floating point) under the whole belief: no
+    hypothesis explains it, so Bayes' rule has nothing to normalise (Thrun, Burgard, Fox,
+    *Probabilistic Robotics*, Table 2.1: the normaliser eta would be the inverse of a zero
+    sum).
+
+    A filter may answer by widening its likelihood and trying again, or by skipping the
+    update; a caller tells this case from bad input by its type, not by its message.
+    """

@@ -35,16 +35,17 @@ Metrics per run (errors of ``T^{cr_t}_o`` in the robot camera frame, over the st
 estimate's uncertainty), ``orientation_loglik_{final,mean}`` (log R_t(bin of the true
 rotation) + log N, 0 = uniform, floored at -30), ``add_final_mm``, ``adds_final_mm``,
 ``add_mean_mm``, ``adds_mean_mm`` (ADD / ADD-S over the visual mesh vertices),
-``converge_steps``
-(first step after which translation < 30 mm and orientation < 30 deg stay, ``n`` if never),
-``object_index``, ``widened_updates`` / ``skipped_updates`` (see
-:meth:`TrackingRBPF._update`), and the per-step traces ``t_err_mm_kk`` /
-``r_err_deg_kk``, the uncertainties ``t_spread_mm_kk`` / ``r_spread_deg_kk`` and the
+``converge_steps`` (first step after which translation < 30 mm and orientation < 30 deg
+stay, ``n`` if never), ``object_index``, ``widened_updates`` / ``skipped_updates``
+(updates whose fused likelihood underflowed, retried wider / skipped: the filter's
+``underflow_widening``), and the per-step traces ``t_err_mm_kk`` / ``r_err_deg_kk``, the
+uncertainties ``t_spread_mm_kk`` / ``r_spread_deg_kk`` and the
 orientation log-likelihood ``loglik_kk`` (kk = 00..n) for the figures.
 
 How the runner's channels are used: :class:`TrackingRBPF` (the filter, its prior restricted
 to its cameras) records the state ``(t, rotvec, translation spread (m), orientation spread
-(deg))`` and, as ``log_prob``, the orientation log-likelihood of the truth.
+(deg), widened updates, skipped updates)`` and, as ``log_prob``, the orientation
+log-likelihood of the truth.
 """
 
 from __future__ import annotations
@@ -102,9 +103,9 @@ class TrackingRBPF(MultiViewRBPF):
     * ``reset(prior)`` keeps only the prior components of cameras it uses (the single view
       starts from the robot camera's detection);
     * :meth:`estimate` returns the state ``(t (3), rotvec (3), translation spread (m),
-      orientation spread (deg), updates with a widened kernel, updates skipped)`` (counts
-      since reset, see :meth:`_update`); its ``log_prob`` is the orientation
-      log-likelihood of the truth.
+      orientation spread (deg), updates with a widened likelihood, updates skipped)`` (the
+      filter's counts since reset, see its ``underflow_widening``); its ``log_prob`` is the
+      orientation log-likelihood of the truth.
     """
 
     def _reset(self, prior: Any, rng: np.random.Generator) -> Any:
@@ -117,36 +118,10 @@ class TrackingRBPF(MultiViewRBPF):
                                          tuple(prior.names[i] for i in keep))
         return super()._reset(prior, rng)
 
-    def reset(self, prior: Any = None, *, rng: Any = None) -> "TrackingRBPF":
-        self.n_widened_ = self.n_skipped_ = 0
-        return super().reset(prior, rng=rng)
-
-    def _update(self, observation: Any) -> Any:
-        """The filter's update; when the fused likelihood underflows to zero under every
-        particle (float32 ``exp`` of the product over cameras), retry with the kernel
-        twice and four times as wide (PoseRBPF's initialisation width is 0.1), then skip
-        the update. Counted in the state's last two entries."""
-        sigma = self.likelihood_sigma
-        try:
-            for factor in (1.0, 2.0, 4.0):
-                self.likelihood_sigma = sigma * factor
-                try:
-                    belief = super()._update(observation)
-                except ValueError as err:
-                    if "all-zero likelihood" not in str(err):
-                        raise
-                    continue
-                self.n_widened_ += factor > 1
-                return belief
-        finally:
-            self.likelihood_sigma = sigma
-        self.n_skipped_ += 1
-        return self.belief_
-
     def estimate(self) -> Estimate:
         e = super().estimate()
-        extra = [e.info["translation_spread_m"], e.info["orientation_spread_deg"],
-                 getattr(self, "n_widened_", 0), getattr(self, "n_skipped_", 0)]
+        extra = [e.info[k] for k in ("translation_spread_m", "orientation_spread_deg",
+                                     "widened_updates", "skipped_updates")]
         return Estimate(np.concatenate([e.state, extra]), None, e.spread,
                         _OrientationDensity(e.belief), e.info)
 

@@ -21,11 +21,15 @@ Layers:
 * :mod:`~probrob.tracking.observations` -- :class:`CameraView`, :class:`MultiViewObservation`,
   :class:`CameraMotion`, :class:`TranslationPrior` (``from_detections``, ``from_pixels``)
 * :mod:`~probrob.tracking.belief`, :mod:`~probrob.tracking.rbpf` -- :class:`RBPFBelief`,
-  :class:`MultiViewRBPF` (single view: ``cameras=("robot",)``)
+  :class:`MultiViewRBPF` (single view: ``cameras=("robot",)``), the filter's equations;
+  :class:`LikelihoodUnderflowError` when no particle explains an observation
+* :mod:`~probrob.tracking.engine` -- how the filter runs fast (threads, cached lookups,
+  recycled buffers, the kernel path), behind it
 * :mod:`~probrob.tracking.synthetic` -- a point object rendered by numpy, for tests
 * :mod:`~probrob.tracking.bench` -- one filter step against the float32 matmul rate
 """
 
+from probrob.core.errors import LikelihoodUnderflowError
 from probrob.tracking.belief import RBPFBelief
 from probrob.tracking.codebook import Codebook, build_codebook, codebook_path, inplane_crops
 from probrob.tracking.encoder import CropAugmenter, DenoisingAutoencoder, PCAEncoder
@@ -37,6 +41,6 @@ from probrob.tracking.rotations import COARSE_GRID, FULL_GRID, RotationGrid, rot
 __all__ = [
     "RBPFBelief", "Codebook", "build_codebook", "codebook_path", "inplane_crops", "CropAugmenter",
     "DenoisingAutoencoder", "PCAEncoder", "CameraMotion", "CameraView", "MultiViewObservation",
-    "TranslationPrior", "MultiViewRBPF", "COARSE_GRID", "FULL_GRID", "RotationGrid",
-    "rotate_crop",
+    "TranslationPrior", "MultiViewRBPF", "LikelihoodUnderflowError", "COARSE_GRID", "FULL_GRID",
+    "RotationGrid", "rotate_crop",
 ]

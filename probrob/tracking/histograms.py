@@ -20,6 +20,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from probrob.core.errors import LikelihoodUnderflowError
 from probrob.tracking import jit as J
 
 __all__ = ["BlurMethod", "blur_work", "blur_histogram_into", "fused_bayes_rows",
@@ -313,10 +314,13 @@ def fused_bayes_rows(prior: NDArray[np.float32], similarities: Sequence[NDArray[
     """
     if not (np.isfinite(sigma) and sigma > 0):
         raise ValueError(f"sigma: expected a positive finite kernel width, got {sigma!r}")
-    if len(s_max) != len(similarities) or not all(top > 0 for top in s_max):
-        raise ValueError(f"s_max: expected one positive best similarity per camera, got "
-                         f"{list(s_max)!r} (a crop orthogonal to the whole codebook: an "
-                         "all-zero likelihood)")
+    if len(s_max) != len(similarities):
+        raise ValueError(f"s_max: expected one best similarity per camera "
+                         f"({len(similarities)}), got {list(s_max)!r}")
+    if not all(top > 0 for top in s_max):
+        raise LikelihoodUnderflowError(
+            f"s_max: expected positive best similarities, got {list(s_max)!r} (a crop "
+            "orthogonal to the whole codebook: an all-zero likelihood)")
     s0 = similarities[0]
     post = s0 if out is None else out
     M = s0.shape[0]

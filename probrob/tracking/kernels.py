@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from scipy import ndimage
 
+from probrob.core.errors import LikelihoodUnderflowError
 from probrob.core.resampling import systematic_resample
 from probrob.core.se3 import check_rigid
 from probrob.tracking.histograms import (BlurMethod, MarginalAccumulator,  # noqa: F401
@@ -120,8 +121,9 @@ def log_rotation_likelihood(similarity: NDArray[np.float32], sigma: float,
     s = similarity if inplace else np.array(similarity, dtype=np.float32, copy=True)
     top = float(s.max()) if s_max is None else float(s_max)
     if not top > 0:
-        raise ValueError(f"similarity: expected a positive best similarity, got {top:g} "
-                         "(every crop is orthogonal to the codebook: an all-zero likelihood)")
+        raise LikelihoodUnderflowError(
+            f"similarity: expected a positive best similarity, got {top:g} (every crop is "
+            "orthogonal to the codebook: an all-zero likelihood)")
     s -= np.float32(top)                                     # s - s_max
     np.square(s, out=s)                                      # (s / s_max - 1)^2 s_max^2
     s *= np.float32(-0.5 / (sigma * top) ** 2)               # -(.)^2 / (2 sigma^2)
@@ -165,7 +167,7 @@ def observation_likelihood(rotation_lik: ArrayLike, prior: ArrayLike | None = No
 
     Raises
     ------
-    ValueError
+    LikelihoodUnderflowError
         If every particle's likelihood is zero (no orientation explains any crop).
     """
     lik = np.asarray(rotation_lik, dtype=np.float32)
@@ -179,8 +181,9 @@ def observation_likelihood(rotation_lik: ArrayLike, prior: ArrayLike | None = No
             raise ValueError(f"prior: expected shape {lik.shape}, got {h.shape}")
         total = np.einsum("mj,mj->m", lik, h, dtype=np.float64)
     if not np.all(np.isfinite(total)) or not np.any(total > 0):
-        raise ValueError("rotation_lik: all-zero likelihood (no particle's crop matches any "
-                         "codebook orientation); check the codebook, the crops and sigma")
+        raise LikelihoodUnderflowError(
+            "rotation_lik: all-zero likelihood (no particle's crop matches any codebook "
+            "orientation); check the codebook, the crops and sigma")
     return total
 
 
@@ -219,8 +222,9 @@ def update_histograms(prior: ArrayLike, rotation_lik: ArrayLike, *, inplace: boo
     post = np.multiply(rotation_lik, h, out=out, dtype=np.float32)   # P(R|T,Z) P_m(R)
     eta = post.sum(axis=1, dtype=np.float64)                         # eta_m
     if not np.all(np.isfinite(eta)) or not np.any(eta > 0):
-        raise ValueError("rotation_lik: all-zero likelihood under every particle's histogram "
-                         "(the orientation belief and the observation disagree everywhere)")
+        raise LikelihoodUnderflowError(
+            "rotation_lik: all-zero likelihood under every particle's histogram (the "
+            "orientation belief and the observation disagree everywhere)")
     dead = eta <= 0
     safe = np.where(dead, 1.0, eta)
     post /= safe[:, None].astype(np.float32)

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from probrob.core import LikelihoodUnderflowError
 from probrob.core.se3 import make_transform
 from probrob.tracking import kernels as K
 from probrob.tracking.rotations import RotationGrid
@@ -50,7 +51,7 @@ def test_rotation_likelihood_is_poserbpf_mapping(rng):
     assert lik.max() == pytest.approx(1.0)
     np.testing.assert_allclose(K.log_rotation_likelihood(s, sigma, s_max=2.0),
                                -(s / 2.0 - 1) ** 2 / (2 * sigma ** 2), rtol=1e-5)
-    with pytest.raises(ValueError, match="all-zero"):
+    with pytest.raises(LikelihoodUnderflowError, match="all-zero"):
         K.log_rotation_likelihood(np.zeros((2, 3), np.float32), sigma)
     with pytest.raises(ValueError, match="sigma"):
         K.rotation_likelihood(s, 0.0)
@@ -61,7 +62,7 @@ def test_observation_likelihood_is_the_sum_over_the_codebook(rng):
     h = rng.dirichlet(np.ones(40), size=5).astype(np.float32)
     np.testing.assert_allclose(K.observation_likelihood(lik), lik.sum(1), rtol=1e-6)
     np.testing.assert_allclose(K.observation_likelihood(lik, h), (lik * h).sum(1), rtol=1e-5)
-    with pytest.raises(ValueError, match="all-zero"):
+    with pytest.raises(LikelihoodUnderflowError, match="all-zero"):
         K.observation_likelihood(np.zeros((3, 4)))
 
 
@@ -75,7 +76,7 @@ def test_update_histograms_is_bayes_rule(rng):
     post, eta = K.update_histograms(h, lik)
     assert eta[1] == 0
     np.testing.assert_allclose(post[1], h[1], rtol=1e-6)
-    with pytest.raises(ValueError, match="all-zero"):
+    with pytest.raises(LikelihoodUnderflowError, match="all-zero"):
         K.update_histograms(h, np.zeros_like(lik))
 
 

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from probrob.core import LikelihoodUnderflowError
 from probrob.testing import CheckEpisode, parametrize_with_checks
 from probrob.tracking import (CameraMotion, MultiViewObservation, MultiViewRBPF,
                               PCAEncoder, RotationGrid, TranslationPrior, build_codebook)
@@ -152,17 +153,23 @@ class _ConstantEncoder:
         return np.tile(np.array([[1.0, 0.0, 0.0]], np.float32), (len(crops), 1))
 
 
-def test_all_zero_likelihood_is_a_clear_error_and_changes_nothing():
+def test_all_zero_likelihood_is_a_typed_error_without_widening_and_changes_nothing():
     grid = RotationGrid(30.0)
     book = np.tile([[-1.0, 0.0, 0.0]], (grid.n_rotations, 1))
     from probrob.tracking import Codebook
     f = MultiViewRBPF(Codebook(book, grid, "molecule", "constant-1"), _ConstantEncoder(),
-                      n_particles=10, crop_size_m=0.25)
+                      n_particles=10, crop_size_m=0.25, underflow_widening=None)
     f.reset(PRIOR, rng=0)
     before = f.belief_
-    with pytest.raises(ValueError, match="all-zero likelihood"):
+    with pytest.raises(LikelihoodUnderflowError, match="best cosine similarity"):
         f.update(SEQ.observations[0])
-    assert f.belief_ is before
+    assert f.belief_ is before and f.n_skipped_ == 0
+    skipping = MultiViewRBPF(f.codebook, f.encoder, n_particles=10, crop_size_m=0.25)
+    skipping.reset(PRIOR, rng=0)
+    before = skipping.belief_
+    info = skipping.update(SEQ.observations[0]).estimate().info   # widening cannot help:
+    assert skipping.belief_ is before                             # skipped, counted
+    assert (info["widened_updates"], info["skipped_updates"]) == (0, 1)
 
 
 def test_external_chain_matches_robot_chain_when_poses_agree():

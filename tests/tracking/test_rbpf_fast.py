@@ -57,12 +57,12 @@ def test_offspring_share_their_parents_blurred_histogram():
     f.step(SEQ.controls[0], SEQ.observations[0])
     before = f.belief_
     parents = K.resample_by_marginals(before.weights, np.random.default_rng(7))
-    got = f._blur_offspring(before.histograms, parents)
-    want = K.blur_histograms(before.histograms[parents], f._kernel, CODEBOOK.grid.shape,
+    got = f._engine.blur_offspring(before.histograms, parents)
+    want = K.blur_histograms(before.histograms[parents], f._engine.kernel, CODEBOOK.grid.shape,
                              floor=f.histogram_floor, method=K.BlurMethod.NDIMAGE)
     np.testing.assert_allclose(got, want, rtol=2e-5, atol=1e-10)
     shuffled = parents[::-1].copy()                          # offspring not sorted by parent
-    np.testing.assert_allclose(f._blur_offspring(before.histograms, shuffled), want[::-1],
+    np.testing.assert_allclose(f._engine.blur_offspring(before.histograms, shuffled), want[::-1],
                                rtol=2e-5, atol=1e-10)
     for p in np.unique(parents):
         rows = got[parents == p]
@@ -153,4 +153,4 @@ def test_recycled_arrays_never_change_a_belief_someone_holds():
     for control, obs in zip(SEQ.controls[:3], SEQ.observations[:3]):
         f.step(control, obs)
     np.testing.assert_array_equal(view, before)
-    assert len(f._scratch["pool"]) <= 4
+    assert len(f._engine._pool) <= 4
