@@ -319,9 +319,10 @@ plt.show()
         md(r"""
 ## 3. The filter on one episode: single view against multi-view
 
-`MultiViewRBPF` is the whole filter; the comparison's `TrackingRBPF` is the same with two
-additions for bookkeeping (its state also carries the spreads, and an update whose fused
-likelihood underflows is retried with a wider $\sigma$). One step:
+`MultiViewRBPF` is the whole filter (an update whose fused likelihood underflows is retried
+with a wider $\sigma$, its `underflow_widening`); the comparison's `TrackingRBPF` is the same
+with two additions for bookkeeping (its state also carries the spreads and those retries, and
+its prior keeps only its cameras' components). One step:
 
 1. **resample** the translation particles by their weights (low variance), then
    **propagate** them through the transform chains of the slides: a particle that came

@@ -31,6 +31,16 @@ def _frozen(a: ArrayLike, dtype) -> NDArray:
     return out
 
 
+class _BinMatrices:
+    """An indexable view of :meth:`RBPFBelief.bin_matrices`."""
+
+    def __init__(self, belief: "RBPFBelief"):
+        self._belief = belief
+
+    def __getitem__(self, index) -> NDArray[np.float64]:
+        return self._belief.bin_matrices(index)
+
+
 @dataclass(frozen=True, eq=False)
 class RBPFBelief:
     """M translation particles with log-weights and one orientation histogram each.
@@ -101,6 +111,12 @@ class RBPFBelief:
     def bin_matrices(self, index) -> NDArray[np.float64]:
         """The orientations ``frame_left R_k frame_right`` that bins ``index`` stand for."""
         return self.frame_left @ self.grid.matrices(np.asarray(index)) @ self.frame_right
+
+    @property
+    def bins(self) -> "_BinMatrices":
+        """``bins[index]`` is ``bin_matrices(index)``: the ``grid_matrices`` argument of the
+        expectation kernels, computed only for the bins they ask for."""
+        return _BinMatrices(self)
 
     def bin_of(self, rotation) -> int:
         """The bin that stands for ``rotation``: nearest(frame_left' R frame_right')."""

@@ -95,6 +95,7 @@ class RBPFEngine:
     Parameters
     ----------
     codebook : Codebook
+        The filter's (its grid gives the arrays' width, its embeddings are scored).
     n_particles : int
         M (the rows of the arrays it recycles).
     kernel : ndarray of float32, shape (2 r + 1,)
@@ -102,6 +103,7 @@ class RBPFEngine:
     floor : float
         The histograms' uniform floor after the blur.
     path : KernelPath
+        Which kernels run the blur and the update.
 
     Attributes
     ----------
@@ -362,7 +364,7 @@ class RBPFEngine:
         for a row whose likelihood is zero under its prior, the row then kept as the
         prior), and the marginal R_t = sum_m w_m P_m (float64, normalised, with ``log w_m =
         log_prior_weights + log eta_m``) where the kernel path adds it up on the way, else
-        ``None``. Times stage ``update_ms``."""
+        ``None``. Times stages ``update_ms`` and (the marginal) ``expectation_ms``."""
         with self.stage("update_ms"):
             M = prior.shape[0]
             log_eta = np.empty(M)
@@ -391,5 +393,6 @@ class RBPFEngine:
                     log_eta[rows] = top[:, 0].astype(np.float64) + np.log(eta_rows)
 
             T.parallel_rows(M, in_cache if self.path is KernelPath.IN_CACHE else whole)
+        with self.stage("expectation_ms"):                       # the threads' sums of w_m P_m
             marginal = K.MarginalAccumulator.combine(parts) if parts else None
-            return _readonly(sims[0]), log_eta, marginal
+        return _readonly(sims[0]), log_eta, marginal

@@ -23,7 +23,7 @@ from probrob.core.se3 import check_rigid
 from probrob.tracking.crops import check_intrinsics
 
 __all__ = ["CameraView", "MultiViewObservation", "CameraMotion", "TranslationPrior",
-           "check_view", "check_observation", "check_control", "check_prior"]
+           "check_view", "check_observation", "check_control", "check_prior", "views_in_sight"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -192,6 +192,16 @@ def check_observation(observation: Any) -> tuple:
         raise ValueError("observation: expected at least one camera view (None means no "
                          "measurement)")
     return views
+
+
+def views_in_sight(observation: Any, cameras: Any, crop_channels: int) -> list:
+    """``(view, image, intrinsics, pose)`` of each view of ``observation`` that is among
+    ``cameras`` (names; ``None``: any) and sees the object, every view checked first
+    (:func:`check_view`)."""
+    views = check_observation(observation)
+    checked = [(v,) + check_view(v, k, crop_channels) for k, v in enumerate(views)]
+    return [c for c in checked
+            if (cameras is None or c[0].name in cameras) and bool(c[0].sees_object)]
 
 
 def check_control(control: Any) -> tuple[NDArray[np.float64], NDArray[np.float64], dict]:

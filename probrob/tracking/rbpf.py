@@ -1,19 +1,25 @@
-"""Multi-view Rao-Blackwellised particle filter over object pose.
+"""Multi-view Rao-Blackwellised particle filter over object pose: the equations.
 
 Naik, Iversen, Kramberger, Wilm, Krueger, "Multi-view object pose distribution tracking for
-pre-grasp planning on mobile robots" (ICRA 2022), which extends PoseRBPF (Deng, Mousavian,
-Xiang, Xia, Bretl, Fox, T-RO 37(5), 2021) with external cameras. Rao-Blackwellised:
+pre-grasp planning on mobile robots" (ICRA 2022) extends PoseRBPF (Deng, Mousavian, Xiang,
+Xia, Bretl, Fox, T-RO 37(5), 2021) with external cameras. M translation particles T_m in the
+robot-camera frame, each with a histogram P_m over the orientation grid:
 
     P(T_t, R_t | Z_1:t) = P(T_t | Z_1:t) P(R_t | T_t, Z_1:t) ~ sum_m w_m delta(T - T_m) P_m(R)
 
-M translation particles T_m in the robot-camera frame, each with a histogram P_m over the
-orientation grid. One step: resample by the marginals, propagate through the slides'
-transform chains, blur the histograms, score each camera's crops against the codebook,
-fuse the cameras (the product) and update every histogram by Bayes' rule; the estimate is
-the Henze-Zirkler switched translation expectation and the temporally fused orientation.
+    resample    m' ~ w (low variance), w_m ~ eta_m (the marginal of P_m)
+    propagate   T^cr_t_o_t = T^cr_t_cr_t-1 T^cr_t-1_o_t-1 T^o_t-1_o_t + N(0, s^2 I) (robot
+                camera; from an external camera through T^cr_t_ce T^ce_cr_t-1 instead)
+                P^-_m(R) = (1 - eps) (P_m' * k)(R) / sum + eps / N     (orientation noise)
+    likelihood  P(cZ | T_m, R^j) = Phi(s^c_mj) = exp(-(s^c_mj / s^c_max - 1)^2 / (2 sigma^2)),
+                s^c_mj = cos(f(cZ_t(T_m)), f(Z(R^j, T_0)))    (camera c's crop vs codebook)
+    fusion      P(1Z, 2Z, rZ | T_m, R^j) = prod_c P(cZ | T_m, R^j)
+    Bayes       P_m(R^j) = P(Z | T_m, R^j) P^-_m(R^j) / eta_m,   eta_m = P(Z | T_m)
+    estimate    R_t = sum_m w_m P_m(R): E(R_t) from its L best bins, fused with the
+                propagated E(R_t-1); E(T_t) Henze-Zirkler switched (mean or best particle)
+
 The kernels are :mod:`~probrob.tracking.kernels`; how the steps run fast on the full grid
 (threads, cached lookups, reused buffers, compiled kernels) is :mod:`~probrob.tracking.engine`.
-
 The single-view PoseRBPF baseline is the same filter with ``cameras=("robot",)``.
 """
 
@@ -34,21 +40,10 @@ from probrob.tracking.belief import RBPFBelief
 from probrob.tracking.codebook import Codebook
 from probrob.tracking.crops import crop_at, crop_boxes, ray_rotation
 from probrob.tracking.engine import KernelPath, RBPFEngine
-from probrob.tracking.observations import (TranslationPrior, check_control, check_observation,
-                                           check_prior, check_view)
+from probrob.tracking.observations import (TranslationPrior, check_control, check_prior,
+                                           views_in_sight)
 
 __all__ = ["MultiViewRBPF", "KernelPath", "LikelihoodUnderflowError"]
-
-
-class _BinMatrices:
-    """``grid_matrices[index]`` of the expectation kernels: the orientations F_L R_k F_R that
-    the belief's bins stand for, computed only for the bins asked for."""
-
-    def __init__(self, belief: RBPFBelief):
-        self._belief = belief
-
-    def __getitem__(self, index) -> np.ndarray:
-        return self._belief.bin_matrices(index)
 
 
 class MultiViewRBPF(Estimator):
@@ -78,12 +73,9 @@ class MultiViewRBPF(Estimator):
         orientation possible; PoseRBPF clamps at 1e-5).
     n_best_orientations : int
         L of the orientation expectation.
-    a_prev : float
-        a_{t-1} of the temporal fusion (a_t = 1 - a_prev).
-    p_thres : float
-        Fraction of the L best bins within ``r_thresh_deg`` of the propagated previous
-        estimate above which it is fused.
-    r_thresh_deg : float
+    a_prev, p_thres, r_thresh_deg : float
+        The temporal fusion's a_{t-1} (a_t = 1 - a_prev), and the fraction of the L best bins
+        within ``r_thresh_deg`` of the propagated previous estimate above which it is fused.
     normality_alpha : float
         Level of the Henze-Zirkler tests.
     default_prior_std_m : float
@@ -221,14 +213,6 @@ class MultiViewRBPF(Estimator):
                           b.observed, info, F_L, F_R)
 
     # -- update ------------------------------------------------------------------------------
-    def _views_to_use(self, observation: Any) -> list:
-        views = check_observation(observation)
-        channels = 3 if len(self.encoder.crop_shape) == 3 else 1
-        checked = [(v,) + check_view(v, k, channels) for k, v in enumerate(views)]
-        if self.cameras is not None:
-            checked = [c for c in checked if c[0].name in self.cameras]
-        return [c for c in checked if bool(c[0].sees_object)]
-
     def _camera(self, b: RBPFBelief, image, K_cam, T_cr_c) -> tuple[np.ndarray, np.ndarray]:
         """Camera c's crop codes f(cZ_t(T_m)) (M, d) and the rotation A_c that maps bins to
         the codebook rows it sees: R^c_o = R_ray' R^c_cr (F_L R_j F_R) (allocentric)."""
@@ -240,7 +224,8 @@ class MultiViewRBPF(Estimator):
         return self.encoder.encode(crops), A
 
     def _update(self, observation: Any) -> RBPFBelief:
-        views = self._views_to_use(observation)                    # validates everything
+        views = views_in_sight(observation, self.cameras,          # validates every view
+                               3 if len(self.encoder.crop_shape) == 3 else 1)
         b: RBPFBelief = self.belief_
         if not views:                                              # nobody sees the object
             return RBPFBelief(b.translations, b.log_weights, b.histograms, b.origins, b.grid,
@@ -294,7 +279,7 @@ class MultiViewRBPF(Estimator):
             if marginal is None:                                   # R_t = sum_m w_m P_m(R)
                 marginal = (np.exp(log_w).astype(np.float32) @ post).astype(np.float64)
                 marginal /= marginal.sum()
-            mats = _BinMatrices(b)
+            mats = b.bins                                          # R_j of bin j: F_L R_j F_R
             expectation = K.orientation_expectation(marginal, mats, self.n_best_orientations,
                                                     alpha=self.normality_alpha,
                                                     cell_rad=b.grid.step_rad)   # L best bins
@@ -305,8 +290,7 @@ class MultiViewRBPF(Estimator):
             info = {"observed": True, "cameras_used": names,
                     "n_resampled_unique": b.info.get("n_resampled_unique", b.n),
                     "orientation_unimodal": expectation.unimodal,
-                    "orientation_p_value": expectation.p_value,
-                    "fusion_case": fused.case.name,
+                    "orientation_p_value": expectation.p_value, "fusion_case": fused.case.name,
                     "consistent_fraction": fused.consistent_fraction}
             belief = RBPFBelief(b.translations, log_w, post, b.origins, b.grid, b.origin_names,
                                 fused.rotation.as_quat(), True, info, b.frame_left,
