@@ -1,9 +1,9 @@
-"""How the multi-view RBPF runs fast: the machinery behind :class:`~probrob.tracking.rbpf.MultiViewRBPF`.
+"""How the multi-view RBPF runs fast: the machinery behind its equations.
 
-The filter (:mod:`~probrob.tracking.rbpf`) says what one step computes, in the equations of
-Naik et al. (ICRA 2022) and PoseRBPF (Deng et al., T-RO 2021). :class:`RBPFEngine` computes
-three of its steps on the full grid (191,808 rotations, 77 MB per (M, n_rotations) float32
-array) and owns what makes them fast:
+The filter (:class:`~probrob.tracking.rbpf.MultiViewRBPF`) says what one step computes, in
+the equations of Naik et al. (ICRA 2022) and PoseRBPF (Deng et al., T-RO 2021).
+:class:`RBPFEngine` computes three of its steps on the full grid (191,808 rotations, 77 MB
+per (M, n_rotations) float32 array) and owns what makes them fast:
 
 * threads (:mod:`~probrob.tracking.threads`): rows and chunks split over a small pool,
   BLAS kept on one thread inside a predict or an update (:meth:`RBPFEngine.part`);

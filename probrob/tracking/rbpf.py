@@ -83,11 +83,12 @@ class MultiViewRBPF(Estimator):
     kernel_path : KernelPath
         ``IN_CACHE`` (default, fast) or ``WHOLE_ARRAY`` (the reference it is tested against).
     underflow_widening : sequence of float or None
-        When the fused likelihood is zero under every particle (:class:`LikelihoodUnderflowError`),
-        the update is tried again with ``likelihood_sigma`` times each factor in turn
-        (default twice and four times: PoseRBPF initialises with twice its tracking width);
-        if every width underflows, the update is skipped (the belief stays the predicted
-        one). ``None``: no retry, the error is raised and the belief left as it was.
+        When the fused likelihood is zero under every particle
+        (:class:`LikelihoodUnderflowError`), the update is tried again with
+        ``likelihood_sigma`` times each factor in turn (default twice and four times:
+        PoseRBPF initialises with twice its tracking width); if every width underflows, the
+        update is skipped (the belief stays the predicted one). ``None``: no retry, the
+        error is raised and the belief left as it was.
 
     Attributes
     ----------

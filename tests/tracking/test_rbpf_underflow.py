@@ -154,3 +154,17 @@ def test_too_little_widening_skips_the_update():
 def test_bad_widening_is_refused_at_reset(bad):
     with pytest.raises(ValueError, match="underflow_widening"):
         _filter(underflow_widening=bad)
+
+
+def test_comparison_records_the_filters_counts_in_its_state():
+    """The comparison's estimator reports the filter's own counts as the last two state
+    entries (its metrics ``widened_updates`` and ``skipped_updates``), as its wrapper did."""
+    from probrob.experiments.tracking import TrackingRBPF
+
+    f, ref = _filter(TrackingRBPF), _filter(_OldWrapper, underflow_widening=None)
+    for v in EPISODE:
+        s = f.step(CameraMotion(np.eye(4)), _frame(v)).state
+        r = ref.step(CameraMotion(np.eye(4)), _frame(v)).state
+        np.testing.assert_array_equal(s[:6], r)
+        assert tuple(s[8:]) == (ref.widened, ref.skipped)
+    assert tuple(s[8:]) == (1, 1)
