@@ -19,6 +19,18 @@ class ClosedError(ProbrobError, RuntimeError):
     """A world, camera or scenario was used after ``close()``."""
 
 
+class PluginError(ProbrobError, ValueError):
+    """A plug-in entry point (or a ``module:factory`` reference) could not be used.
+
+    The message is one line naming the distribution, the entry-point group and the entry's
+    name, then the problem; ``plugin``, ``group`` and ``name`` hold the first three.
+    """
+
+    def __init__(self, message: str, *, plugin: str = "", group: str = "", name: str = "") -> None:
+        super().__init__(message)
+        self.plugin, self.group, self.name = plugin, group, name
+
+
 class LikelihoodUnderflowError(ProbrobError, ValueError):
     """An observation's likelihood is zero (in floating point) under the whole belief: no
     hypothesis explains it, so Bayes' rule has nothing to normalise (Thrun, Burgard, Fox,
