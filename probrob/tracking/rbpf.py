@@ -132,6 +132,7 @@ class MultiViewRBPF(Estimator):
 
     @property
     def timings_(self) -> dict[str, float]:
+        """Stage times of the last predict and update (kept by the engine)."""
         return self._engine.timings
 
     # -- reset -------------------------------------------------------------------------------
@@ -155,7 +156,7 @@ class MultiViewRBPF(Estimator):
             raise ValueError(f"cameras: expected None or a non-empty sequence of names, got "
                              f"{self.cameras!r}")
         w = self.underflow_widening
-        if w is not None and (isinstance(w, str) or not all(
+        if w is not None and (isinstance(w, str) or not np.iterable(w) or not all(
                 isinstance(f, Real) and np.isfinite(f) and f > 0 for f in w)):
             raise ValueError(f"underflow_widening: expected None or a sequence of positive "
                              f"factors, got {w!r}")

@@ -150,7 +150,7 @@ def test_too_little_widening_skips_the_update():
     assert (f.n_widened_, f.n_skipped_) == (0, 0)
 
 
-@pytest.mark.parametrize("bad", ["24", (2.0, 0.0), (np.nan,), (2.0, "wide")])
+@pytest.mark.parametrize("bad", ["24", 2.0, (2.0, 0.0), (np.nan,), (2.0, "wide")])
 def test_bad_widening_is_refused_at_reset(bad):
     with pytest.raises(ValueError, match="underflow_widening"):
         _filter(underflow_widening=bad)
