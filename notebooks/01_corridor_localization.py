@@ -36,6 +36,7 @@ import numpy as np
 from IPython.display import Markdown, display
 
 FAST = os.environ.get("PROBROB_FAST", "0") == "1"
+PROFILE = "fast" if FAST else "full"   # the comparisons' size (`probrob list` shows each's)
 SEED = 3
 N_STEPS = 40 if FAST else 120        # steps of the synthetic episode
 RUNS = 2 if FAST else 20             # PyBullet episodes in the comparison
@@ -234,7 +235,7 @@ print(f"Kalman from the uniform prior: final error {errors['kalman'][-1]:.3f} m"
 # %%
 from probrob.experiments import compare, metrics_table, summary_line
 
-doc = compare("corridor", runs=RUNS, seed=SEED, jobs=JOBS, fast=FAST)
+doc = compare("corridor", runs=RUNS, seed=SEED, jobs=JOBS, profile=PROFILE)
 print(summary_line(doc))
 display(Markdown(metrics_table(doc)))
 

@@ -43,6 +43,7 @@ import numpy as np
 from IPython.display import Markdown, display
 
 FAST = os.environ.get("PROBROB_FAST", "0") == "1"
+PROFILE = "fast" if FAST else "full"   # the comparisons' size (`probrob list` shows each's)
 SEED = 3
 N_STEPS = 20 if FAST else 60        # steps of the episode of section 4
 RUNS = 2 if FAST else 20            # episodes per comparison in section 5
@@ -312,7 +313,7 @@ plt.show()
 # %%
 from probrob.experiments import compare, metrics_table, summary_line
 
-doc = compare("localization", runs=RUNS, seed=0, jobs=JOBS, fast=FAST)
+doc = compare("localization", runs=RUNS, seed=0, jobs=JOBS, profile=PROFILE)
 print(summary_line(doc))
 display(Markdown(metrics_table(doc)))
 
@@ -324,7 +325,7 @@ display(recalibration_bars(doc))
 
 # %%
 kidnap = compare("localization-kidnap", estimators=["nearest", "growing", "pomdp", "pomdp_2cam"],
-                 runs=RUNS, seed=0, jobs=JOBS, fast=FAST)
+                 runs=RUNS, seed=0, jobs=JOBS, profile=PROFILE)
 print(summary_line(kidnap))
 display(Markdown(metrics_table(kidnap, timing=False)))
 
@@ -380,7 +381,7 @@ changed.close()
 
 # %%
 dark = compare("localization-changed-light", estimators=["nearest", "growing", "pomdp", "pomdp_2cam"],
-               runs=RUNS, seed=0, jobs=JOBS, fast=FAST)
+               runs=RUNS, seed=0, jobs=JOBS, profile=PROFILE)
 print(summary_line(dark))
 display(Markdown(metrics_table(dark, timing=False)))
 scenario.close()

@@ -49,6 +49,7 @@ from IPython.display import Markdown, display
 from scipy.spatial.transform import Rotation
 
 FAST = os.environ.get("PROBROB_FAST", "0") == "1"
+PROFILE = "fast" if FAST else "full"   # the comparisons' size (`probrob list` shows each's)
 SEED = 0
 OBJECT = "duck"                      # one of the eight objects of worlds/tracking_table.toml
 STEP_DEG = 15.0 if FAST else 10.0    # orientation bins (the paper: 5 degrees)
@@ -445,7 +446,7 @@ from probrob.experiments import compare, summary_line
 from probrob.experiments.tracking import tracking_table
 from probrob.viz.tracking import add_bars, errors_over_time
 
-doc = compare("tracking", runs=RUNS, seed=0, jobs=1, fast=FAST)
+doc = compare("tracking", runs=RUNS, seed=0, jobs=1, profile=PROFILE)
 print(summary_line(doc))
 display(Markdown(tracking_table(doc)))
 

@@ -47,6 +47,7 @@ from probrob.core.se3 import exp_se3, invert
 from probrob.experiments.cooperative import relative_pose_errors
 
 FAST = os.environ.get("PROBROB_FAST", "0") == "1"
+PROFILE = "fast" if FAST else "full"   # the comparisons' size (`probrob list` shows each's)
 SEED = 4
 WIDTH, HEIGHT = 320, 240             # Kinect-like depth at half resolution (ORB needs it)
 N_TRIALS = 3 if FAST else 12         # random starts per method and magnitude in section 5
@@ -390,7 +391,7 @@ assert paper.poses.disconnected == (4,)
 # table, with the paper's real-world rows below ours.
 #
 # On the command line: `probrob compare cooperative --runs 3 --seed 0` (all five data sets;
-# `--world coop_room,coop_far` for some). The fast run here uses the small room only, with
+# `--option datasets=coop_room,coop_far` for some). The fast run here uses the small room only, with
 # its first three robots (one of which shares no view with the others).
 
 # %%
@@ -398,7 +399,8 @@ from probrob.experiments import compare, summary_line
 from probrob.experiments.cooperative import paper_table
 from probrob.viz.cooperative import error_bars, team_poses
 
-doc = compare("cooperative", runs=1, seed=SEED, world="coop_room" if FAST else None, fast=FAST)
+datasets = ("coop_room",) if FAST else ("coop_room", "coop_lab", "coop_corridor", "coop_clutter", "coop_far")
+doc = compare("cooperative", runs=1, seed=SEED, options={"datasets": datasets}, profile=PROFILE)
 print(summary_line(doc))
 display(Markdown(paper_table(doc)))
 

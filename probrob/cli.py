@@ -71,6 +71,31 @@ def _by_origin(names: dict[str, str], mark: Callable[[str], str] = str) -> str:
     return "; ".join(f"{', '.join(group)} ({where})" for where, group in groups.items())
 
 
+def _config_lines(spec: Any) -> list[str]:
+    """``options: ...`` (one line per option) and ``profiles: ...`` of a scenario, for ``list``."""
+    from probrob.experiments.options import DEFAULT_PROFILE, describe_fields
+
+    fields = describe_fields(spec.options)
+    lines = [f"options (-o KEY=VALUE): {'none' if not fields else ''}".rstrip()]
+    lines += [f"  {name} = {_text(default)}   {tp}: {help_}" for name, tp, default, help_ in fields]
+    shown = []
+    for name, profile in spec.profiles.items():
+        values = ", ".join(f"{k}={_text(v)}" for k, _, v, _ in describe_fields(type(profile), profile))
+        mark = "*" if name == DEFAULT_PROFILE else ""
+        shown.append(f"{name}{mark} ({values})" if values else f"{name}{mark}")
+    lines.append(f"profiles (--profile NAME; --fast = fast): {'; '.join(shown)}   (* = default)")
+    return lines
+
+
+def _text(value: Any) -> str:
+    """An option's value as it is written on the command line (``duck,mug``, ``true``)."""
+    if isinstance(value, tuple):
+        return ",".join(_text(v) for v in value) or "(empty)"
+    if isinstance(value, bool):
+        return str(value).lower()
+    return str(getattr(value, "value", value))
+
+
 def _echo_plugin_errors(errors: list) -> None:
     for err in errors:
         click.echo(f"probrob: error: {' '.join(str(err).split())}", err=True)
@@ -94,6 +119,8 @@ def list_cmd() -> None:
         click.echo(f"  estimators: {ests}   (* = default)")
         click.echo(f"  world: {spec.default_world}   default runs: {spec.default_runs}   "
                    f"from: {scenario_origin(spec.name)}")
+        for line in _config_lines(spec):
+            click.echo(f"  {line}")
     errors = plugin_errors()
     if plugins.entry_points(plugins.WORLD_GROUP):   # probrob.sim imports pybullet: only if needed
         from probrob.sim.paths import list_worlds, world_plugin_errors
@@ -126,24 +153,35 @@ def list_cmd() -> None:
               help="Also write the results document to this file.")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
               help="Report folder (default: results/SCENARIO).")
-@click.option("--world", default=None, help="World file (or packaged world name).")
-@click.option("--fast", is_flag=True, help="Short episodes (for a quick look or CI).")
+@click.option("--world", default=None, help="One world file (or packaged world name).")
+@click.option("--option", "-o", "option_texts", multiple=True, metavar="KEY=VALUE",
+              help="A scenario option (repeatable; `probrob list` shows each scenario's), "
+                   "converted by its type: text, number, true/false, a choice, or a "
+                   "comma-separated list (-o objects=duck,mug).")
+@click.option("--profile", default=None, metavar="NAME",
+              help="The size of the run, one of the scenario's profiles (default: full).")
+@click.option("--fast", is_flag=True, help="The same as --profile fast (a quick look, CI).")
 @click.option("--no-figures", is_flag=True, help="Write results.json and table.md only.")
 @_one_line_errors
 def compare_cmd(scenario: str, estimators: tuple[str, ...], runs: int | None, seed: int, jobs: int,
                 dask_scheduler: str | None, json_path: str | None, out_dir: str | None,
-                world: str | None, fast: bool, no_figures: bool) -> None:
+                world: str | None, option_texts: tuple[str, ...], profile: str | None, fast: bool,
+                no_figures: bool) -> None:
     """Run estimators side by side on SCENARIO; write the report and print the table."""
     from probrob.experiments import compare, summary_line, write_json
-    from probrob.experiments.tables import results_table
+    from probrob.experiments.options import check_world, parse_option_texts, profile_name
     from probrob.experiments.registry import get_scenario
+    from probrob.experiments.tables import results_table
 
     spec = get_scenario(scenario)
     names = _split_names(estimators)
     spec.resolve_estimators(names)   # unknown names and bad references fail before any work
+    options = spec.resolve_options(parse_option_texts(option_texts))
+    spec.resolve_profile(profile_name(profile, fast))
+    check_world(spec.name, spec.options, world)
     _check_world(world)
     doc = compare(spec, names, runs=runs, seed=seed, jobs=jobs, dask_scheduler=dask_scheduler,
-                  world=world, fast=fast, progress=_interactive())
+                  world=world, options=options, profile=profile, fast=fast, progress=_interactive())
     out = Path(out_dir) if out_dir is not None else Path("results") / spec.name
     if no_figures:
         out.mkdir(parents=True, exist_ok=True)

@@ -18,13 +18,13 @@ sys.path.insert(0, str(Path(__file__).parent / "experiments"))
 import walk_fakes  # noqa: E402
 
 
-def _make_walk_or_read_world(world, fast):
+def _make_walk_or_read_world(world, options, profile):
     if world is not None:
         try:
             tomllib.loads(Path(world).read_text())
         except tomllib.TOMLDecodeError as exc:
             raise WorldError(f"world: {world} is not valid TOML ({exc})\nsecond line") from None
-    return walk_fakes.make_walk(world, fast)
+    return walk_fakes.make_walk(world, options, profile)
 
 
 @pytest.fixture

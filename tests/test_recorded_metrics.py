@@ -41,14 +41,19 @@ CASES: dict[str, tuple[str, dict]] = {
 
 #: Parts of ``traces`` that are drawings of the run (belief snapshots) rather than results.
 FIGURE_KEYS = ("snapshots",)
+#: Top-level keys the document gained after the recording (the run's configuration, typed
+#: options and the profile's name); ``fast`` was recorded and stays compared.
+ADDED_KEYS = ("options", "profile")
 
 
 def stripped(doc: dict) -> dict:
-    """``doc`` without timing, versions and belief snapshots; the world by file name only
-    (the absolute path differs between clones)."""
+    """``doc`` without timing, versions, belief snapshots and :data:`ADDED_KEYS`; the world
+    by file name only (the absolute path differs between clones)."""
     from probrob.experiments import strip_timing
 
     clean = strip_timing(doc)
+    for key in ADDED_KEYS:
+        clean.pop(key, None)
     for key in FIGURE_KEYS:
         clean.get("traces", {}).pop(key, None)
     if isinstance(clean.get("world"), str):

@@ -43,23 +43,25 @@ from typing import Any
 import numpy as np
 
 from probrob.experiments.episode import EpisodeResult
+from probrob.experiments.options import NoOptions, StepsProfile
 from probrob.experiments.registry import ScenarioSpec, register_scenario
 
 __all__ = ["make_arm", "arm_metrics", "arm_context", "ESTIMATORS", "DEFAULT_ESTIMATORS",
-           "BOARD_OFFSET", "HANDEYE_OFFSET", "INTRINSICS_OFFSET", "wrong_intrinsics", "FAST_STEPS"]
+           "BOARD_OFFSET", "HANDEYE_OFFSET", "INTRINSICS_OFFSET", "wrong_intrinsics", "ARM_PROFILES"]
 
-FAST_STEPS = 12
 STRIDE = 6
+#: The runs of every motion: all of its samples (every 6th), or the first 12 of them.
+ARM_PROFILES = {"full": StepsProfile(), "fast": StepsProfile(n_steps=12)}
 
 
 def make_arm(trajectory: str = "move_lin", **kwargs: Any):
-    """``make_scenario(world, fast)`` for one of the paper's motions."""
+    """``make_scenario(world, options, profile)`` for one of the paper's motions."""
 
-    def make(world: str | None, fast: bool) -> Any:
+    def make(world: str | None, options: NoOptions, profile: StepsProfile) -> Any:
         from probrob.sim.arm_cell import ArmCellScenario
 
-        n_steps = FAST_STEPS if fast else None
-        return ArmCellScenario(world or "arm_cell", trajectory, n_steps, stride=STRIDE, **kwargs)
+        return ArmCellScenario(world or "arm_cell", trajectory, profile.n_steps, stride=STRIDE,
+                               **kwargs)
 
     return make
 
@@ -134,7 +136,7 @@ def _seeded_class() -> type:
 def _seeded(scenario: Any, T_bb, T_fc, tracker: str, kalman: bool, cls=None) -> Any:
     cls = _seeded_class() if cls is None else cls
     return cls(scenario.board, T_bb, T_fc, scenario.dh, tracker=tracker, kalman=kalman,
-               q_ik_seed=getattr(scenario, "q_ik_seed", None))
+               q_ik_seed=scenario.q_ik_seed)
 
 
 def _wrong_k_estimator(scenario: Any, tracker: str, kalman: bool, offset) -> Any:
@@ -223,7 +225,7 @@ def _spec(name: str, trajectory: str, description: str, **kwargs: Any) -> Scenar
         estimators=ESTIMATORS, default_estimators=DEFAULT_ESTIMATORS, metrics=arm_metrics,
         default_world="arm_cell", default_runs=1, error=joint_error_mrad,
         error_label="joint RMS error (mrad)", describe=describe_arm,
-        metrics_context=arm_context))
+        metrics_context=arm_context, profiles=ARM_PROFILES))
 
 
 ARM = _spec("arm", "move_lin", "Eye-in-hand IRB 120 (seed 002): RGB-D SLAM / VO -> LM IK joints "

@@ -1,7 +1,8 @@
 """``probrob compare cooperative``: Wang et al.'s cooperative pose estimation and its baselines.
 
-The episode runs through the data sets (``worlds/coop_*.toml``; all five by default, or
-``--world coop_lab`` / ``--world coop_room,coop_far``), a few snapshots each; every method
+The episode runs through the data sets (``worlds/coop_*.toml``; all five by default,
+``--world coop_lab`` for one, ``--option datasets=coop_room,coop_far`` for some), a few
+snapshots each (profile ``fast``: one snapshot of at most three robots); every method
 localizes the whole team from each snapshot's RGB-D views
 (:class:`~probrob.cooperative.estimator.CooperativeLocalizer`):
 
@@ -24,6 +25,7 @@ counted in the errors.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -31,13 +33,38 @@ from scipy.spatial.transform import Rotation
 
 from probrob.core.metrics import position_error, rotation_angle_error
 from probrob.experiments.episode import EpisodeResult
+from probrob.experiments.options import option
 from probrob.experiments.registry import ScenarioSpec, register_scenario
 
 __all__ = ["make_cooperative", "cooperative_metrics", "team_errors", "relative_pose_errors", "paper_table",
-           "METHODS", "PAPER_TABLE", "FAST_MAX_ROBOTS"]
+           "METHODS", "PAPER_TABLE", "CooperativeOptions", "CooperativeProfile", "COOPERATIVE_PROFILES"]
 
-FAST_MAX_ROBOTS = 3
-FAST_SNAPSHOTS = 1
+#: The five data sets (:data:`probrob.sim.cooperative.DEFAULT_DATASETS`, named here so that
+#: this module stays free of pybullet).
+DATASETS = ("coop_room", "coop_lab", "coop_corridor", "coop_clutter", "coop_far")
+
+
+@dataclass(frozen=True)
+class CooperativeOptions:
+    """What ``probrob compare cooperative`` runs on."""
+
+    datasets: tuple[str, ...] = option(DATASETS, "the data sets, world files or names, in order")
+
+    def __post_init__(self) -> None:
+        if not self.datasets:
+            raise ValueError("datasets: expected at least one data set (a coop_* world)")
+
+
+@dataclass(frozen=True)
+class CooperativeProfile:
+    """The size of a cooperative run."""
+
+    n_snapshots: int | None = option(None, "snapshots per data set (None: the world file's)")
+    max_robots: int | None = option(None, "robots per team at most (None: the whole team)")
+
+
+COOPERATIVE_PROFILES = {"full": CooperativeProfile(),
+                        "fast": CooperativeProfile(n_snapshots=1, max_robots=3)}
 
 #: The paper's Table (indoor, real-world data sets 1-5): range max, mean (m), location (mm),
 #: orientation (deg), relative error (%).
@@ -50,15 +77,22 @@ METHODS = {"bidirectional_icp": "bidirectional", "forward_icp": "forward",
 
 
 # -- scenario and estimators ----------------------------------------------------------------
-def make_cooperative(world: str | None, fast: bool) -> Any:
-    """The data sets of ``world`` (comma-separated names or paths; all five if ``None``)."""
-    from probrob.sim.cooperative import DEFAULT_DATASETS, CooperativeScenario
+def make_cooperative(world: str | None, options: CooperativeOptions,
+                     profile: CooperativeProfile) -> Any:
+    """The data sets of ``options`` (or the one data set ``world``, a name or a path).
 
-    worlds = DEFAULT_DATASETS if world is None else [w.strip() for w in str(world).split(",")
-                                                      if w.strip()]
-    if fast:
-        return CooperativeScenario(worlds, n_snapshots=FAST_SNAPSHOTS, max_robots=FAST_MAX_ROBOTS)
-    return CooperativeScenario(worlds)
+    Raises
+    ------
+    ValueError
+        If both ``world`` and ``options.datasets`` other than the default name data sets.
+    """
+    from probrob.sim.cooperative import CooperativeScenario
+
+    if world is not None and options.datasets != DATASETS:
+        raise ValueError(f"world: {world!r} and the option datasets both name the data sets; "
+                         "give --world for one data set or --option datasets=... for several")
+    worlds = options.datasets if world is None else (world,)
+    return CooperativeScenario(worlds, n_snapshots=profile.n_snapshots, max_robots=profile.max_robots)
 
 
 def _localizer(scenario: Any, refinement: str) -> Any:
@@ -238,7 +272,7 @@ COOPERATIVE = register_scenario(ScenarioSpec(
                 "point_to_point_icp": point_to_point_icp, "ransac_only": ransac_only},
     default_estimators=("bidirectional_icp", "forward_icp", "point_to_point_icp", "ransac_only"),
     metrics=cooperative_metrics,
-    default_world="coop_room,coop_lab,coop_corridor,coop_clutter,coop_far",
+    default_world="(option datasets)",     # for probrob list: the worlds are the data sets
     default_runs=3,
     figures="probrob.viz.cooperative:cooperative_figures",
     table="probrob.experiments.cooperative:paper_table",
@@ -247,4 +281,6 @@ COOPERATIVE = register_scenario(ScenarioSpec(
     describe=describe_cooperative,
     metrics_context=describe_cooperative,
     snapshot=snapshot_team,
+    options=CooperativeOptions,
+    profiles=COOPERATIVE_PROFILES,
 ))

@@ -37,10 +37,12 @@ from typing import Any
 import numpy as np
 
 from probrob.experiments.episode import EpisodeResult
+from probrob.experiments.options import NoOptions, StepsProfile
 from probrob.experiments.registry import ScenarioSpec, register_scenario
 from probrob.experiments.snapshots import snapshot
 
-LOCALIZATION_FAST_STEPS = 20
+#: The patrol's runs: the world's 60 moves, or 20.
+LOCALIZATION_PROFILES = {"full": StepsProfile(), "fast": StepsProfile(n_steps=20)}
 GROWING_THRESHOLD_QUANTILE = 0.9
 CALIBRATION_SEED = 123
 RELOCALIZE_HOLD = 3
@@ -178,33 +180,40 @@ ESTIMATORS = {"nearest": make_nearest, "static": make_static, "growing": make_gr
 
 
 # -- scenarios, prior, facts ----------------------------------------------------------------
-def _scenario(world: str | None, fast: bool, **kwargs: Any) -> Any:
+def _world(world: str | None) -> str:
+    return "pca_room" if world is None else world
+
+
+def make_localization(world: str | None, options: NoOptions, profile: StepsProfile) -> Any:
+    """The patrol under the training light (``world`` default ``pca_room``)."""
     from probrob.sim.localization import LocalizationScenario
 
-    n_steps = LOCALIZATION_FAST_STEPS if fast else None
-    return LocalizationScenario("pca_room" if world is None else world, n_steps=n_steps, **kwargs)
+    return LocalizationScenario(_world(world), n_steps=profile.n_steps)
 
 
-def make_localization(world: str | None, fast: bool) -> Any:
-    """The patrol under the training light (``world`` default ``pca_room``)."""
-    return _scenario(world, fast)
-
-
-def make_changed_light(world: str | None, fast: bool) -> Any:
+def make_changed_light(world: str | None, options: NoOptions, profile: StepsProfile) -> Any:
     """The patrol with the episode's images under the changed light."""
-    return _scenario(world, fast, light="changed")
+    from probrob.sim.localization import LocalizationScenario
+
+    return LocalizationScenario(_world(world), n_steps=profile.n_steps, light="changed")
 
 
-def make_kidnap(world: str | None, fast: bool) -> Any:
-    """The patrol with an unannounced kidnapping half-way (step ``n_steps // 2``)."""
-    scenario = _scenario(world, fast)
-    scenario.kidnap_at = max(1, scenario.n_steps // 2)
-    return scenario
+def make_kidnap(world: str | None, options: NoOptions, profile: StepsProfile) -> Any:
+    """The patrol with an unannounced kidnapping half-way (step ``n_steps // 2``; the
+    world file's ``n_steps`` unless the profile sets one)."""
+    from probrob.sim.localization import LocalizationScenario, read_localization_config
+    from probrob.sim.paths import resolve_world_path
+    from probrob.sim.worldfile import read_world_file
+
+    n_steps = profile.n_steps
+    if n_steps is None:
+        n_steps = read_localization_config(read_world_file(resolve_world_path(_world(world)))).n_steps
+    return LocalizationScenario(_world(world), n_steps=n_steps, kidnap_at=max(1, n_steps // 2))
 
 
 def announced_start(scenario: Any) -> int:
     """The prior hook: the start state the robot was told (``scenario.announced_start``)."""
-    start = getattr(scenario, "announced_start", None)
+    start = scenario.announced_start
     if start is None:
         raise ValueError("scenario: expected an announced_start after reset, got None")
     return int(start)
@@ -295,7 +304,8 @@ _COMMON = dict(estimators=ESTIMATORS, default_estimators=tuple(ESTIMATORS),
                default_world="pca_room", default_runs=10,
                figures="probrob.viz.localization:localization_figures",
                error=position_error_m, error_label="position error (m)",
-               describe=describe_localization, snapshot=cell_snapshot)
+               describe=describe_localization, snapshot=cell_snapshot,
+               profiles=LOCALIZATION_PROFILES)
 _METHODS = "nearest image, static/growing neighbourhood, pseudo-MDP, POMDP 1/2 cameras (+softmax)"
 
 LOCALIZATION = register_scenario(ScenarioSpec(

@@ -49,40 +49,47 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from probrob.experiments.options import option
 from probrob.experiments.registry import ScenarioSpec, register_scenario
 from probrob.experiments.runner import scenario_seed, summarise_runs, versions
-from probrob.experiments.tracking import TrackingRBPF, add_metrics, pose_errors
+from probrob.experiments.tracking import TrackingOptions, TrackingRBPF, add_metrics, pose_errors
 
-__all__ = ["STRATEGIES", "SETTINGS", "compare_nbv", "run_nbv_episode", "nbv_table",
-           "RECOVERY_NBV"]
+__all__ = ["STRATEGIES", "NbvProfile", "NBV_PROFILES", "compare_nbv", "run_nbv_episode",
+           "nbv_table", "RECOVERY_NBV"]
 
 STRATEGIES = ("nbv", "fixed", "none", "closer", "random")
-FAST_OBJECTS = ("duck", "cube")
-#: Scenario, filter and planner settings of the full and the fast comparison.
-SETTINGS = {
-    False: {"n_steps": 4, "step_deg": 10.0, "n_particles": 100, "n_hypotheses": 32,
-            "azimuths_deg": (-60.0, -30.0, 0.0, 30.0, 60.0), "elevations_deg": (0.0, 25.0),
-            "distance_scales": (1.0, 0.75)},
-    True: {"n_steps": 2, "step_deg": 15.0, "n_particles": 20, "n_hypotheses": 8,
-           "azimuths_deg": (-30.0, 0.0, 30.0), "elevations_deg": (0.0, 25.0),
-           "distance_scales": (1.0, 0.75)},
-}
+
+
+@dataclass(frozen=True)
+class NbvProfile:
+    """The scenario's, the filter's and the planner's sizes of a next-best-view comparison."""
+
+    n_steps: int = option(4, "steps of the approach before the move")
+    step_deg: float = option(10.0, "rotation grid spacing (deg) of the codebook")
+    n_particles: int = option(100, "particles of the filter")
+    n_hypotheses: int = option(32, "pose hypotheses the planner scores each move with")
+    azimuths_deg: tuple[float, ...] = option((-60.0, -30.0, 0.0, 30.0, 60.0),
+                                             "candidate orbits about the object (deg)")
+    elevations_deg: tuple[float, ...] = option((0.0, 25.0), "candidate elevations (deg)")
+    distance_scales: tuple[float, ...] = option((1.0, 0.75), "candidate distances (x the current)")
+    objects: tuple[str, ...] = option((), "the object pool when the option objects is empty "
+                                          "(empty: the world's)")
+
+
+NBV_PROFILES = {"full": NbvProfile(),
+                "fast": NbvProfile(n_steps=2, step_deg=15.0, n_particles=20, n_hypotheses=8,
+                                   azimuths_deg=(-30.0, 0.0, 30.0), objects=("duck", "cube"))}
 
 
 def _child(ss: np.random.SeedSequence, *key: int) -> np.random.SeedSequence:
     return np.random.SeedSequence(ss.entropy, spawn_key=(*ss.spawn_key, *key))
-
-
-def _pool(world: str | None, fast: bool, objects: tuple) -> tuple[str, tuple]:
-    name, _, listed = (world or "tracking_table").partition(":")
-    pool = tuple(o.strip() for o in listed.split(",") if o.strip())
-    return name, pool or (FAST_OBJECTS if fast else objects)
 
 
 #: (world file, its mtime, object, grid) -> (codebook, encoder), per process: the scenario's
@@ -100,12 +107,13 @@ def _models(sc: Any) -> tuple:
     return _MODELS[key]
 
 
-def _world_objects(world_name: str) -> tuple:
+def _world_config(world_name: str) -> Any:
+    """The ``[tracking]`` table of ``world_name`` (its objects, its robot camera)."""
     from probrob.sim.paths import resolve_world_path
     from probrob.sim.tracking import read_tracking_config
     from probrob.sim.worldfile import read_world_file
 
-    return read_tracking_config(read_world_file(resolve_world_path(world_name))).objects
+    return read_tracking_config(read_world_file(resolve_world_path(world_name)))
 
 
 def _entropy_keys(prefix: str, H: Any) -> dict[str, float]:
@@ -119,7 +127,8 @@ def _top_l(belief: Any, rotvec: np.ndarray, L: int) -> float:
     return float(np.sum(p > p[k]) < L)                  # fewer than L bins heavier than truth
 
 
-def run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | None, fast: bool,
+def run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | None,
+                    options: TrackingOptions, profile: NbvProfile,
                     strategies: tuple = STRATEGIES) -> dict[str, Any]:
     """One run of the comparison (module docstring); returns per-strategy metrics and times.
 
@@ -131,11 +140,11 @@ def run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | Non
     from threadpoolctl import threadpool_limits
 
     with threadpool_limits(1):
-        return _run_nbv_episode(run, run_seed, world, fast, strategies)
+        return _run_nbv_episode(run, run_seed, world, options, profile, strategies)
 
 
-def _run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | None, fast: bool,
-                     strategies: tuple) -> dict[str, Any]:
+def _run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | None,
+                     options: TrackingOptions, profile: NbvProfile, strategies: tuple) -> dict[str, Any]:
     from probrob.sim.tracking import TrackingScenario
     from probrob.sim.tracking_nbv import (CLOSER_MOVE, FIXED_MOVE, calibrate_observation_model,
                                           execute_move, find_move, object_estimate_world,
@@ -143,19 +152,19 @@ def _run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | No
     from probrob.tracking import RotationGrid
     from probrob.tracking.nbv import NextBestView, belief_entropy, clone_filter
 
-    s = SETTINGS[bool(fast)]
-    world_name, _ = _pool(world, fast, ())
-    objects = _world_objects(world_name)
-    _, pool = _pool(world, fast, objects)
+    s = profile
+    world_name = world or "tracking_table"
+    config = _world_config(world_name)
+    objects = config.objects
+    pool = options.objects or profile.objects or objects
     obj = pool[run % len(pool)]
-    sc = TrackingScenario(world_name, obj, n_steps=s["n_steps"], grid=RotationGrid(s["step_deg"]),
-                          cameras=None)
+    robot = config.robot_camera
+    sc = TrackingScenario(world_name, obj, n_steps=s.n_steps, grid=RotationGrid(s.step_deg),
+                          cameras=(robot,))             # only the camera the robot moves renders
     try:
-        robot = sc.config.robot_camera
-        sc.cameras = (robot,)                           # only the camera the robot moves renders
         obs, info = sc.reset(seed=scenario_seed(run_seed))
         codebook, encoder = _models(sc)
-        rbpf = TrackingRBPF(codebook, encoder, cameras=(robot,), n_particles=s["n_particles"],
+        rbpf = TrackingRBPF(codebook, encoder, cameras=(robot,), n_particles=s.n_particles,
                             crop_size_m=sc.config.crop_size_m)
         rbpf.reset(sc.prior, rng=_child(run_seed, 1))
         rbpf.update(obs)
@@ -169,9 +178,9 @@ def _run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | No
         T_w_cr = info["T_world_camera_odometry"]
         candidates = orbit_candidates(
             T_w_cr, object_estimate_world(T_w_cr, rbpf.belief_.translation_mean()),
-            azimuths_deg=s["azimuths_deg"], elevations_deg=s["elevations_deg"],
-            distance_scales=s["distance_scales"])
-        planner = NextBestView(s["n_hypotheses"], embedding_noise_std=cal["embedding_noise_std"],
+            azimuths_deg=s.azimuths_deg, elevations_deg=s.elevations_deg,
+            distance_scales=s.distance_scales)
+        planner = NextBestView(s.n_hypotheses, embedding_noise_std=cal["embedding_noise_std"],
                                crop_offset_scale=cal["crop_offset_scale"],
                                crop_zoom_scale=cal["crop_zoom_scale"])
         start = time.perf_counter()
@@ -222,16 +231,20 @@ def _run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | No
 
 
 def compare_nbv(spec: ScenarioSpec, *, runs: int, seed: int, jobs: int, world: str | None,
-                fast: bool, estimators: Mapping[str, Any] | None = None,
-                progress: bool = False) -> dict[str, Any]:
+                options: TrackingOptions, profile: NbvProfile,
+                estimators: Mapping[str, Any] | None = None, progress: bool = False,
+                max_frames: int = 0) -> dict[str, Any]:
     """The ``run`` hook of ``recovery_nbv``: ``runs`` episodes, every strategy on each.
+
+    ``options.objects`` (else ``profile.objects``, else the world's) is the object pool;
+    ``max_frames`` is unused (no belief animation).
 
     Returns
     -------
     dict
         A results document: ``scenario``, ``world``, ``seed``, ``runs``, ``n_steps``,
-        ``fast``, ``versions``, ``run_seeds``, ``scenario_info`` (objects, candidates,
-        calibrations) and ``estimators`` (per strategy ``metrics`` of
+        ``versions``, ``run_seeds``, ``scenario_info`` (objects, candidates, calibrations,
+        settings) and ``estimators`` (per strategy ``metrics`` of
         :func:`~probrob.experiments.runner.summarise_runs` and ``timing``).
     """
     from joblib import delayed
@@ -243,24 +256,24 @@ def compare_nbv(spec: ScenarioSpec, *, runs: int, seed: int, jobs: int, world: s
     if unknown:
         raise ValueError(f"estimators: unknown strategies {unknown}; known: {list(STRATEGIES)}")
     run_seeds = np.random.SeedSequence(int(seed)).spawn(int(runs))
-    tasks = [delayed(run_nbv_episode)(i, ss, world, bool(fast), names)
+    tasks = [delayed(run_nbv_episode)(i, ss, world, options, profile, names)
              for i, ss in enumerate(run_seeds)]
     results = _execute(tasks, int(jobs), progress, f"{spec.name}: {runs} runs")
     from probrob.sim.paths import resolve_world_path
 
-    world_name = (world or spec.default_world).partition(":")[0]
+    world_name = world or spec.default_world
     path = resolve_world_path(world_name)
-    objects = list(_world_objects(world_name))
+    objects = list(_world_config(world_name).objects)
     doc: dict[str, Any] = {
         "scenario": spec.name, "world": str(path), "seed": int(seed), "runs": int(runs),
-        "n_steps": SETTINGS[bool(fast)]["n_steps"] + 1, "fast": bool(fast),
+        "n_steps": profile.n_steps + 1,
         "versions": versions(), "run_seeds": [scenario_seed(ss) for ss in run_seeds],
         "scenario_info": {"objects": objects,
                           "run_objects": [r["object"] for r in results],
                           "candidates": results[0]["candidates"],
                           "calibration": [r["calibration"] for r in results],
                           "settings": {k: (list(v) if isinstance(v, tuple) else v)
-                                       for k, v in SETTINGS[bool(fast)].items()}},
+                                       for k, v in asdict(profile).items() if k != "objects"}},
         "estimators": {}}
     for name in names:
         per_run = [r["strategies"][name] for r in results]
@@ -332,4 +345,6 @@ RECOVERY_NBV = register_scenario(ScenarioSpec(
     table="probrob.experiments.nbv:nbv_table",
     figures="probrob.viz.nbv:nbv_figures",
     run="probrob.experiments.nbv:compare_nbv",
+    options=TrackingOptions,
+    profiles=NBV_PROFILES,
 ))

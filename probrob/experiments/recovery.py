@@ -18,8 +18,8 @@ of the spec are the levels:
 * ``full`` -- :attr:`ErrorHandling.FULL`: detection and the closed recovery loop.
 
 Worlds: ``synthetic`` (the fault-injecting :class:`~probrob.recovery.synthetic.SyntheticPerception`,
-the wedge; ``synthetic:box`` etc. for another workpiece of
-:data:`~probrob.recovery.models.WORKPIECES`) or a world file of the simulation layer
+the wedge; ``--option workpiece=box`` etc. for another workpiece of
+:data:`~probrob.recovery.models.WORKPIECES`, :class:`RecoveryOptions`) or a world file of the simulation layer
 (``worlds/recovery_cell.toml``, its perception factory, when :mod:`probrob.sim.recovery`
 provides one).
 
@@ -38,9 +38,10 @@ views after known arm moves, hand-eye by the five OpenCV methods) is ``doc["cali
 ``doc["targets"]`` holds the issue's targets against the ``full`` level; ``doc["episodes"]``
 every episode (for the figures and paired checks).
 
-``fast``: at most :data:`FAST_EPISODES` episodes per fault set, one calibration run from
-8 views (about a minute on the synthetic world; the PyBullet world renders an image in
-seconds, so its fast run takes minutes and the default world stays ``synthetic``).
+Profile ``fast`` (:data:`RECOVERY_PROFILES`): at most 2 episodes per fault set, one
+calibration run from 8 views (about a minute on the synthetic world; the PyBullet world
+renders an image in seconds, so its fast run takes minutes and the default world stays
+``synthetic``); ``full``: 5 calibration runs from 12 views.
 
 Measured (2-core VM shared with other jobs), ``probrob compare recovery --runs 20 --seed 0
 --jobs 2`` (scene seeds 0..19; the pure layer was tuned on seeds 1000..1019 only):
@@ -61,12 +62,13 @@ from __future__ import annotations
 import functools
 import importlib
 import time
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from probrob.experiments.options import option
 from probrob.experiments.registry import ScenarioSpec, register_scenario
 from probrob.experiments.runner import _execute, summarise_runs, versions
 from probrob.experiments.tables import _fmt
@@ -76,22 +78,45 @@ from probrob.recovery.models import WORKPIECES
 from probrob.recovery.planner import ErrorHandling
 from probrob.recovery.recognition import build_view_model
 
-__all__ = ["LEVELS", "SYNTHETIC_WORLD", "DEFAULT_WORLD", "FAST_EPISODES", "TOLERANCE_MM", "TARGETS",
-           "fault_set_name", "resolve_world", "run_scene", "run_calibration", "run_recovery_comparison",
-           "recovery_table", "RECOVERY"]
+__all__ = ["LEVELS", "SYNTHETIC_WORLD", "DEFAULT_WORLD", "TOLERANCE_MM", "TARGETS", "RecoveryOptions",
+           "RecoveryProfile", "RECOVERY_PROFILES", "fault_set_name", "resolve_world", "run_scene",
+           "run_calibration", "run_recovery_comparison", "recovery_table", "RECOVERY"]
 
 #: the levels of error handling, the spec's "estimators"
 LEVELS = {"none": ErrorHandling.NONE, "indicators": ErrorHandling.INDICATORS, "full": ErrorHandling.FULL}
 SYNTHETIC_WORLD = "synthetic"
 #: the PyBullet world of the simulation layer (used when ``--world`` names it)
 DEFAULT_WORLD = SYNTHETIC_WORLD
-FAST_EPISODES = 2
 #: the gripper's tolerance: ADD-S of the returned pose (mm)
 TOLERANCE_MM = 5.0
 #: the issue's targets: (metric, comparison, value), against the full level
 TARGETS = (("detection_rate", ">=", 0.95), ("recovery_rate", ">=", 0.90), ("false_alarm_rate", "<=", 0.05))
-CALIBRATION_RUNS = {False: 5, True: 1}
-CALIBRATION_VIEWS = {False: 12, True: 8}
+
+
+@dataclass(frozen=True)
+class RecoveryOptions:
+    """What ``probrob compare recovery`` handles."""
+
+    workpiece: str = option("wedge", "the workpiece of the synthetic world "
+                                     f"({', '.join(WORKPIECES)})")
+
+    def __post_init__(self) -> None:
+        if self.workpiece not in WORKPIECES:
+            raise ValueError(f"workpiece: unknown workpiece {self.workpiece!r}; known: "
+                             f"{', '.join(WORKPIECES)}")
+
+
+@dataclass(frozen=True)
+class RecoveryProfile:
+    """The size of a recovery comparison."""
+
+    max_episodes: int | None = option(None, "episodes per fault set at most (None: --runs)")
+    calibration_runs: int = option(5, "runs of the calibration stage")
+    calibration_views: int = option(12, "circle-grid views per calibration run")
+
+
+RECOVERY_PROFILES = {"full": RecoveryProfile(),
+                     "fast": RecoveryProfile(max_episodes=2, calibration_runs=1, calibration_views=8)}
 
 
 def fault_set_name(faults: Sequence[Any]) -> str:
@@ -100,22 +125,23 @@ def fault_set_name(faults: Sequence[Any]) -> str:
 
 
 # -- worlds -----------------------------------------------------------------------------------
-def resolve_world(world: str | None) -> dict[str, Any]:
-    """What ``--world`` names: ``{"kind": "synthetic", "workpiece": name}`` or a world file.
+def resolve_world(world: str | None, options: RecoveryOptions = RecoveryOptions()) -> dict[str, Any]:
+    """What ``--world`` names: ``{"kind": "synthetic", "workpiece": options.workpiece}`` or a
+    world file (whose workpiece is its own: ``options`` must keep the default workpiece).
 
     Raises
     ------
     ValueError
-        For an unknown workpiece after ``synthetic:``.
+        For a workpiece other than the default with a world file.
     FileNotFoundError
         For a world file that does not exist.
     """
     world = DEFAULT_WORLD if world is None else str(world)
-    if world == SYNTHETIC_WORLD or world.startswith(SYNTHETIC_WORLD + ":"):
-        piece = world.partition(":")[2] or "wedge"
-        if piece not in WORKPIECES:
-            raise ValueError(f"world: unknown workpiece {piece!r} in {world!r}; known: {', '.join(WORKPIECES)}")
-        return {"kind": "synthetic", "workpiece": piece, "name": world}
+    if world == SYNTHETIC_WORLD:
+        return {"kind": "synthetic", "workpiece": options.workpiece, "name": world}
+    if options.workpiece != RecoveryOptions().workpiece:
+        raise ValueError(f"option workpiece: applies to the {SYNTHETIC_WORLD!r} world only; the world "
+                         f"{world!r} has its own workpiece")
     path = Path(world)
     looks_like_path = bool(path.suffix) or len(path.parts) > 1
     if looks_like_path and not path.is_file():
@@ -262,8 +288,9 @@ def _calibration_summary(cals: list[dict]) -> dict[str, Any]:
 
 
 def run_recovery_comparison(spec: ScenarioSpec, *, runs: int, seed: int, jobs: int, world: str | None,
-                            fast: bool, estimators: Mapping[str, Any] | None = None, progress: bool = False,
-                            fault_sets: Sequence[Sequence[Any]] | None = None,
+                            options: RecoveryOptions, profile: RecoveryProfile,
+                            estimators: Mapping[str, Any] | None = None, progress: bool = False,
+                            max_frames: int = 0, fault_sets: Sequence[Sequence[Any]] | None = None,
                             calibration: bool = True) -> dict[str, Any]:
     """The ``run`` hook of the recovery spec (see the module docstring); returns the document.
 
@@ -271,16 +298,22 @@ def run_recovery_comparison(spec: ScenarioSpec, *, runs: int, seed: int, jobs: i
     ----------
     spec : ScenarioSpec
     runs : int
-        Episodes per fault set (capped at :data:`FAST_EPISODES` when ``fast``).
+        Episodes per fault set (capped at ``profile.max_episodes``).
     seed : int
         Scene seeds are ``seed + i``, ``i < runs``, the same for every fault set and level.
     jobs : int
         joblib ``n_jobs`` over the scenes (each scene runs every level).
     world : str or None
-        ``"synthetic"`` (default), ``"synthetic:WORKPIECE"`` or a simulation world file.
-    fast : bool
+        ``"synthetic"`` (default) or a simulation world file.
+    options : RecoveryOptions
+        The synthetic world's workpiece.
+    profile : RecoveryProfile
+        Episodes at most, calibration runs and views.
     estimators : mapping of level name -> ErrorHandling, optional
         The selected levels (all three by default).
+    progress : bool
+    max_frames : int
+        Unused (no belief animation).
     fault_sets : sequence of fault tuples, optional
         Instead of :data:`DEFAULT_FAULT_SETS`.
     calibration : bool, default True
@@ -288,21 +321,21 @@ def run_recovery_comparison(spec: ScenarioSpec, *, runs: int, seed: int, jobs: i
     """
     from joblib import delayed
 
-    where = resolve_world(world)
+    where = resolve_world(world, options)
     names = list(estimators) if estimators is not None else list(LEVELS)
     unknown = [n for n in names if n not in LEVELS]
     if unknown:
         raise ValueError(f"estimators: unknown level {unknown}; known: {', '.join(LEVELS)}")
-    n_eps = min(int(runs), FAST_EPISODES) if fast else int(runs)
+    n_eps = int(runs) if profile.max_episodes is None else min(int(runs), profile.max_episodes)
     sets = DEFAULT_FAULT_SETS if fault_sets is None else tuple(tuple(f) for f in fault_sets)
     sets = [[getattr(f, "value", f) for f in fs] for fs in sets]
     tasks = [delayed(run_scene)(where, fs, seed + i, names) for fs in sets for i in range(n_eps)]
-    n_cal = CALIBRATION_RUNS[bool(fast)] if calibration else 0
-    tasks += [delayed(run_calibration)(where, seed + i, CALIBRATION_VIEWS[bool(fast)]) for i in range(n_cal)]
+    n_cal = profile.calibration_runs if calibration else 0
+    tasks += [delayed(run_calibration)(where, seed + i, profile.calibration_views) for i in range(n_cal)]
     results = _execute(tasks, int(jobs), progress, f"{spec.name}: {len(tasks)} tasks")
     eps, cals = results[:len(results) - n_cal], results[len(results) - n_cal:]
     doc: dict[str, Any] = {
-        "scenario": spec.name, "world": where["name"], "seed": int(seed), "runs": n_eps, "fast": bool(fast),
+        "scenario": spec.name, "world": where["name"], "seed": int(seed), "runs": n_eps,
         "versions": versions(), "episodes_per_fault_set": n_eps, "tolerance_mm": TOLERANCE_MM,
         "fault_sets": [fault_set_name(fs) for fs in sets],
         "scene_seeds": [seed + i for i in range(n_eps)],
@@ -385,7 +418,7 @@ def recovery_table(doc: dict) -> str:
     return text
 
 
-def _no_scenario(world: str | None, fast: bool) -> Any:
+def _no_scenario(world: str | None, options: Any, profile: Any) -> Any:
     raise ValueError("scenario: 'recovery' runs closed-loop episodes through its own comparison "
                      "(probrob.experiments.compare('recovery')), not a recorded Scenario")
 
@@ -407,4 +440,6 @@ RECOVERY = register_scenario(ScenarioSpec(
     run="probrob.experiments.recovery:run_recovery_comparison",
     table="probrob.experiments.recovery:recovery_table",
     figures="probrob.viz.recovery:recovery_figures",
+    options=RecoveryOptions,
+    profiles=RECOVERY_PROFILES,
 ))

@@ -24,13 +24,24 @@ left out with a one-line :class:`~probrob.core.errors.PluginError` (:func:`plugi
 looking that name up raises it. :func:`scenario_origin` and :func:`estimator_origins` say
 where each entry comes from (``"built in"`` or ``"<distribution> <version>"``).
 
+A spec declares its configuration (:mod:`probrob.experiments.options`): ``options``, the
+dataclass type of what a user may choose, and ``profiles``, the named sizes of a run
+(``"full"``, ``"fast"``, ...). ``make_scenario(world, options, profile)`` receives both.
+
 Example
 -------
->>> from probrob.experiments import ScenarioSpec, register_scenario
+>>> from dataclasses import dataclass
+>>> from probrob.experiments import ScenarioSpec, option, register_scenario
+>>> @dataclass(frozen=True)
+... class WalkProfile:
+...     n_steps: int = option(25, "steps per episode")
+>>> def make_walk(world, options, profile):
+...     return WalkScenario(world or "worlds/walk.toml", n_steps=profile.n_steps)  # doctest: +SKIP
 >>> spec = ScenarioSpec(name="my_walk", description="...", make_scenario=make_walk,
 ...                     estimators={"kf": make_kf}, default_estimators=("kf",),
 ...                     metrics=walk_metrics, default_world="worlds/walk.toml",
-...                     default_runs=10)                                    # doctest: +SKIP
+...                     default_runs=10, profiles={"full": WalkProfile(),
+...                                                "fast": WalkProfile(n_steps=5)})  # doctest: +SKIP
 >>> register_scenario(spec)                                                 # doctest: +SKIP
 """
 
@@ -46,6 +57,8 @@ import numpy as np
 from probrob.core import plugins
 from probrob.core.errors import PluginError
 from probrob.experiments.episode import EpisodeResult
+from probrob.experiments.options import (DEFAULT_PROFILE, NoOptions, NoProfile, check_options_type,
+                                         check_profiles, convert_options)
 from probrob.experiments.references import is_reference, parse_reference
 
 #: Modules whose import registers the built-in scenarios (add capability modules here).
@@ -81,9 +94,10 @@ class ScenarioSpec:
         Registry key (``probrob compare NAME``).
     description : str
         One line for ``probrob list``.
-    make_scenario : callable ``(world_path: str | None, fast: bool) -> Scenario``
-        Builds a fresh scenario (called once per run, in the worker). ``None`` means the
-        spec's default world; ``fast`` asks for a short episode (tests, CI notebooks).
+    make_scenario : callable ``(world: str | None, options, profile) -> Scenario``
+        Builds a fresh scenario (called once per run, in the worker). ``world`` ``None``
+        means the spec's default world; ``options`` is an instance of ``options`` and
+        ``profile`` one of ``profiles``' values (the objects, not their names).
     estimators : mapping of str to callable ``(scenario) -> Estimator``
         Factories; each receives the scenario (for its public models: map, noise models)
         and returns a new, un-reset estimator.
@@ -126,21 +140,31 @@ class ScenarioSpec:
     run : str, callable or None
         A custom comparison for scenarios that are not a passive estimator fed recorded
         episodes (error-handling levels that act on the world, next-best-view strategies).
-        ``"module:function"`` or a callable ``run(spec, *, runs, seed, jobs, world, fast)
-        -> doc``; it is also given ``estimators`` (the selected entries of ``estimators``,
-        a dict ``name -> value``, in order), ``progress`` and ``max_frames`` when its
-        signature accepts them (or ``**kwargs``). :func:`~probrob.experiments.compare`
+        ``"module:function"`` or a callable called as ``run(spec, *, runs, seed, jobs,
+        world, options, profile, estimators, progress, max_frames) -> doc`` (``options``
+        and ``profile`` the objects, ``estimators`` the selected entries of
+        ``estimators``, a dict ``name -> value``, in order). :func:`~probrob.experiments.compare`
         checks its arguments as usual and then calls it instead of the episode runner; the
         document it returns carries the keys of a comparison document (``scenario``,
-        ``world``, ``seed``, ``runs``, ``fast``, ``versions``, ``estimators`` with
-        ``metrics`` and ``timing``; ``traces`` may be left out). With a ``run`` hook,
-        ``make_scenario`` and ``metrics`` are not called by the runner and the values of
-        ``estimators`` need not be factories (they are the strategies the hook knows).
+        ``world``, ``seed``, ``runs``, ``versions``, ``estimators`` with ``metrics`` and
+        ``timing``; ``traces`` may be left out), and the runner adds ``options``,
+        ``profile`` and ``fast``. With a ``run`` hook, ``make_scenario`` and ``metrics``
+        are not called by the runner and the values of ``estimators`` need not be
+        factories (they are the strategies the hook knows).
+    options : type, default NoOptions
+        The frozen dataclass of the scenario's options, every field made with
+        :func:`~probrob.experiments.options.option` (a default and its help), of type
+        str, int, float, bool, an Enum or ``tuple[T, ...]`` of those
+        (``probrob compare -o KEY=VALUE`` converts text by the field's type).
+    profiles : mapping of str to profile
+        Instances of one frozen dataclass holding every size that differs between a quick
+        and a full run, by name: at least ``"full"`` (the default) and ``"fast"``
+        (``--fast``). Default: :class:`~probrob.experiments.options.NoProfile` for both.
     """
 
     name: str
     description: str
-    make_scenario: Callable[[str | None, bool], Any]
+    make_scenario: Callable[[str | None, Any, Any], Any]
     estimators: Mapping[str, Callable[[Any], Any]]
     default_estimators: tuple[str, ...]
     metrics: Callable[[EpisodeResult], dict[str, float]]
@@ -155,6 +179,9 @@ class ScenarioSpec:
     snapshot: Callable[[Any], dict] | None = None
     table: str | Callable[[dict], str] | None = None
     run: str | Callable[..., dict] | None = None
+    options: type = NoOptions
+    profiles: Mapping[str, Any] = field(default_factory=lambda: {"full": NoProfile(),
+                                                                 "fast": NoProfile()})
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -170,8 +197,31 @@ class ScenarioSpec:
         if self.run is not None and not callable(self.run) and not (
                 isinstance(self.run, str) and ":" in self.run):
             raise ValueError(f"run: expected None, a callable or 'module:function', got {self.run!r}")
+        check_options_type(self.options)
+        object.__setattr__(self, "profiles", check_profiles(self.profiles))
         object.__setattr__(self, "estimators", dict(self.estimators))
         object.__setattr__(self, "default_estimators", tuple(self.default_estimators))
+
+    def resolve_options(self, values: Any = None) -> Any:
+        """The scenario's options from ``values`` (None, a mapping or an ``options`` instance).
+
+        See :func:`~probrob.experiments.options.convert_options`; a bad name or value is a
+        ValueError naming the option, the expected type and the known options.
+        """
+        return convert_options(self.name, self.options, values)
+
+    def resolve_profile(self, name: str = DEFAULT_PROFILE) -> Any:
+        """The profile named ``name`` (one of ``profiles``).
+
+        Raises
+        ------
+        ValueError
+            An unknown name; the message lists the scenario's profiles.
+        """
+        if not isinstance(name, str) or name not in self.profiles:
+            raise ValueError(f"profile: scenario {self.name!r} has no profile {name!r}; "
+                             f"known: {', '.join(self.profiles)}")
+        return self.profiles[name]
 
     def resolve_estimators(self, names: Any = None) -> dict[str, Callable[[Any], Any]]:
         """Factories for ``names`` (a list, a comma-separated string or a mapping).

@@ -3,7 +3,8 @@
 A comparison (:func:`probrob.experiments.compare`) produces one document::
 
     {"scenario": "corridor", "world": ".../corridor.toml", "seed": 0, "runs": 20,
-     "n_steps": 200, "fast": false,
+     "n_steps": 200, "fast": false,          # whether the profile was "fast"
+     "profile": "full", "options": {...},    # the profile's name, the options as JSON
      "versions": {"probrob": ..., "numpy": ..., "scipy": ..., "pybullet": ...,
                   "filterpy": ..., "python": ...},
      "run_seeds": [...],                     # scenario.reset(seed=...) of each run

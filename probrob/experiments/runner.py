@@ -30,7 +30,9 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from probrob.core.scenario import SCENARIO_MEMBERS, Scenario
 from probrob.experiments.episode import EpisodeResult
+from probrob.experiments.options import FAST_PROFILE, check_world, options_json, profile_name
 from probrob.experiments.registry import ScenarioSpec, get_scenario
 from probrob.experiments.snapshots import snapshot, snapshot_steps
 
@@ -140,22 +142,36 @@ def run_estimator(estimator: Any, episode: Mapping[str, Any], rng: Any,
             "snapshots": snaps}
 
 
+def _check_scenario(spec: ScenarioSpec, scenario: Any) -> None:
+    """The scenario contract (:class:`probrob.core.scenario.Scenario`), before the episode."""
+    if not isinstance(scenario, Scenario):
+        missing = [m for m in SCENARIO_MEMBERS if not hasattr(scenario, m)]
+        raise ValueError(f"scenario: make_scenario of {spec.name!r} returned a "
+                         f"{type(scenario).__name__} without {', '.join(missing)} "
+                         "(see probrob.core.scenario.Scenario)")
+
+
 def run_episode(spec: ScenarioSpec, run: int, run_seed: np.random.SeedSequence,
                 factories: Mapping[str, Callable[[Any], Any]], world: str | None = None,
-                fast: bool = False, max_frames: int = 60) -> dict[str, Any]:
+                options: Any = None, profile: Any = None, max_frames: int = 60) -> dict[str, Any]:
     """One run of a comparison: record an episode, run every estimator on it, reduce.
 
-    Belief snapshots (at most ``max_frames``) are kept for run 0 only.
+    ``options`` is the spec's options (its defaults if None), ``profile`` one of its
+    profiles (``"full"``'s if None): the objects ``make_scenario`` receives. Belief
+    snapshots (at most ``max_frames``) are kept for run 0 only.
     """
     seed = scenario_seed(run_seed)
-    scenario = spec.make_scenario(world, fast)
+    options = spec.resolve_options(options)
+    profile = spec.resolve_profile() if profile is None else profile
+    scenario = spec.make_scenario(world, options, profile)
     try:
+        _check_scenario(spec, scenario)
         episode = record_episode(scenario, seed)
         estimators = {name: make(scenario) for name, make in factories.items()}
         prior = spec.prior(scenario) if spec.prior is not None else None
         context = spec.metrics_context(scenario) if spec.metrics_context is not None else None
         info = spec.describe(scenario) if (spec.describe is not None and run == 0) else None
-        world_path = getattr(scenario, "world_path", None)
+        world_path = scenario.world_path
     finally:
         scenario.close()
     n_steps = episode["truth"].shape[0] - 1
@@ -170,7 +186,7 @@ def run_episode(spec: ScenarioSpec, run: int, run_seed: np.random.SeedSequence,
         result = EpisodeResult(scenario=spec.name, estimator=name, run=run, truth=episode["truth"],
                                states=rec["states"], spreads=rec["spreads"],
                                log_probs=rec["log_probs"], step_seconds=rec["step_seconds"],
-                               angular_dims=tuple(getattr(est, "angular_dims", ())))
+                               angular_dims=tuple(est.angular_dims))
         raw = spec.metrics(result) if spec.metrics_context is None else spec.metrics(result, context)
         metrics = {k: float(v) for k, v in raw.items()}
         out["estimators"][name] = {
@@ -234,10 +250,16 @@ def _check_int(name: str, value: Any, minimum: int) -> int:
     return int(value)
 
 
+def _config_keys(options: Any, profile: str) -> dict[str, Any]:
+    """What the document records of the configuration: ``fast``, ``profile``, ``options``."""
+    return {"fast": profile == FAST_PROFILE, "profile": profile, "options": options_json(options)}
+
+
 def compare(scenario: str | ScenarioSpec, estimators: Sequence[str] | str | Mapping | None = None,
             runs: int | None = None, seed: int = 0, jobs: int = 1,
-            dask_scheduler: str | None = None, world: str | None = None, fast: bool = False,
-            progress: bool = False, max_frames: int = 60) -> dict[str, Any]:
+            dask_scheduler: str | None = None, world: str | None = None,
+            options: Mapping[str, Any] | Any = None, profile: str | None = None,
+            fast: bool = False, progress: bool = False, max_frames: int = 60) -> dict[str, Any]:
     """Run estimators side by side on the same episodes; return the results document.
 
     Parameters
@@ -261,9 +283,17 @@ def compare(scenario: str | ScenarioSpec, estimators: Sequence[str] | str | Mapp
         through ``joblib.parallel_config(backend="dask")``. joblib runs them locally when
         the cluster has a single worker thread in all (it then sees ``n_jobs == 1``).
     world : str, optional
-        World file (or name); the spec's default if ``None``.
+        One world file (or name); the spec's default if ``None``. Lists and
+        ``NAME:...`` suffixes are refused
+        (:func:`~probrob.experiments.options.check_world`): they are options.
+    options : mapping or options instance, optional
+        The scenario's options (``probrob list`` shows them), e.g.
+        ``{"objects": ("duck", "mug")}``; values may also be text as on the command line
+        (``"duck,mug"``). See :meth:`ScenarioSpec.resolve_options`.
+    profile : str, optional
+        One of the spec's ``profiles`` (``"full"`` unless ``fast``).
     fast : bool, default False
-        Ask the scenario for short episodes.
+        An alias of ``profile="fast"`` (short episodes: tests, the notebooks' quick mode).
     progress : bool, default False
         Show a tqdm progress bar over the runs on stderr (a widget in a notebook).
     max_frames : int, default 60
@@ -273,7 +303,8 @@ def compare(scenario: str | ScenarioSpec, estimators: Sequence[str] | str | Mapp
     -------
     dict
         The results document (see :mod:`probrob.experiments.results`): ``scenario``,
-        ``world``, ``seed``, ``runs``, ``n_steps``, ``fast``, ``versions``, ``run_seeds``,
+        ``world``, ``seed``, ``runs``, ``n_steps``, ``fast`` (whether the profile was
+        ``"fast"``), ``profile``, ``options`` (as JSON), ``versions``, ``run_seeds``,
         ``scenario_info``, ``estimators`` (per name ``metrics`` and ``timing``) and
         ``traces``. Compare two documents with :func:`metrics_equal`, which ignores timing.
         A spec with a ``run`` hook returns the hook's document (see :func:`run_custom`):
@@ -286,15 +317,21 @@ def compare(scenario: str | ScenarioSpec, estimators: Sequence[str] | str | Mapp
     max_frames = _check_int("max_frames", max_frames, 1)
     if isinstance(jobs, bool) or not isinstance(jobs, (int, np.integer)) or jobs == 0:
         raise ValueError(f"jobs: expected a non-zero int (-1 for all cores), got {jobs!r}")
+    profile = profile_name(profile, fast)
+    chosen = spec.resolve_profile(profile)
+    options = spec.resolve_options(options)
+    check_world(spec.name, spec.options, world)
     custom = spec.resolve_run()
     if custom is not None:
-        return run_custom(spec, custom, factories, runs=runs, seed=seed, jobs=int(jobs),
-                          dask_scheduler=dask_scheduler, world=world, fast=fast,
-                          progress=progress, max_frames=max_frames)
+        doc = run_custom(spec, custom, factories, runs=runs, seed=seed, jobs=int(jobs),
+                         dask_scheduler=dask_scheduler, world=world, options=options,
+                         profile=chosen, progress=progress, max_frames=max_frames)
+        doc.update(_config_keys(options, profile))
+        return doc
     from joblib import delayed
 
     run_seeds = np.random.SeedSequence(seed).spawn(runs)
-    tasks = [delayed(run_episode)(spec, i, ss, factories, world, fast, max_frames)
+    tasks = [delayed(run_episode)(spec, i, ss, factories, world, options, chosen, max_frames)
              for i, ss in enumerate(run_seeds)]
     desc = f"{spec.name}: {runs} runs"
     if dask_scheduler:
@@ -305,33 +342,24 @@ def compare(scenario: str | ScenarioSpec, estimators: Sequence[str] | str | Mapp
             results = _execute(tasks, -1, progress, desc, local_pool=False)
     else:
         results = _execute(tasks, int(jobs), progress, desc)
-    return build_document(spec, results, seed=seed, world=world, fast=fast)
+    return build_document(spec, results, seed=seed, world=world, options=options, profile=profile)
 
 
-#: Keys every document of a custom ``run`` hook must carry (``traces`` is optional).
-CUSTOM_DOC_KEYS = ("scenario", "world", "seed", "runs", "fast", "versions", "estimators")
-
-
-def _accepts(fn: Callable, name: str) -> bool:
-    import inspect
-
-    try:
-        params = inspect.signature(fn).parameters
-    except (TypeError, ValueError):
-        return False
-    return name in params or any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
+#: Keys every document of a custom ``run`` hook must carry (``traces`` is optional; the
+#: runner adds ``fast``, ``profile`` and ``options``).
+CUSTOM_DOC_KEYS = ("scenario", "world", "seed", "runs", "versions", "estimators")
 
 
 def run_custom(spec: ScenarioSpec, fn: Callable[..., dict], selected: Mapping[str, Any], *,
                runs: int, seed: int, jobs: int, dask_scheduler: str | None, world: str | None,
-               fast: bool, progress: bool, max_frames: int) -> dict[str, Any]:
+               options: Any, profile: Any, progress: bool, max_frames: int) -> dict[str, Any]:
     """Call a spec's ``run`` hook and check the document it returns.
 
-    The hook is called as ``fn(spec, runs=, seed=, jobs=, world=, fast=)`` plus
-    ``estimators=`` (the selected strategies, ``name -> value``), ``progress=`` and
-    ``max_frames=`` where its signature accepts them. With ``dask_scheduler`` the call runs
-    inside ``joblib.parallel_config(backend="dask")`` with ``jobs=-1``, so the hook's own
-    ``joblib.Parallel`` sends its tasks to the cluster.
+    The hook is called as ``fn(spec, runs=, seed=, jobs=, world=, options=, profile=,
+    estimators=, progress=, max_frames=)``: ``options`` and ``profile`` the objects,
+    ``estimators`` the selected strategies (``name -> value``). With ``dask_scheduler``
+    the call runs inside ``joblib.parallel_config(backend="dask")`` with ``jobs=-1``, so
+    the hook's own ``joblib.Parallel`` sends its tasks to the cluster.
 
     Raises
     ------
@@ -339,10 +367,10 @@ def run_custom(spec: ScenarioSpec, fn: Callable[..., dict], selected: Mapping[st
         If the hook returns something other than a dict with :data:`CUSTOM_DOC_KEYS` and
         ``estimators`` of the form ``{name: {"metrics": ...}}``.
     """
-    kwargs: dict[str, Any] = {"runs": runs, "seed": seed, "jobs": jobs, "world": world, "fast": bool(fast)}
-    for name, value in (("estimators", dict(selected)), ("progress", progress), ("max_frames", max_frames)):
-        if _accepts(fn, name):
-            kwargs[name] = value
+    kwargs: dict[str, Any] = {"runs": runs, "seed": seed, "jobs": jobs, "world": world,
+                              "options": options, "profile": profile,
+                              "estimators": dict(selected), "progress": progress,
+                              "max_frames": max_frames}
     if dask_scheduler:
         import joblib
         from dask.distributed import Client
@@ -375,8 +403,9 @@ def summarise_runs(values: Sequence[float]) -> dict[str, Any]:
 
 
 def build_document(spec: ScenarioSpec, results: list[dict], *, seed: int, world: str | None,
-                   fast: bool) -> dict[str, Any]:
-    """Reduce the per-run records of :func:`run_episode` to the results document."""
+                   options: Any, profile: str) -> dict[str, Any]:
+    """Reduce the per-run records of :func:`run_episode` to the results document
+    (``options`` the spec's options object, ``profile`` the profile's name)."""
     n_steps = {r["n_steps"] for r in results}
     if len(n_steps) != 1:
         raise ValueError(f"scenario: {spec.name!r} gave episodes of different lengths {sorted(n_steps)}")
@@ -385,7 +414,7 @@ def build_document(spec: ScenarioSpec, results: list[dict], *, seed: int, world:
     doc: dict[str, Any] = {
         "scenario": spec.name,
         "world": first["world_path"] or (world if world is not None else spec.default_world),
-        "seed": seed, "runs": len(results), "n_steps": n_steps.pop(), "fast": bool(fast),
+        "seed": seed, "runs": len(results), "n_steps": n_steps.pop(), **_config_keys(options, profile),
         "versions": versions(),
         "run_seeds": [r["scenario_seed"] for r in results],
         "scenario_info": first["scenario_info"],

@@ -12,10 +12,10 @@ from typing import Any
 import numpy as np
 
 from probrob.experiments.episode import EpisodeResult
+from probrob.experiments.options import NoOptions, StepsProfile
 from probrob.experiments.registry import ScenarioSpec, register_scenario
 
 LOCALIZED_THRESHOLD_M = 0.5
-CORRIDOR_FAST_STEPS = 30
 
 
 # -- metrics ---------------------------------------------------------------------------
@@ -63,14 +63,15 @@ def position_error(episode: EpisodeResult) -> np.ndarray:
 
 
 # -- corridor ------------------------------------------------------------------------------
-def make_corridor(world: str | None, fast: bool) -> Any:
+#: The corridor's runs: the world's 60 steps, or 30.
+CORRIDOR_PROFILES = {"full": StepsProfile(), "fast": StepsProfile(n_steps=30)}
+
+
+def make_corridor(world: str | None, options: NoOptions, profile: StepsProfile) -> Any:
     """The corridor scenario of ``world`` (the packaged ``corridor`` world if ``None``)."""
     from probrob.sim.corridor import CorridorScenario
 
-    world_or_name = "corridor" if world is None else world
-    if fast:
-        return CorridorScenario(world_or_name, n_steps=CORRIDOR_FAST_STEPS)
-    return CorridorScenario(world_or_name)
+    return CorridorScenario("corridor" if world is None else world, n_steps=profile.n_steps)
 
 
 def corridor_grid(scenario: Any) -> Any:
@@ -116,4 +117,5 @@ CORRIDOR = register_scenario(ScenarioSpec(
     error=position_error,
     error_label="position error (m)",
     describe=describe_corridor,
+    profiles=CORRIDOR_PROFILES,
 ))

@@ -24,10 +24,11 @@ same code path, :class:`~probrob.tracking.MultiViewRBPF`):
   centred crop's), which costs the single view its translation.
 
 Runs: each run tracks one object, ``objects[scenario_seed % 8]`` (the run's seed chooses;
-``--world tracking_table:duck,mug`` restricts the pool, ``--fast`` uses duck and cube, 4
-steps, the 15 degree grid and 20 particles; the full comparison 12 steps, the paper's 5 degree
-grid (191,808 rotations; 1 min 22 s for ``--runs 16 --jobs 2`` on 2 cores, codebooks
-included), 100 particles; M = 50 locks the three-camera filter into a wrong mode more often).
+``--option objects=duck,mug`` restricts the pool, :class:`TrackingOptions`). The profiles
+(:data:`TRACKING_PROFILES`): ``fast`` uses duck and cube, 4 steps, the 15 degree grid and 20
+particles; ``full`` 12 steps, the paper's 5 degree grid (191,808 rotations; 1 min 22 s for
+``--runs 16 --jobs 2`` on 2 cores, codebooks included), 100 particles; M = 50 locks the
+three-camera filter into a wrong mode more often).
 
 Metrics per run (errors of ``T^{cr_t}_o`` in the robot camera frame, over the steps
 ``0..n``): ``translation_error_{final,mean}_mm``, ``orientation_error_{final,mean}_deg``
@@ -49,7 +50,9 @@ to its cameras) records the state ``(t, rotvec, translation spread (m), orientat
 
 from __future__ import annotations
 
+import functools
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -58,18 +61,40 @@ from scipy.spatial.transform import Rotation
 
 from probrob.core.estimator import Estimate
 from probrob.experiments.episode import EpisodeResult
+from probrob.experiments.options import option
 from probrob.experiments.registry import ScenarioSpec, register_scenario
 from probrob.experiments.scenarios import steps_to_threshold
 from probrob.tracking import MultiViewRBPF, RotationGrid, TranslationPrior
 
 __all__ = ["TrackingRBPF", "make_tracking", "multi_view", "single_view", "multi_view_dae",
            "single_view_dae", "tracking_metrics", "pose_errors", "add_metrics",
-           "tracking_table", "single_view_better", "FAST_OBJECTS", "SETTINGS"]
+           "tracking_table", "single_view_better", "TrackingOptions", "TrackingProfile",
+           "TRACKING_PROFILES"]
 
-FAST_OBJECTS = ("duck", "cube")
-#: Scenario and filter settings of the full and the fast comparison.
-SETTINGS = {False: {"n_steps": 12, "step_deg": 5.0, "n_particles": 100, "dae": "full"},
-            True: {"n_steps": 4, "step_deg": 15.0, "n_particles": 20, "dae": "fast"}}
+
+@dataclass(frozen=True)
+class TrackingOptions:
+    """What ``probrob compare tracking`` tracks."""
+
+    objects: tuple[str, ...] = option((), "the objects the runs draw from; empty: the profile's "
+                                          "pool, else the world's [tracking] objects")
+
+
+@dataclass(frozen=True)
+class TrackingProfile:
+    """The scenario's and the filters' sizes of a tracking comparison."""
+
+    n_steps: int = option(12, "steps of the approach after the first view")
+    step_deg: float = option(5.0, "rotation grid spacing (deg) of the codebooks")
+    n_particles: int = option(100, "particles of every filter")
+    dae: str = option("full", "the auto-encoder's size: 'full' (DAE_OPTIONS) or 'fast'")
+    objects: tuple[str, ...] = option((), "the object pool when the option objects is empty "
+                                          "(empty: the world's)")
+
+
+TRACKING_PROFILES = {"full": TrackingProfile(),
+                     "fast": TrackingProfile(n_steps=4, step_deg=15.0, n_particles=20, dae="fast",
+                                             objects=("duck", "cube"))}
 TRANSLATION_CONVERGED_MM = 30.0
 ORIENTATION_CONVERGED_DEG = 30.0
 #: Orientation log-likelihoods below this (a true bin of probability ~0) count as this.
@@ -152,32 +177,48 @@ class TrackingRBPF(MultiViewRBPF):
 
 
 # -- scenario and estimators -----------------------------------------------------------------
-def make_tracking(world: str | None, fast: bool) -> Any:
-    """``world``: ``None`` / ``"tracking_table"`` / ``"tracking_table:duck,mug"`` (object pool)."""
+@functools.cache
+def _scenario_class() -> type:
+    """TrackingScenario with the comparison's profile (defined lazily: pybullet)."""
     from probrob.sim.tracking import TrackingScenario
 
-    name, _, objects = (world or "tracking_table").partition(":")
-    pool = tuple(o.strip() for o in objects.split(",") if o.strip()) or \
-        (FAST_OBJECTS if fast else None)
-    s = SETTINGS[bool(fast)]
-    scenario = TrackingScenario(name, None, n_steps=s["n_steps"],
-                                grid=RotationGrid(s["step_deg"]), objects=pool)
-    scenario.fast = bool(fast)
-    return scenario
+    class ComparedTrackingScenario(TrackingScenario):
+        """A :class:`~probrob.sim.tracking.TrackingScenario` built for a comparison.
+
+        Attributes
+        ----------
+        profile : TrackingProfile
+            The comparison's sizes; the filters' factories read ``n_particles`` and ``dae``.
+        """
+
+        name = "tracking"
+
+        def __init__(self, world: Any, profile: TrackingProfile, **kwargs: Any):
+            super().__init__(world, None, **kwargs)
+            self.profile = profile
+
+    return ComparedTrackingScenario
+
+
+def make_tracking(world: str | None, options: TrackingOptions, profile: TrackingProfile) -> Any:
+    """The approach of ``world`` (default ``tracking_table``) to an object of the pool."""
+    pool = options.objects or profile.objects or None
+    return _scenario_class()(world or "tracking_table", profile, n_steps=profile.n_steps,
+                             grid=RotationGrid(profile.step_deg), objects=pool)
 
 
 def _filter(scenario: Any, cameras: Any, encoder: str = "pca") -> TrackingRBPF:
     from probrob.sim.tracking import DAE_FAST_OPTIONS, DAE_OPTIONS, DAE_TRAIN
 
-    settings = SETTINGS[bool(getattr(scenario, "fast", False))]
+    profile = scenario.profile
     if encoder == "pca":
         codebook, enc = scenario.codebook("pca")
     else:
-        fast = settings["dae"] == "fast"
+        fast = profile.dae == "fast"
         codebook, enc = scenario.codebook("dae", DAE_FAST_OPTIONS if fast else DAE_OPTIONS,
-                                          n_train=DAE_TRAIN[settings["dae"]])
+                                          n_train=DAE_TRAIN[profile.dae])
     codebook.check_matches(object_name=scenario.object_name, grid=scenario.grid)
-    return TrackingRBPF(codebook, enc, cameras=cameras, n_particles=settings["n_particles"],
+    return TrackingRBPF(codebook, enc, cameras=cameras, n_particles=profile.n_particles,
                         crop_size_m=scenario.config.crop_size_m)
 
 
@@ -372,4 +413,6 @@ TRACKING = register_scenario(ScenarioSpec(
     prior=tracking_prior,
     metrics_context=tracking_context,
     snapshot=snapshot_tracking,
+    options=TrackingOptions,
+    profiles=TRACKING_PROFILES,
 ))

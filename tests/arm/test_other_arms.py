@@ -116,7 +116,7 @@ def test_compare_arm_runs_on_the_other_arms(arm):
     world = str(Path(__file__).resolve().parents[2] / "worlds" / WORLDS[arm])
     spec = get_scenario("arm")
     out = run_episode(spec, 0, np.random.SeedSequence(3), spec.resolve_estimators("slam_ik"),
-                      world=world, fast=True)
+                      world=world, profile=spec.resolve_profile("fast"))
     m = out["estimators"]["slam_ik"]["metrics"]
     n = DH_TABLES[arm].n_joints
     assert f"joint_rms_mrad_{n}" in m and f"joint_rms_mrad_{n + 1}" not in m

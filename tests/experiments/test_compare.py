@@ -101,6 +101,7 @@ class _Spy:
     """Wraps an estimator and records what it is given."""
 
     log = []
+    angular_dims = ()        # the Estimator contract's angle components (none)
 
     def __init__(self, inner):
         self.inner = inner
@@ -130,7 +131,7 @@ def test_estimators_get_the_recorded_controls_and_observations_only():
         def close(self):
             closed.append(True)
 
-    spec = walk_fakes.ScenarioSpec(**{**WALK.__dict__, "make_scenario": lambda world, fast: Closing(5)})
+    spec = walk_fakes.ScenarioSpec(**{**WALK.__dict__, "make_scenario": lambda world, options, profile: Closing(5)})
     compare(spec, {"spy": lambda s: _Spy(WalkKalman())}, runs=1, seed=3)
     scen = RandomWalkScenario(5)
     z0, _ = scen.reset(seed=scenario_seed(np.random.SeedSequence(3).spawn(1)[0]))
@@ -171,7 +172,7 @@ def test_position_metrics_by_hand():
 def test_worker_errors_keep_their_type():
     from probrob.core.errors import WorldError
 
-    def broken(world, fast):
+    def broken(world, options, profile):
         raise WorldError("world: broken.toml is malformed")
 
     spec = walk_fakes.ScenarioSpec(**{**WALK.__dict__, "make_scenario": broken})

@@ -24,7 +24,8 @@ def rng():
 @pytest.fixture(scope="module")
 def doc():
     """One fast run on two data sets (room: r2 has no overlap; lab: all connected)."""
-    return compare("cooperative", runs=1, seed=3, fast=True, world="coop_room,coop_lab")
+    return compare("cooperative", runs=1, seed=3, fast=True,
+                   options={"datasets": ("coop_room", "coop_lab")})
 
 
 def test_registered_with_the_four_methods():
@@ -91,6 +92,21 @@ def test_cli_prints_the_table_of_one_data_set(tmp_path):
     assert (tmp_path / "results.json").is_file()
     bad = CliRunner().invoke(main, ["compare", "cooperative", "--world", "corridor", "--fast"])
     assert bad.exit_code == 1 and "cooperative" in bad.output
+    listed = CliRunner().invoke(main, ["compare", "cooperative", "--world", "coop_room,coop_lab"])
+    assert listed.exit_code == 1 and len(listed.output.strip().splitlines()) == 1
+    assert "--option datasets=coop_room,coop_lab" in listed.output
+    both = CliRunner().invoke(main, ["compare", "cooperative", "--world", "coop_room", "--fast",
+                                     "-o", "datasets=coop_lab", "--no-figures", "--out", str(tmp_path)])
+    assert both.exit_code == 1 and "datasets" in both.output and "Traceback" not in both.output
+
+
+def test_the_option_names_the_five_data_sets_of_the_simulation():
+    from probrob.experiments.cooperative import DATASETS, CooperativeOptions
+    from probrob.sim.cooperative import DEFAULT_DATASETS
+
+    assert CooperativeOptions().datasets == DATASETS == DEFAULT_DATASETS
+    with pytest.raises(ValueError, match="datasets: expected at least one"):
+        get_scenario("cooperative").resolve_options({"datasets": ""})
 
 
 def test_team_errors_against_matrix_computation(rng):

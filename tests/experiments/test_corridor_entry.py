@@ -43,7 +43,12 @@ class SyntheticCorridor:
 @pytest.fixture(scope="module")
 def spec():
     return ScenarioSpec(**{**get_scenario("corridor").__dict__,
-                           "make_scenario": lambda world, fast: SyntheticCorridor(20 if fast else 40)})
+                           "make_scenario": _synthetic})
+
+
+def _synthetic(world, options, profile):
+    """20 steps in the corridor's fast profile, 40 in its full one (the world's 60)."""
+    return SyntheticCorridor(40 if profile.n_steps is None else 20)
 
 
 def test_corridor_factories_and_metrics_on_synthetic_episodes(spec):

@@ -136,7 +136,7 @@ class TruthOnly(dict):
         raise AssertionError("the runner read info.values")
 
 
-def _poisoned_scenario(world, fast):
+def _poisoned_scenario(world, options, profile):
     from probrob.sim.localization import LocalizationScenario
 
     class Poisoned(LocalizationScenario):
@@ -148,7 +148,7 @@ def _poisoned_scenario(world, fast):
             control, obs, info = super().step()
             return control, obs, TruthOnly(info, state_index=-999)
 
-    return Poisoned("pca_room", n_steps=20 if fast else None)
+    return Poisoned("pca_room", n_steps=profile.n_steps)
 
 
 PRIORS_SEEN = []

@@ -19,7 +19,7 @@ from probrob.sim.tracking_nbv import CLOSER_MOVE, FIXED_MOVE
 @pytest.fixture(scope="module")
 def doc():
     # one object twice: its PCA encoder is fitted once per process (the expensive part)
-    return compare("recovery_nbv", runs=2, seed=0, fast=True, world="tracking_table:duck,duck")
+    return compare("recovery_nbv", runs=2, seed=0, fast=True, options={"objects": ("duck", "duck")})
 
 
 def _runs(doc, est, key):
@@ -29,6 +29,7 @@ def _runs(doc, est, key):
 def test_document_has_the_comparison_keys_and_every_strategy(doc):
     assert all(k in doc for k in CUSTOM_DOC_KEYS)
     assert doc["scenario"] == "recovery_nbv" and doc["runs"] == 2 and doc["fast"] is True
+    assert doc["profile"] == "fast" and doc["options"] == {"objects": ["duck", "duck"]}
     assert list(doc["estimators"]) == list(STRATEGIES)
     assert doc["scenario_info"]["run_objects"] == ["duck", "duck"]
     for est in STRATEGIES:
@@ -100,7 +101,7 @@ def test_a_worker_process_gives_the_same_run(doc):
     """joblib's workers have fewer BLAS threads; the episode pins BLAS to one thread, so the
     PCA fit and everything after it do not depend on ``jobs``."""
     other = compare("recovery_nbv", runs=1, seed=0, fast=True, jobs=2,
-                    world="tracking_table:duck,duck")
+                    options={"objects": "duck,duck"})
     for est in STRATEGIES:
         for key, s in other["estimators"][est]["metrics"].items():
             assert s["runs"][0] == _runs(doc, est, key)[0], (est, key)
@@ -108,4 +109,5 @@ def test_a_worker_process_gives_the_same_run(doc):
 
 def test_spec_runs_only_through_its_hook():
     with pytest.raises(ValueError, match="run hook"):
-        RECOVERY_NBV.make_scenario(None, True)
+        RECOVERY_NBV.make_scenario(None, RECOVERY_NBV.resolve_options(),
+                                   RECOVERY_NBV.resolve_profile("fast"))

@@ -8,7 +8,7 @@ from click.testing import CliRunner
 
 from probrob.cli import main
 from probrob.experiments import compare, get_scenario, metrics_equal
-from probrob.experiments.recovery import (LEVELS, fault_set_name, recovery_table, resolve_world,
+from probrob.experiments.recovery import (LEVELS, RecoveryOptions, fault_set_name, recovery_table, resolve_world,
                                           run_recovery_comparison)
 from probrob.recovery.episodes import DEFAULT_FAULT_SETS, run_episode
 from probrob.recovery.models import wedge
@@ -89,7 +89,8 @@ def test_episode_matches_a_direct_run_of_the_pure_layer(fast_doc):
 
 def test_same_seed_same_document_any_jobs():
     spec = get_scenario("recovery")
-    kw = dict(runs=2, seed=5, world="synthetic", fast=False, fault_sets=SMALL, calibration=False,
+    kw = dict(runs=2, seed=5, world="synthetic", options=spec.resolve_options(),
+              profile=spec.resolve_profile("full"), fault_sets=SMALL, calibration=False,
               estimators={"none": LEVELS["none"], "full": LEVELS["full"]})
     a = run_recovery_comparison(spec, jobs=1, **kw)
     b = run_recovery_comparison(spec, jobs=2, **kw)
@@ -102,11 +103,16 @@ def test_same_seed_same_document_any_jobs():
 def test_level_selection_and_world_errors():
     with pytest.raises(ValueError, match="unknown estimator 'half'"):
         compare("recovery", ["half"], runs=1)
-    with pytest.raises(ValueError, match="workpiece"):
-        resolve_world("synthetic:teapot")
+    with pytest.raises(ValueError, match="unknown workpiece 'teapot'"):
+        compare("recovery", options={"workpiece": "teapot"})
+    with pytest.raises(ValueError, match="--world synthetic --option workpiece=box"):
+        compare("recovery", world="synthetic:box")
     with pytest.raises(FileNotFoundError, match="no such world file"):
         resolve_world("worlds/nowhere.toml")
-    assert resolve_world("synthetic:box") == {"kind": "synthetic", "workpiece": "box", "name": "synthetic:box"}
+    with pytest.raises(ValueError, match="option workpiece: applies to the 'synthetic' world only"):
+        resolve_world("recovery_cell", RecoveryOptions("box"))
+    assert resolve_world("synthetic", RecoveryOptions("box")) == {"kind": "synthetic", "workpiece": "box",
+                                                                  "name": "synthetic"}
 
 
 def test_cli_list_and_one_line_errors():

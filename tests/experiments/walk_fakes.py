@@ -10,6 +10,7 @@ import numpy as np
 from scipy.special import logsumexp
 
 from probrob.core import Estimate, Estimator, GaussianBelief, GridBelief, ParticleBelief
+from probrob.experiments.options import StepsProfile
 from probrob.experiments.registry import ScenarioSpec
 from probrob.experiments.scenarios import position_error, position_metrics
 
@@ -124,8 +125,12 @@ class WalkGrid(Estimator):
         return Estimate(b.mean(), b.cov(), b.spread(), b)
 
 
-def make_walk(world, fast):
-    return RandomWalkScenario(n_steps=12 if fast else 25)
+#: The walk's runs: 25 steps, or 12.
+WALK_PROFILES = {"full": StepsProfile(n_steps=25), "fast": StepsProfile(n_steps=12)}
+
+
+def make_walk(world, options, profile):
+    return RandomWalkScenario(n_steps=profile.n_steps)
 
 
 def walk_kalman(scenario):
@@ -149,5 +154,5 @@ WALK = ScenarioSpec(
     estimators={"kalman": walk_kalman, "particle": walk_particles, "grid": walk_grid},
     default_estimators=("kalman", "particle", "grid"), metrics=position_metrics,
     default_world="none", default_runs=3, error=position_error, error_label="position error (m)",
-    describe=describe_walk,
+    describe=describe_walk, profiles=WALK_PROFILES,
 )

@@ -95,7 +95,7 @@ def test_compare_arm_runs_one_fast_episode_with_table_one_metrics():
 
     spec = get_scenario("arm")
     out = run_episode(spec, 0, np.random.SeedSequence(3), spec.resolve_estimators("slam_ik"),
-                      fast=True)
+                      profile=spec.resolve_profile("fast"))
     m = out["estimators"]["slam_ik"]["metrics"]
     assert {"joint_rms_mrad_1", "joints_rms_mrad", "tr_rms_mm", "orientation_rms_mrad_theta",
             "joints_bias_mrad", "crosstalk", "interference_percent"} <= set(m)

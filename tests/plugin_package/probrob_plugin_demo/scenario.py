@@ -11,16 +11,16 @@ from typing import Any
 import numpy as np
 
 from probrob.corridor import GridBayesFilter
-from probrob.experiments import EpisodeResult, ScenarioSpec
+from probrob.experiments import EpisodeResult, NoOptions, ScenarioSpec, StepsProfile
 
-FAST_STEPS = 12
+#: The world's episodes, or 12 steps.
+PROFILES = {"full": StepsProfile(), "fast": StepsProfile(n_steps=12)}
 
 
-def make_short_corridor(world: str | None, fast: bool) -> Any:
+def make_short_corridor(world: str | None, options: NoOptions, profile: StepsProfile) -> Any:
     from probrob.sim import CorridorScenario   # pybullet: only in the worker that runs it
 
-    return CorridorScenario("short_corridor" if world is None else world,
-                            n_steps=FAST_STEPS if fast else None)
+    return CorridorScenario("short_corridor" if world is None else world, n_steps=profile.n_steps)
 
 
 def make_grid(scenario: Any) -> GridBayesFilter:
@@ -43,4 +43,5 @@ SHORT_CORRIDOR = ScenarioSpec(
     metrics=position_metrics,
     default_world="short_corridor",
     default_runs=4,
+    profiles=PROFILES,
 )
