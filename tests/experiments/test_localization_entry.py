@@ -89,10 +89,11 @@ def test_same_seed_same_metrics_whatever_the_subset_and_jobs(doc):
 
 
 def test_metrics_agree_with_episode_scores_computed_by_hand(doc):
-    from probrob.experiments.localization import make_localization, make_pomdp_2cam
+    from probrob.experiments.localization import LOCALIZATION_PROFILES, make_localization, make_pomdp_2cam
+    from probrob.experiments.options import NoOptions
 
     run_seed = np.random.SeedSequence(0).spawn(2)[0]
-    scenario = make_localization(None, True)
+    scenario = make_localization(None, NoOptions(), LOCALIZATION_PROFILES["fast"])
     try:
         obs, info = scenario.reset(seed=scenario_seed(run_seed))
         assert scenario.announced_start == info["state_index"]
