@@ -29,10 +29,13 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import numbers
 import os
 import typing
 from dataclasses import dataclass
 from typing import Any, Mapping
+
+import numpy as np
 
 #: The profile every comparison uses unless told otherwise, and the quick one.
 DEFAULT_PROFILE = "full"
@@ -193,10 +196,13 @@ def _convert(tp: Any, value: Any) -> Any:
         return _parse_scalar(tp, value)
     if isinstance(tp, type) and issubclass(tp, enum.Enum):
         return tp(value)
-    if tp is float and isinstance(value, (int, float)) and not isinstance(value, bool):
+    if isinstance(value, bool) or isinstance(value, np.bool_):
+        if tp is bool:
+            return bool(value)
+    elif tp is float and isinstance(value, numbers.Real):
         return float(value)
-    if type(value) is tp or (tp is int and isinstance(value, int) and not isinstance(value, bool)):
-        return value
+    elif tp is int and isinstance(value, numbers.Integral):
+        return int(value)
     raise ValueError(value)
 
 

@@ -8,6 +8,7 @@ import sys
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
@@ -48,14 +49,17 @@ def test_text_values_convert_by_the_field_type():
 
 
 def test_typed_values_are_kept_and_checked():
-    got = convert_options("s", AllKinds, {"count": 3, "scale": 2, "names": ["u"], "light": Light.CHANGED})
-    assert got == AllKinds(count=3, scale=2.0, names=("u",), light=Light.CHANGED)
+    got = convert_options("s", AllKinds, {"count": np.int64(3), "scale": 2, "names": ["u"],
+                                          "light": Light.CHANGED, "noisy": np.bool_(True)})
+    assert got == AllKinds(count=3, scale=2.0, names=("u",), light=Light.CHANGED, noisy=True)
+    assert type(got.count) is int and type(got.noisy) is bool
     assert type(got.scale) is float and convert_options("s", AllKinds, None) == AllKinds()
     assert convert_options("s", AllKinds, got) is got
     for key, value, expected in (("count", 2.5, "expected int"), ("count", True, "expected int"),
                                  ("noisy", "maybe", "expected bool"), ("scale", "fast", "expected float"),
                                  ("light", "dim", "expected one of training, changed"),
-                                 ("names", 3, "expected tuple[str, ...]"),
+                                 ("names", 3, "expected tuple[str, ...]"), ("names", [1], "tuple[str"),
+                                 ("label", 1, "expected str"), ("noisy", 1, "expected bool"),
                                  ("sizes", "1,b", "expected tuple[int, ...]")):
         with pytest.raises(ValueError) as err:
             convert_options("walk", AllKinds, {key: value})
