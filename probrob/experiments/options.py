@@ -224,7 +224,8 @@ def convert_options(scenario: str, cls: type, values: Any = None) -> Any:
     ValueError
         An unknown option, or a value that does not convert, naming the option, the
         expected type and the scenario's known options; a value the options class
-        itself refuses (its ``__post_init__``), with its message.
+        itself refuses (its ``__post_init__``, whose message starts with the option's
+        name), with that message and the known options.
     """
     if values is None:
         return cls()
@@ -244,7 +245,10 @@ def convert_options(scenario: str, cls: type, values: Any = None) -> Any:
         except (ValueError, TypeError):
             raise ValueError(f"option {key}: expected {type_text(types[key])}, got {value!r}; "
                              f"{_known(scenario, cls)}") from None
-    return cls(**kwargs)
+    try:
+        return cls(**kwargs)
+    except ValueError as err:               # the options class's own check (its __post_init__)
+        raise ValueError(f"option {err}; {_known(scenario, cls)}") from None
 
 
 def parse_option_texts(texts: Any) -> dict[str, str]:

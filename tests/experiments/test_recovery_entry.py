@@ -119,7 +119,8 @@ def test_cli_list_and_one_line_errors():
     runner = CliRunner()
     res = runner.invoke(main, ["list"])
     assert res.exit_code == 0 and "recovery:" in res.output and "none*, indicators*, full*" in res.output
-    for args, text in ((["-e", "half"], "unknown estimator"), (["--world", "synthetic:teapot"], "workpiece"),
+    for args, text in ((["-e", "half"], "unknown estimator"), (["-o", "workpiece=teapot"], "unknown workpiece"),
+                       (["--world", "synthetic:teapot"], "--world synthetic --option workpiece=teapot"),
                        (["--world", "worlds/nowhere.toml"], "no such world file"), (["--runs", "0"], "runs")):
         res = runner.invoke(main, ["compare", "recovery", *args])
         assert res.exit_code != 0 and text in res.output, res.output
