@@ -303,12 +303,11 @@ show_table(["injected", "indicator", "value", "threshold", "fired", "all faults 
 # defocused by a growing Gaussian (the exercise `blur_indicator` asks you to write all three):
 
 # %%
+from probrob.geometry.camera import project_from_pose
 from probrob.recovery.render import blur
 
-from probrob.recovery.camera import project
-
 sigmas = [0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0]
-uv, _ = project(T_true, DEFAULT_K, vm.model.vertices)          # the part's box, 40 px margin
+uv, _ = project_from_pose(T_true, DEFAULT_K, vm.model.vertices)  # the part's box, 40 px margin
 lo, hi = uv.min(axis=0) - 40, uv.max(axis=0) + 40
 around_part = rc.IndicatorContext((640, 480), (int(lo[0]), int(lo[1]), int(hi[0] - lo[0]), int(hi[1] - lo[1])))
 clean_render = render_model(vm.model, T_true, DEFAULT_K, (640, 480))
@@ -358,12 +357,13 @@ from probrob.viz.recovery import episode_figure, episode_table
 
 
 class Recording:
-    # the perception, unchanged; remembers every request and observation
+    # the perception, unchanged; remembers every request and the image it took
     def __init__(self, perception):
         self.perception, self.log = perception, []
+        self.view_model = perception.view_model
 
-    def __call__(self, request):
-        obs = self.perception(request)
+    def capture(self, request):
+        obs = self.perception.capture(request)
         self.log.append((request, obs))
         return obs
 
@@ -415,8 +415,10 @@ for mode in rc.ErrorHandling:
 show_table(["error handling", "stop", "actions", "camera moves", "ADD-S of the returned pose (mm)"], rows)
 
 # %% [markdown]
-# The loop only sees the `Perception` protocol: a request in, an image, its localisation and
-# the context out. The PyBullet world of the simulation layer
+# The loop only sees the `Perception` protocol: a request in, the image and how it was taken
+# (settings, camera pose, the expected region and distance) out; the recovery estimator
+# recognises the workpiece in it and runs the indicators, and the level's policy decides.
+# The PyBullet world of the simulation layer
 # (`probrob.sim.recovery_perception`: the IRB 120 on its mobile platform, the calibration
 # table on the robot, a toolbox, a lamp with specular highlights, occluders) implements the
 # same protocol, so the same loop runs there unchanged. It is not run here: it calibrates

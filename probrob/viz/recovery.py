@@ -203,13 +203,13 @@ def episode_table(requests: Sequence[Any], outcome: Any) -> str:
 
 def episode_figure(observations: Sequence[Any], outcome: Any, model: Any, K: ArrayLike, *,
                    max_cols: int = 4) -> Any:
-    """Every image of one episode with its decision; the localised pose in green where the
-    decision is reliable (:func:`draw_model_edges`).
+    """Every image of one episode with its decision; the returned pose in green on the image
+    whose decision was reliable (:func:`draw_model_edges`).
 
     Parameters
     ----------
-    observations : sequence of Observation
-        The perception's answers, in order (one per decision of ``outcome``).
+    observations : sequence of ImageObservation
+        The images the perception captured, in order (one per decision of ``outcome``).
     outcome : RecoveryOutcome
     model : PolyhedralModel
         The workpiece's model.
@@ -238,6 +238,6 @@ def episode_figure(observations: Sequence[Any], outcome: Any, model: Any, K: Arr
         ax = axes[k]
         ax.imshow(obs.image, cmap="gray", vmin=0, vmax=255)
         if d.reliable:
-            draw_model_edges(ax, model, obs.localisation.T_camera_object, K, color="lime", linewidth=1)
+            draw_model_edges(ax, model, outcome.T_camera_object, K, color="lime", linewidth=1)
         ax.set_title(f"image {k}: {_verdict(d)}", fontsize=7)
     return fig

@@ -176,9 +176,14 @@ def blur_episode():
     scene = rc.make_scene(vm, (rc.InjectedFault.BLUR,), rng=5)
     synthetic, log = rc.SyntheticPerception(scene), []
 
-    def perception(request):                   # the synthetic perception, its answers kept
-        log.append((request, synthetic(request)))
-        return log[-1][1]
+    class Recording:                           # the synthetic perception, its images kept
+        view_model = synthetic.view_model
+
+        def capture(self, request):
+            log.append((request, synthetic.capture(request)))
+            return log[-1][1]
+
+    perception = Recording()
 
     outcome = rc.run_recovery(perception, scene.initial_request(), mode=rc.ErrorHandling.FULL)
     requests, observations = zip(*log)
@@ -216,7 +221,7 @@ def test_episode_figure_every_image_and_the_pose_once_reliable(blur_episode):
         assert ax.get_title() == f"image {k}: {verdict}"
         edges = ax.get_lines()
         if d.reliable:
-            segments, _ = rc.views.visible_edges(vm.model, obs.localisation.T_camera_object)
+            segments, _ = rc.views.visible_edges(vm.model, outcome.T_camera_object)
             assert len(edges) == len(segments) > 0
             assert all(e.get_color() == "lime" for e in edges)
         else:

@@ -9,18 +9,13 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from probrob.arm.dh import IRB120, DHTable, forward_kinematics
-from probrob.arm.jacobian import numerical_jacobian
+from probrob.geometry.dh import IRB120, DHTable, forward_kinematics
+from probrob.geometry.jacobian import numerical_jacobian
 
 
 @pytest.fixture
 def jacobian(exercise_impl):
     return exercise_impl
-
-
-@pytest.fixture
-def reference(exercise_reference):
-    return exercise_reference
 
 
 @pytest.fixture
@@ -50,10 +45,10 @@ def test_shape(jacobian, rng):
     assert J.shape == (6, 6), f"expected shape (6, 6), got {J.shape}"
 
 
-def test_agrees_with_probrob(jacobian, reference, rng):
+def test_agrees_with_probrob(jacobian, exercise_reference, rng):
     for _ in range(10):
         q = _random_q(rng)
-        np.testing.assert_allclose(jacobian(IRB120, q), reference(IRB120, q), rtol=1e-10,
+        np.testing.assert_allclose(jacobian(IRB120, q), exercise_reference(IRB120, q), rtol=1e-10,
                                    atol=1e-12)
 
 

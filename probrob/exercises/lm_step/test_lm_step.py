@@ -8,19 +8,14 @@ import numpy as np
 import pytest
 from scipy.linalg import lstsq
 
-from probrob.arm.dh import IRB120, forward_kinematics
-from probrob.arm.jacobian import geometric_jacobian
 from probrob.arm.kernels import matrix_error, matrix_error_jacobian
+from probrob.geometry.dh import IRB120, forward_kinematics
+from probrob.geometry.jacobian import geometric_jacobian
 
 
 @pytest.fixture
 def step(exercise_impl):
     return exercise_impl
-
-
-@pytest.fixture
-def reference(exercise_reference):
-    return exercise_reference
 
 
 @pytest.fixture
@@ -42,11 +37,11 @@ def test_shape(step, rng):
         assert out.shape == (n,), f"expected shape ({n},), got {out.shape}"
 
 
-def test_agrees_with_probrob_kernel(step, reference, rng):
+def test_agrees_with_probrob_kernel(step, exercise_reference, rng):
     for _ in range(20):
         k, n = int(rng.integers(1, 15)), int(rng.integers(1, 8))
         J, e, lam = rng.normal(size=(k, n)), rng.normal(size=k), float(rng.uniform(1e-3, 10))
-        np.testing.assert_allclose(step(J, e, lam), reference(J, e, lam), rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(step(J, e, lam), exercise_reference(J, e, lam), rtol=1e-9, atol=1e-12)
 
 
 def test_agrees_with_stacked_least_squares(step, rng):
