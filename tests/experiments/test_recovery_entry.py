@@ -156,7 +156,8 @@ class MoveOnce(Policy):
 def test_a_policy_of_ones_own_runs_beside_the_levels():
     check_policy(MoveOnce(), CheckBeliefs([_first_belief()], bad_beliefs=[None]))
     spec = get_scenario("recovery")
-    doc = run_recovery_comparison(spec, runs=1, seed=5, jobs=1, world="synthetic", fast=False,
+    doc = run_recovery_comparison(spec, runs=1, seed=5, jobs=1, world="synthetic",
+                                  options=spec.resolve_options(), profile=spec.resolve_profile(),
                                   fault_sets=[(), ("reflection",)], calibration=False,
                                   estimators={"full": LEVELS["full"], "move once": MoveOnce()})
     assert list(doc["estimators"]) == ["full", "move once"]
@@ -165,7 +166,8 @@ def test_a_policy_of_ones_own_runs_beside_the_levels():
     assert eps["reflection"]["n_camera_moves"] == 1 and eps["reflection"]["n_images"] == 2
     assert eps["reflection"]["success"]                      # the move leaves the highlight behind
     with pytest.raises(ValueError, match="Policy"):
-        run_recovery_comparison(spec, runs=1, seed=5, jobs=1, world="synthetic", fast=True,
+        run_recovery_comparison(spec, runs=1, seed=5, jobs=1, world="synthetic",
+                                options=spec.resolve_options(), profile=spec.resolve_profile("fast"),
                                 calibration=False, estimators={"full": ErrorHandling.FULL})
 
 
