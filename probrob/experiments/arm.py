@@ -1,6 +1,6 @@
 """``probrob compare arm``: the eye-in-hand arm estimators on the paper's test motions.
 
-The scenarios (:class:`probrob.sim.arm_cell.ArmCellScenario`, world ``arm_cell``):
+The scenarios (:class:`probrob.sim.arm.scenario.ArmCellScenario`, world ``arm_cell``):
 
 Other arms: ``--world worlds/arm_cell_xarm6.toml`` (UFactory xArm 6) or
 ``--world worlds/arm_cell_iiwa.toml`` (KUKA iiwa, 7 joints) with any of them; the world
@@ -58,7 +58,7 @@ def make_arm(trajectory: str = "move_lin", **kwargs: Any):
     """``make_scenario(world, options, profile)`` for one of the paper's motions."""
 
     def make(world: str | None, options: NoOptions, profile: StepsProfile) -> Any:
-        from probrob.sim.arm_cell import ArmCellScenario
+        from probrob.sim.arm import ArmCellScenario
 
         return ArmCellScenario(world or "arm_cell", trajectory, profile.n_steps, stride=STRIDE,
                                **kwargs)

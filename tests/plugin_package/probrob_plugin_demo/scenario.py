@@ -18,7 +18,7 @@ PROFILES = {"full": StepsProfile(), "fast": StepsProfile(n_steps=12)}
 
 
 def make_short_corridor(world: str | None, options: NoOptions, profile: StepsProfile) -> Any:
-    from probrob.sim import CorridorScenario   # pybullet: only in the worker that runs it
+    from probrob.sim.corridor import CorridorScenario   # pybullet: only in the worker that runs it
 
     return CorridorScenario("short_corridor" if world is None else world, n_steps=profile.n_steps)
 
