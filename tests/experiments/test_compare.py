@@ -179,3 +179,16 @@ def test_worker_errors_keep_their_type():
     for jobs in (1, 2):
         with pytest.raises(WorldError, match="broken.toml"):
             compare(spec, runs=2, jobs=jobs)
+
+
+def test_a_scenario_without_the_declared_attributes_is_a_clear_error():
+    class NoWorldPath(RandomWalkScenario):
+        def __getattribute__(self, name):
+            if name == "world_path":
+                raise AttributeError(name)
+            return super().__getattribute__(name)
+
+    spec = walk_fakes.ScenarioSpec(**{**WALK.__dict__,
+                                      "make_scenario": lambda world, options, profile: NoWorldPath(3)})
+    with pytest.raises(ValueError, match="returned a NoWorldPath without world_path"):
+        compare(spec, runs=1)
