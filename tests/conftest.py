@@ -6,6 +6,10 @@ import pytest
 
 from probrob.geometry.dh import IRB120
 
+#: The example plug-in packages are installed and graded by ``tests/plugins``, never collected
+#: here: their exercises' test files belong to the packages (and share basenames).
+collect_ignore = ["plugin_package", "plugin_package_malformed"]
+
 
 @pytest.fixture
 def random_q(rng):
