@@ -75,6 +75,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from probrob.experiments.options import option
+from probrob.experiments.references import EstimatorReference
 from probrob.experiments.registry import ScenarioSpec, register_scenario
 from probrob.experiments.runner import _execute, summarise_runs, versions
 from probrob.experiments.tables import _fmt
@@ -87,7 +88,7 @@ from probrob.recovery.policies import AcceptUnchecked, RecoveryPlanner, ReportFa
 from probrob.recovery.recognition import build_view_model
 from probrob.recovery.synthetic import InjectedFault
 
-__all__ = ["LEVELS", "SYNTHETIC_WORLD", "DEFAULT_WORLD", "TOLERANCE_MM", "TARGETS", "RecoveryOptions",
+__all__ = ["as_policy", "LEVELS", "SYNTHETIC_WORLD", "DEFAULT_WORLD", "TOLERANCE_MM", "TARGETS", "RecoveryOptions",
            "RecoveryProfile", "RECOVERY_PROFILES", "fault_set_name", "resolve_world", "run_scene",
            "run_calibration", "run_recovery_comparison", "recovery_table", "RECOVERY"]
 
@@ -186,6 +187,30 @@ def _factory(world: dict[str, Any]) -> tuple[Any, Callable]:
 
 
 # -- one scene, all levels ------------------------------------------------------------------------
+def as_policy(name: str, value: Any) -> Policy:
+    """``value`` as the recovery policy named ``name``.
+
+    A :class:`~probrob.core.policy.Policy` is taken as it is; anything else must be a
+    factory taking no arguments that makes one: a Policy subclass, a function, or an
+    ``-e module:factory`` / ``-e file.py:factory`` reference of the command line
+    (:class:`~probrob.experiments.references.EstimatorReference`, imported here).
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is neither, or its factory does not return a Policy.
+    """
+    if isinstance(value, Policy):
+        return value
+    factory = value.load() if isinstance(value, EstimatorReference) else value
+    made = factory() if callable(factory) and not isinstance(factory, Policy) else factory
+    if not isinstance(made, Policy):
+        raise ValueError(f"estimators: {name!r} is a {type(value).__name__} giving "
+                         f"{type(made).__name__}; expected a Policy or a factory () -> Policy "
+                         f"(known levels: {', '.join(LEVELS)})")
+    return made
+
+
 def run_scene(world: dict[str, Any], faults: Sequence[str], scene_seed: int, levels: Mapping[str, Policy],
               tolerance_mm: float = TOLERANCE_MM) -> dict[str, Any]:
     """One scene under every level in ``levels`` (name -> policy; the same seed): the
@@ -325,11 +350,11 @@ def run_recovery_comparison(spec: ScenarioSpec, *, runs: int, seed: int, jobs: i
     from joblib import delayed
 
     where = resolve_world(world, options)
-    levels = dict(LEVELS if estimators is None else estimators)
-    bad = [n for n, p in levels.items() if not isinstance(p, Policy)]
-    if bad or not levels:
+    levels = {name: as_policy(name, value)
+              for name, value in (LEVELS if estimators is None else estimators).items()}
+    if not levels:
         raise ValueError(f"estimators: expected a mapping of level name -> Policy (known: {', '.join(LEVELS)}), "
-                         f"got {bad or 'none'}")
+                         "got none")
     names = list(levels)
     n_eps = int(runs) if profile.max_episodes is None else min(int(runs), profile.max_episodes)
     sets = DEFAULT_FAULT_SETS if fault_sets is None else tuple(tuple(f) for f in fault_sets)

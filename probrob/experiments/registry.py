@@ -231,7 +231,8 @@ class ScenarioSpec:
         calls it ``NAME``, or the factory's name), or, from Python, a callable ``(scenario)
         -> Estimator`` (named by its ``__name__``). A mapping of ``name -> factory`` (or
         ``name -> "module:factory"``) is taken as is, so researchers can run their own
-        estimator without registering it.
+        estimator without registering it; for a scenario with a ``run`` hook its values are
+        whatever that hook takes (a recovery Policy, say), and the hook checks them.
 
         Raises
         ------
@@ -244,7 +245,7 @@ class ScenarioSpec:
         if isinstance(names, Mapping):
             out = {str(n): (parse_reference(f)[1] if isinstance(f, str) else f)
                    for n, f in names.items()}
-            if not out or not all(callable(f) for f in out.values()):
+            if not out or (self.run is None and not all(callable(f) for f in out.values())):
                 raise ValueError("estimators: expected a non-empty mapping of name -> factory")
             return out
         if isinstance(names, str) or callable(names):

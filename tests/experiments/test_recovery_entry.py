@@ -8,7 +8,7 @@ import pytest
 from click.testing import CliRunner
 
 from probrob.cli import main
-from probrob.experiments import compare, get_scenario, metrics_equal
+from probrob.experiments import compare, get_scenario, metrics_equal, read_json
 from probrob.experiments.recovery import (LEVELS, RecoveryOptions, fault_set_name, recovery_table, resolve_world,
                                           run_recovery_comparison)
 from probrob.recovery.episodes import DEFAULT_FAULT_SETS, run_episode
@@ -176,3 +176,50 @@ def _first_belief():
     scene = make_scene(vm, ("reflection",), rng=5)
     est = RecoveryEstimator(vm).reset(rng=0)
     return est.update(SyntheticPerception(scene).capture(scene.initial_request())).belief_
+
+
+POLICY_FILE = """
+from dataclasses import replace
+
+from probrob.core.policy import Policy
+from probrob.recovery.planner import RecoveryAction, RecoveryOperator, StopReason
+from probrob.recovery.policies import Stop
+
+
+class MoveOnce(Policy):
+    action_type = (RecoveryAction, Stop)
+
+    def _propose(self, belief):
+        if belief.reliable:
+            return Stop(StopReason.RELIABLE, "reliable")
+        if belief.actions:
+            return Stop(StopReason.REPORTED, "still not reliable after one move")
+        return RecoveryAction(RecoveryOperator.MOVE_CAMERA, belief.faults[0], "viewpoint 1",
+                              replace(belief.request, viewpoint=1), ("move",))
+"""
+
+
+def test_a_policy_from_ones_own_file_on_the_command_line_and_from_compare(tmp_path):
+    """``probrob compare recovery -e full,mine=FILE.py:MoveOnce``: the user's policy class runs
+    beside a built-in level in one table, and ``compare()`` takes an instance the same way."""
+    import subprocess
+    import sys
+
+    (tmp_path / "my_policy.py").write_text(POLICY_FILE, encoding="utf-8")
+    out = tmp_path / "report"
+    proc = subprocess.run([sys.executable, "-m", "probrob.cli", "compare", "recovery", "--fast",
+                           "--runs", "1", "--no-figures", "--out", str(out), "--json",
+                           str(tmp_path / "r.json"),
+                           "-e", f"full,mine={tmp_path / 'my_policy.py'}:MoveOnce"],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    doc = read_json(tmp_path / "r.json")
+    assert list(doc["estimators"]) == ["full", "mine"]
+    assert "| mine |" in (out / "table.md").read_text()
+    bad = subprocess.run([sys.executable, "-m", "probrob.cli", "compare", "recovery", "--fast",
+                          "--runs", "1", "-e", f"x={tmp_path / 'my_policy.py'}:POLICY_NOT_THERE"],
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 1 and len(bad.stderr.strip().splitlines()) == 1
+    assert "Traceback" not in bad.stderr
+    with pytest.raises(ValueError, match="Policy"):
+        compare("recovery", {"x": 3}, runs=1, fast=True)
