@@ -151,6 +151,20 @@ def _check_scenario(spec: ScenarioSpec, scenario: Any) -> None:
                          "(see probrob.core.scenario.Scenario)")
 
 
+#: What the runner uses of an estimator (the Estimator contract; duck types are welcome).
+ESTIMATOR_MEMBERS = ("reset", "predict", "update", "estimate", "angular_dims")
+
+
+def _made(name: str, estimator: Any) -> Any:
+    """``estimator`` as a factory made it, checked before any run uses it."""
+    missing = [m for m in ESTIMATOR_MEMBERS if not hasattr(estimator, m)]
+    if missing:
+        raise ValueError(f"estimators: the factory of {name!r} returned a {type(estimator).__name__} "
+                         f"without {', '.join(missing)}; expected an Estimator "
+                         "(probrob.core.Estimator or an object with its methods)")
+    return estimator
+
+
 def run_episode(spec: ScenarioSpec, run: int, run_seed: np.random.SeedSequence,
                 factories: Mapping[str, Callable[[Any], Any]], world: str | None = None,
                 options: Any = None, profile: Any = None, max_frames: int = 60) -> dict[str, Any]:
@@ -167,7 +181,7 @@ def run_episode(spec: ScenarioSpec, run: int, run_seed: np.random.SeedSequence,
     try:
         _check_scenario(spec, scenario)
         episode = record_episode(scenario, seed)
-        estimators = {name: make(scenario) for name, make in factories.items()}
+        estimators = {name: _made(name, make(scenario)) for name, make in factories.items()}
         prior = spec.prior(scenario) if spec.prior is not None else None
         context = spec.metrics_context(scenario) if spec.metrics_context is not None else None
         info = spec.describe(scenario) if (spec.describe is not None and run == 0) else None

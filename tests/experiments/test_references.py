@@ -109,3 +109,17 @@ def test_cli_runs_a_file_factory_beside_a_registered_one(walk_cli, tmp_path):
                                        "--fast", "--no-figures", "--out", str(tmp_path / "o"), "--jobs", "2"])
     assert result.exit_code == 0, result.output
     assert "| kalman |" in result.stdout and "| mine |" in result.stdout
+
+
+def test_a_factory_that_makes_no_estimator_is_a_clear_error(tmp_path):
+    """``-e file.py:factory`` whose factory returns something else: one line naming it."""
+    from probrob.cli import main
+
+    (tmp_path / "not_a_filter.py").write_text("def make(scenario):\n    return 42\n")
+    result = CliRunner().invoke(main, ["compare", "corridor", "--fast", "--runs", "1", "--no-figures",
+                                       "--out", str(tmp_path / "out"),
+                                       "-e", f"{tmp_path / 'not_a_filter.py'}:make"])
+    assert result.exit_code == 1
+    line = result.output.strip().splitlines()[-1]
+    assert line.startswith("probrob: error: estimators: the factory of 'make' returned a int")
+    assert "Traceback" not in result.output
