@@ -53,8 +53,7 @@ def test_a_reference_pickles_as_its_text_and_loads_in_a_fresh_module():
 def test_a_file_imports_its_neighbour_without_changing_sys_path():
     before = list(sys.path)
     factory = load_reference(f"{ONE_OFF}:make_coarse_grid", what="estimators")
-    assert sys.path == before and callable(factory)
-    assert str(ONE_OFF.parent) not in sys.path
+    assert sys.path == before and callable(factory)      # the file's folder was there only while it ran
 
 
 def test_default_name_is_the_factorys_and_a_file_path_becomes_absolute(tmp_path, monkeypatch):

@@ -177,10 +177,14 @@ def test_codebook_of_another_object_or_grid_is_refused(episode, cube_pca, monkey
     from probrob.experiments import tracking as entry
     from probrob.tracking import Codebook
 
-    sc, _ = episode
+    from probrob.experiments import get_scenario
+
     other, enc, _ = cube_pca
+    profile = get_scenario("tracking").resolve_profile("fast")          # as the comparison builds it
+    sc = entry._scenario_class()("tracking_table", profile, objects=("mug",), n_steps=4, grid=GRID,
+                                 cache_dir=episode[0].cache_dir)
+    sc.reset(seed=6)
     monkeypatch.setattr(sc, "codebook", lambda *a, **k: (other, enc))
-    sc.fast = True
     with pytest.raises(ValueError, match="^codebook: built for object 'cube', not 'mug'"):
         entry.multi_view(sc)
     grid30 = RotationGrid(30.0)
@@ -190,3 +194,4 @@ def test_codebook_of_another_object_or_grid_is_refused(episode, cube_pca, monkey
     with pytest.raises(ValueError, match="^codebook: built for so3grid-30deg, not "
                                          "so3grid-15deg"):
         entry.single_view_dae(sc)
+    sc.close()
