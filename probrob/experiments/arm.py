@@ -1,6 +1,6 @@
 """``probrob compare arm``: the eye-in-hand arm estimators on the paper's test motions.
 
-The scenarios (:class:`probrob.sim.arm_cell.ArmCellScenario`, world ``arm_cell``):
+The scenarios (:class:`probrob.sim.arm.scenario.ArmCellScenario`, world ``arm_cell``):
 
 Other arms: ``--world worlds/arm_cell_xarm6.toml`` (UFactory xArm 6) or
 ``--world worlds/arm_cell_iiwa.toml`` (KUKA iiwa, 7 joints) with any of them; the world
@@ -56,7 +56,7 @@ def make_arm(trajectory: str = "move_lin", **kwargs: Any):
     """``make_scenario(world, fast)`` for one of the paper's motions."""
 
     def make(world: str | None, fast: bool) -> Any:
-        from probrob.sim.arm_cell import ArmCellScenario
+        from probrob.sim.arm import ArmCellScenario
 
         n_steps = FAST_STEPS if fast else None
         return ArmCellScenario(world or "arm_cell", trajectory, n_steps, stride=STRIDE, **kwargs)
@@ -226,7 +226,7 @@ def _spec(name: str, trajectory: str, description: str, **kwargs: Any) -> Scenar
         metrics_context=arm_context))
 
 
-ARM = _spec("arm", "move_lin", "Eye-in-hand IRB 120 (seed 002): RGB-D SLAM / VO -> LM IK joints "
+ARM = _spec("arm", "move_lin", "Eye-in-hand IRB 120 (Eye-In-Hand Pose Estimation of Industrial Robots): RGB-D SLAM / VO -> LM IK joints "
             "vs encoders on Move_lin, Table I metrics")
 ARM_MOVE_ROT = _spec("arm_move_rot", "move_rot", "Eye-in-hand IRB 120 on Move_rot (+-314 mrad "
                      "about the base axes), Table I metrics")

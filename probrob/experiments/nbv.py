@@ -7,22 +7,22 @@ pre-grasp planning on mobile robots"). Each run:
 
 1. one object of ``worlds/tracking_table.toml`` (run ``i`` tracks ``objects[i % 8]``, so 16
    runs see every object twice; symmetric ones are where a good view matters) and an
-   approach of :class:`~probrob.sim.tracking.TrackingScenario`, tracked by the single-view
+   approach of :class:`~probrob.sim.tracking.scenario.TrackingScenario`, tracked by the single-view
    RBPF (the robot camera, the one the robot can move; :class:`TrackingRBPF`);
 2. at the end of the approach the strategies, each a :class:`~probrob.core.policy.Policy`
    on the filter's belief over the candidate moves of
-   :func:`~probrob.sim.tracking_nbv.orbit_candidates` about the *estimated* object,
+   :func:`~probrob.sim.tracking.nbv.orbit_candidates` about the *estimated* object,
    propose a move: ``nbv`` (:class:`~probrob.tracking.nbv.NextBestView`, the lowest
    expected entropy, its noise model calibrated on the object's codebook renders; it
    scores every candidate, and its scores give every strategy's expected reduction),
-   ``fixed`` (an orbit of 30 degrees, :data:`~probrob.sim.tracking_nbv.FIXED_MOVE`,
+   ``fixed`` (an orbit of 30 degrees, :data:`~probrob.sim.tracking.nbv.FIXED_MOVE`,
    :class:`~probrob.tracking.nbv.FixedMovePolicy`), ``none`` (stay and look again,
    :class:`~probrob.tracking.nbv.StayPolicy`) and two more baselines, ``closer``
    (straight towards the object to 3/4 of the distance,
-   :data:`~probrob.sim.tracking_nbv.CLOSER_MOVE`: is nbv more than "go closer"?) and
+   :data:`~probrob.sim.tracking.nbv.CLOSER_MOVE`: is nbv more than "go closer"?) and
    ``random`` (a seeded random candidate move, :class:`~probrob.tracking.nbv.RandomMovePolicy`);
 3. the strategies branch from the same filter (copies, same generator state): each
-   executes its move (:func:`~probrob.sim.tracking_nbv.execute_move`, same noise seed) and
+   executes its move (:func:`~probrob.sim.tracking.nbv.execute_move`, same noise seed) and
    the filter copy takes one step, ``predict`` with the move's control and ``update`` with
    the new view.
 
@@ -144,7 +144,7 @@ def run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | Non
 def _run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | None, fast: bool,
                      strategies: tuple) -> dict[str, Any]:
     from probrob.sim.tracking import TrackingScenario
-    from probrob.sim.tracking_nbv import (CLOSER_MOVE, FIXED_MOVE, calibrate_observation_model,
+    from probrob.sim.tracking.nbv import (CLOSER_MOVE, FIXED_MOVE, calibrate_observation_model,
                                           execute_move, object_estimate_world, orbit_candidates)
     from probrob.tracking import RotationGrid
     from probrob.tracking.entropy import belief_entropy

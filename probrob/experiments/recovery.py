@@ -148,7 +148,7 @@ def _sim_module():
 
 def _sim_factory(path: str) -> tuple[Any, Callable]:
     """(view_model, perception_factory) of a simulation world file: its
-    :class:`~probrob.sim.recovery_perception.SimPerceptionFactory` and its workpiece."""
+    :class:`~probrob.sim.recovery.perception.SimPerceptionFactory` and its workpiece."""
     factory = _sim_module().make_perception_factory(path)
     return _view_model(factory.workpiece), factory
 

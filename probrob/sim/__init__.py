@@ -2,14 +2,22 @@
 
 This is the only layer that imports pybullet. The capability packages
 (:mod:`probrob.corridor`, ...) never do, so their estimators run on real images too.
+
+The modules at the top of this package are the world kernel: :mod:`~probrob.sim.world`,
+:mod:`~probrob.sim.worldfile` and :mod:`~probrob.sim.schema` (the TOML world file),
+:mod:`~probrob.sim.camera`, :mod:`~probrob.sim.robots`, :mod:`~probrob.sim.paths`,
+:mod:`~probrob.sim.assets`, :mod:`~probrob.sim.transforms`, :mod:`~probrob.sim.cache` (the
+disk cache) and :mod:`~probrob.sim.scenario` (:class:`~probrob.sim.scenario.ScenarioBase`).
+Each capability has a subpackage with its scenario: :mod:`probrob.sim.corridor`,
+:mod:`probrob.sim.localization`, :mod:`probrob.sim.tracking`, :mod:`probrob.sim.arm`,
+:mod:`probrob.sim.recovery`, :mod:`probrob.sim.cooperative`; it imports only the kernel,
+:mod:`probrob.core` and its own lecture package.
 """
 
 from probrob.sim.camera import (
     Camera, Frame, apply_noise, decode_segmentation, depth_from_zbuffer, projection_matrix_from_K,
     view_matrix_from_pose,
 )
-from probrob.sim.corridor import CorridorScenario
-from probrob.sim.localization import LocalizationScenario
 from probrob.sim.paths import resolve_world_path, worlds_dir
 from probrob.sim.robots import BaseMount, LinkMount, Robot, WorldMount
 from probrob.sim.world import World, load_world
@@ -19,7 +27,7 @@ from probrob.sim.worldfile import (
 
 __all__ = [
     "Camera", "Frame", "apply_noise", "decode_segmentation", "depth_from_zbuffer", "projection_matrix_from_K",
-    "view_matrix_from_pose", "CorridorScenario", "LocalizationScenario", "resolve_world_path", "worlds_dir",
+    "view_matrix_from_pose", "resolve_world_path", "worlds_dir",
     "BaseMount", "LinkMount", "Robot", "WorldMount", "World", "load_world",
     "BodySpec", "CameraSpec", "LightSpec", "NoiseSpec", "RobotSpec", "WorldSpec",
     "read_world_file",
