@@ -49,6 +49,7 @@ from IPython.display import Markdown, display
 from scipy.spatial.transform import Rotation
 
 FAST = os.environ.get("PROBROB_FAST", "0") == "1"
+PROFILE = "fast" if FAST else "full"   # the comparisons' size (`probrob list` shows each's)
 SEED = 0
 OBJECT = "duck"                      # one of the eight objects of worlds/tracking_table.toml
 STEP_DEG = 15.0 if FAST else 10.0    # orientation bins (the paper: 5 degrees)
@@ -302,9 +303,10 @@ plt.show()
 # %% [markdown]
 # ## 3. The filter on one episode: single view against multi-view
 #
-# `MultiViewRBPF` is the whole filter; the comparison's `TrackingRBPF` is the same with two
-# additions for bookkeeping (its state also carries the spreads, and an update whose fused
-# likelihood underflows is retried with a wider $\sigma$). One step:
+# `MultiViewRBPF` is the whole filter (an update whose fused likelihood underflows is retried
+# with a wider $\sigma$, its `underflow_widening`); the comparison's `TrackingRBPF` is the same
+# with two additions for bookkeeping (its state also carries the spreads and those retries, and
+# its prior keeps only its cameras' components). One step:
 #
 # 1. **resample** the translation particles by their weights (low variance), then
 #    **propagate** them through the transform chains of the slides: a particle that came
@@ -445,7 +447,7 @@ from probrob.experiments import compare, summary_line
 from probrob.experiments.tracking import tracking_table
 from probrob.viz.tracking import add_bars, errors_over_time
 
-doc = compare("tracking", runs=RUNS, seed=0, jobs=1, fast=FAST)
+doc = compare("tracking", runs=RUNS, seed=0, jobs=1, profile=PROFILE)
 print(summary_line(doc))
 display(Markdown(tracking_table(doc)))
 

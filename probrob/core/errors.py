@@ -29,3 +29,14 @@ class PluginError(ProbrobError, ValueError):
     def __init__(self, message: str, *, plugin: str = "", group: str = "", name: str = "") -> None:
         super().__init__(message)
         self.plugin, self.group, self.name = plugin, group, name
+
+
+class LikelihoodUnderflowError(ProbrobError, ValueError):
+    """An observation's likelihood is zero (in floating point) under the whole belief: no
+    hypothesis explains it, so Bayes' rule has nothing to normalise (Thrun, Burgard, Fox,
+    *Probabilistic Robotics*, Table 2.1: the normaliser eta would be the inverse of a zero
+    sum).
+
+    A filter may answer by widening its likelihood and trying again, or by skipping the
+    update; a caller tells this case from bad input by its type, not by its message.
+    """

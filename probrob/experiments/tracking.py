@@ -24,10 +24,11 @@ same code path, :class:`~probrob.tracking.MultiViewRBPF`):
   centred crop's), which costs the single view its translation.
 
 Runs: each run tracks one object, ``objects[scenario_seed % 8]`` (the run's seed chooses;
-``--world tracking_table:duck,mug`` restricts the pool, ``--fast`` uses duck and cube, 4
-steps, the 15 degree grid and 20 particles; the full comparison 12 steps, the paper's 5 degree
-grid (191,808 rotations; 1 min 22 s for ``--runs 16 --jobs 2`` on 2 cores, codebooks
-included), 100 particles; M = 50 locks the three-camera filter into a wrong mode more often).
+``--option objects=duck,mug`` restricts the pool, :class:`TrackingOptions`). The profiles
+(:data:`TRACKING_PROFILES`): ``fast`` uses duck and cube, 4 steps, the 15 degree grid and 20
+particles; ``full`` 12 steps, the paper's 5 degree grid (191,808 rotations; 1 min 22 s for
+``--runs 16 --jobs 2`` on 2 cores, codebooks included), 100 particles; M = 50 locks the
+three-camera filter into a wrong mode more often).
 
 Metrics per run (errors of ``T^{cr_t}_o`` in the robot camera frame, over the steps
 ``0..n``): ``translation_error_{final,mean}_mm``, ``orientation_error_{final,mean}_deg``
@@ -35,21 +36,24 @@ Metrics per run (errors of ``T^{cr_t}_o`` in the robot camera frame, over the st
 estimate's uncertainty), ``orientation_loglik_{final,mean}`` (log R_t(bin of the true
 rotation) + log N, 0 = uniform, floored at -30), ``add_final_mm``, ``adds_final_mm``,
 ``add_mean_mm``, ``adds_mean_mm`` (ADD / ADD-S over the visual mesh vertices),
-``converge_steps``
-(first step after which translation < 30 mm and orientation < 30 deg stay, ``n`` if never),
-``object_index``, ``widened_updates`` / ``skipped_updates`` (see
-:meth:`TrackingRBPF._update`), and the per-step traces ``t_err_mm_kk`` /
-``r_err_deg_kk``, the uncertainties ``t_spread_mm_kk`` / ``r_spread_deg_kk`` and the
+``converge_steps`` (first step after which translation < 30 mm and orientation < 30 deg
+stay, ``n`` if never), ``object_index``, ``widened_updates`` / ``skipped_updates``
+(updates whose fused likelihood underflowed, retried wider / skipped: the filter's
+``underflow_widening``), and the per-step traces ``t_err_mm_kk`` / ``r_err_deg_kk``, the
+uncertainties ``t_spread_mm_kk`` / ``r_spread_deg_kk`` and the
 orientation log-likelihood ``loglik_kk`` (kk = 00..n) for the figures.
 
 How the runner's channels are used: :class:`TrackingRBPF` (the filter, its prior restricted
 to its cameras) records the state ``(t, rotvec, translation spread (m), orientation spread
-(deg))`` and, as ``log_prob``, the orientation log-likelihood of the truth.
+(deg), widened updates, skipped updates)`` and, as ``log_prob``, the orientation
+log-likelihood of the truth.
 """
 
 from __future__ import annotations
 
+import functools
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -58,18 +62,40 @@ from scipy.spatial.transform import Rotation
 
 from probrob.core.estimator import Estimate
 from probrob.experiments.episode import EpisodeResult
+from probrob.experiments.options import option
 from probrob.experiments.registry import ScenarioSpec, register_scenario
 from probrob.experiments.scenarios import steps_to_threshold
 from probrob.tracking import MultiViewRBPF, RotationGrid, TranslationPrior
 
 __all__ = ["TrackingRBPF", "make_tracking", "multi_view", "single_view", "multi_view_dae",
            "single_view_dae", "tracking_metrics", "pose_errors", "add_metrics",
-           "tracking_table", "single_view_better", "FAST_OBJECTS", "SETTINGS"]
+           "tracking_table", "single_view_better", "TrackingOptions", "TrackingProfile",
+           "TRACKING_PROFILES"]
 
-FAST_OBJECTS = ("duck", "cube")
-#: Scenario and filter settings of the full and the fast comparison.
-SETTINGS = {False: {"n_steps": 12, "step_deg": 5.0, "n_particles": 100, "dae": "full"},
-            True: {"n_steps": 4, "step_deg": 15.0, "n_particles": 20, "dae": "fast"}}
+
+@dataclass(frozen=True)
+class TrackingOptions:
+    """What ``probrob compare tracking`` tracks."""
+
+    objects: tuple[str, ...] = option((), "the objects the runs draw from; empty: the profile's "
+                                          "pool, else the world's [tracking] objects")
+
+
+@dataclass(frozen=True)
+class TrackingProfile:
+    """The scenario's and the filters' sizes of a tracking comparison."""
+
+    n_steps: int = option(12, "steps of the approach after the first view")
+    step_deg: float = option(5.0, "rotation grid spacing (deg) of the codebooks")
+    n_particles: int = option(100, "particles of every filter")
+    dae: str = option("full", "the auto-encoder's size: 'full' (DAE_OPTIONS) or 'fast'")
+    objects: tuple[str, ...] = option((), "the object pool when the option objects is empty "
+                                          "(empty: the world's)")
+
+
+TRACKING_PROFILES = {"full": TrackingProfile(),
+                     "fast": TrackingProfile(n_steps=4, step_deg=15.0, n_particles=20, dae="fast",
+                                             objects=("duck", "cube"))}
 TRANSLATION_CONVERGED_MM = 30.0
 ORIENTATION_CONVERGED_DEG = 30.0
 #: Orientation log-likelihoods below this (a true bin of probability ~0) count as this.
@@ -102,9 +128,9 @@ class TrackingRBPF(MultiViewRBPF):
     * ``reset(prior)`` keeps only the prior components of cameras it uses (the single view
       starts from the robot camera's detection);
     * :meth:`estimate` returns the state ``(t (3), rotvec (3), translation spread (m),
-      orientation spread (deg), updates with a widened kernel, updates skipped)`` (counts
-      since reset, see :meth:`_update`); its ``log_prob`` is the orientation
-      log-likelihood of the truth.
+      orientation spread (deg), updates with a widened likelihood, updates skipped)`` (the
+      filter's counts since reset, see its ``underflow_widening``); its ``log_prob`` is the
+      orientation log-likelihood of the truth.
     """
 
     def _reset(self, prior: Any, rng: np.random.Generator) -> Any:
@@ -117,67 +143,55 @@ class TrackingRBPF(MultiViewRBPF):
                                          tuple(prior.names[i] for i in keep))
         return super()._reset(prior, rng)
 
-    def reset(self, prior: Any = None, *, rng: Any = None) -> "TrackingRBPF":
-        self.n_widened_ = self.n_skipped_ = 0
-        return super().reset(prior, rng=rng)
-
-    def _update(self, observation: Any) -> Any:
-        """The filter's update; when the fused likelihood underflows to zero under every
-        particle (float32 ``exp`` of the product over cameras), retry with the kernel
-        twice and four times as wide (PoseRBPF's initialisation width is 0.1), then skip
-        the update. Counted in the state's last two entries."""
-        sigma = self.likelihood_sigma
-        try:
-            for factor in (1.0, 2.0, 4.0):
-                self.likelihood_sigma = sigma * factor
-                try:
-                    belief = super()._update(observation)
-                except ValueError as err:
-                    if "all-zero likelihood" not in str(err):
-                        raise
-                    continue
-                self.n_widened_ += factor > 1
-                return belief
-        finally:
-            self.likelihood_sigma = sigma
-        self.n_skipped_ += 1
-        return self.belief_
-
     def estimate(self) -> Estimate:
         e = super().estimate()
-        extra = [e.info["translation_spread_m"], e.info["orientation_spread_deg"],
-                 getattr(self, "n_widened_", 0), getattr(self, "n_skipped_", 0)]
+        extra = [e.info[k] for k in ("translation_spread_m", "orientation_spread_deg",
+                                     "widened_updates", "skipped_updates")]
         return Estimate(np.concatenate([e.state, extra]), None, e.spread,
                         _OrientationDensity(e.belief), e.info)
 
 
 # -- scenario and estimators -----------------------------------------------------------------
-def make_tracking(world: str | None, fast: bool) -> Any:
-    """``world``: ``None`` / ``"tracking_table"`` / ``"tracking_table:duck,mug"`` (object pool)."""
+@functools.cache
+def _scenario_class() -> type:
+    """TrackingScenario with the comparison's profile (defined lazily: pybullet)."""
     from probrob.sim.tracking import TrackingScenario
 
-    name, _, objects = (world or "tracking_table").partition(":")
-    pool = tuple(o.strip() for o in objects.split(",") if o.strip()) or \
-        (FAST_OBJECTS if fast else None)
-    s = SETTINGS[bool(fast)]
-    scenario = TrackingScenario(name, None, n_steps=s["n_steps"],
-                                grid=RotationGrid(s["step_deg"]), objects=pool)
-    scenario.fast = bool(fast)
-    return scenario
+    class ComparedTrackingScenario(TrackingScenario):
+        """A :class:`~probrob.sim.tracking.TrackingScenario` built for a comparison.
+
+        Attributes
+        ----------
+        profile : TrackingProfile
+            The comparison's sizes; the filters' factories read ``n_particles`` and ``dae``.
+        """
+
+        def __init__(self, world: Any, profile: TrackingProfile, **kwargs: Any):
+            super().__init__(world, None, **kwargs)
+            self.profile = profile
+
+    return ComparedTrackingScenario
+
+
+def make_tracking(world: str | None, options: TrackingOptions, profile: TrackingProfile) -> Any:
+    """The approach of ``world`` (default ``tracking_table``) to an object of the pool."""
+    pool = options.objects or profile.objects or None
+    return _scenario_class()(world or "tracking_table", profile, n_steps=profile.n_steps,
+                             grid=RotationGrid(profile.step_deg), objects=pool)
 
 
 def _filter(scenario: Any, cameras: Any, encoder: str = "pca") -> TrackingRBPF:
     from probrob.sim.tracking import DAE_FAST_OPTIONS, DAE_OPTIONS, DAE_TRAIN
 
-    settings = SETTINGS[bool(getattr(scenario, "fast", False))]
+    profile = scenario.profile
     if encoder == "pca":
         codebook, enc = scenario.codebook("pca")
     else:
-        fast = settings["dae"] == "fast"
+        fast = profile.dae == "fast"
         codebook, enc = scenario.codebook("dae", DAE_FAST_OPTIONS if fast else DAE_OPTIONS,
-                                          n_train=DAE_TRAIN[settings["dae"]])
+                                          n_train=DAE_TRAIN[profile.dae])
     codebook.check_matches(object_name=scenario.object_name, grid=scenario.grid)
-    return TrackingRBPF(codebook, enc, cameras=cameras, n_particles=settings["n_particles"],
+    return TrackingRBPF(codebook, enc, cameras=cameras, n_particles=profile.n_particles,
                         crop_size_m=scenario.config.crop_size_m)
 
 
@@ -219,7 +233,7 @@ def describe_tracking(scenario: Any) -> dict:
 
 def snapshot_tracking(belief: Any) -> dict:
     """Generic Gaussian keys (translation x) plus the translation mean and the spreads."""
-    b = getattr(belief, "belief", belief)
+    b = belief.belief if isinstance(belief, _OrientationDensity) else belief
     mean, cov = np.asarray(b.translation_mean()), np.asarray(b.translation_cov())
     return {"kind": "gaussian", "mean": float(mean[0]), "std": float(math.sqrt(max(cov[0, 0], 0))),
             "translation_mean": mean.tolist(),
@@ -372,4 +386,6 @@ TRACKING = register_scenario(ScenarioSpec(
     prior=tracking_prior,
     metrics_context=tracking_context,
     snapshot=snapshot_tracking,
+    options=TrackingOptions,
+    profiles=TRACKING_PROFILES,
 ))

@@ -9,7 +9,7 @@ from click.testing import CliRunner
 
 from probrob.cli import main
 from probrob.experiments import compare, get_scenario, metrics_equal
-from probrob.experiments.recovery import (LEVELS, fault_set_name, recovery_table, resolve_world,
+from probrob.experiments.recovery import (LEVELS, RecoveryOptions, fault_set_name, recovery_table, resolve_world,
                                           run_recovery_comparison)
 from probrob.recovery.episodes import DEFAULT_FAULT_SETS, run_episode
 from probrob.recovery.models import wedge
@@ -94,7 +94,8 @@ def test_episode_matches_a_direct_run_of_the_pure_layer(fast_doc):
 
 def test_same_seed_same_document_any_jobs():
     spec = get_scenario("recovery")
-    kw = dict(runs=2, seed=5, world="synthetic", fast=False, fault_sets=SMALL, calibration=False,
+    kw = dict(runs=2, seed=5, world="synthetic", options=spec.resolve_options(),
+              profile=spec.resolve_profile("full"), fault_sets=SMALL, calibration=False,
               estimators={"none": LEVELS["none"], "full": LEVELS["full"]})
     a = run_recovery_comparison(spec, jobs=1, **kw)
     b = run_recovery_comparison(spec, jobs=2, **kw)
@@ -107,18 +108,24 @@ def test_same_seed_same_document_any_jobs():
 def test_level_selection_and_world_errors():
     with pytest.raises(ValueError, match="unknown estimator 'half'"):
         compare("recovery", ["half"], runs=1)
-    with pytest.raises(ValueError, match="workpiece"):
-        resolve_world("synthetic:teapot")
+    with pytest.raises(ValueError, match="unknown workpiece 'teapot'"):
+        compare("recovery", options={"workpiece": "teapot"})
+    with pytest.raises(ValueError, match="--world synthetic --option workpiece=box"):
+        compare("recovery", world="synthetic:box")
     with pytest.raises(FileNotFoundError, match="no such world file"):
         resolve_world("worlds/nowhere.toml")
-    assert resolve_world("synthetic:box") == {"kind": "synthetic", "workpiece": "box", "name": "synthetic:box"}
+    with pytest.raises(ValueError, match="option workpiece: applies to the 'synthetic' world only"):
+        resolve_world("recovery_cell", RecoveryOptions("box"))
+    assert resolve_world("synthetic", RecoveryOptions("box")) == {"kind": "synthetic", "workpiece": "box",
+                                                                  "name": "synthetic"}
 
 
 def test_cli_list_and_one_line_errors():
     runner = CliRunner()
     res = runner.invoke(main, ["list"])
     assert res.exit_code == 0 and "recovery:" in res.output and "none*, indicators*, full*" in res.output
-    for args, text in ((["-e", "half"], "unknown estimator"), (["--world", "synthetic:teapot"], "workpiece"),
+    for args, text in ((["-e", "half"], "unknown estimator"), (["-o", "workpiece=teapot"], "unknown workpiece"),
+                       (["--world", "synthetic:teapot"], "--world synthetic --option workpiece=teapot"),
                        (["--world", "worlds/nowhere.toml"], "no such world file"), (["--runs", "0"], "runs")):
         res = runner.invoke(main, ["compare", "recovery", *args])
         assert res.exit_code != 0 and text in res.output, res.output
@@ -149,7 +156,8 @@ class MoveOnce(Policy):
 def test_a_policy_of_ones_own_runs_beside_the_levels():
     check_policy(MoveOnce(), CheckBeliefs([_first_belief()], bad_beliefs=[None]))
     spec = get_scenario("recovery")
-    doc = run_recovery_comparison(spec, runs=1, seed=5, jobs=1, world="synthetic", fast=False,
+    doc = run_recovery_comparison(spec, runs=1, seed=5, jobs=1, world="synthetic",
+                                  options=spec.resolve_options(), profile=spec.resolve_profile(),
                                   fault_sets=[(), ("reflection",)], calibration=False,
                                   estimators={"full": LEVELS["full"], "move once": MoveOnce()})
     assert list(doc["estimators"]) == ["full", "move once"]
@@ -158,7 +166,8 @@ def test_a_policy_of_ones_own_runs_beside_the_levels():
     assert eps["reflection"]["n_camera_moves"] == 1 and eps["reflection"]["n_images"] == 2
     assert eps["reflection"]["success"]                      # the move leaves the highlight behind
     with pytest.raises(ValueError, match="Policy"):
-        run_recovery_comparison(spec, runs=1, seed=5, jobs=1, world="synthetic", fast=True,
+        run_recovery_comparison(spec, runs=1, seed=5, jobs=1, world="synthetic",
+                                options=spec.resolve_options(), profile=spec.resolve_profile("fast"),
                                 calibration=False, estimators={"full": ErrorHandling.FULL})
 
 
