@@ -4,7 +4,8 @@ A guide marks what a reader writes and runs with two kinds of MyST code block, a
 does exactly that, in a fresh folder per guide, outside the repository:
 
 * a ``{code-block}`` with a ``:caption:`` is a file: the caption is its path (relative to
-  the reader's folder) and the block is written there, at that point of the guide (a later
+  the reader's folder; in backticks, so that ``__init__.py`` renders as code and not as
+  bold) and the block is written there, at that point of the guide (a later
   block with the same caption replaces it, as a reader's edit would);
 * a ``{code-block} console`` is a terminal session: each ``$ `` line is a command, run with
   ``bash`` in the reader's folder and required to exit with status 0 (a guide that shows a
@@ -110,7 +111,7 @@ def guide_steps(path: Path) -> list[FileBlock | Command]:
         if len(info) > 1 and info[1] == "console":
             steps.extend(_commands(body, line + 1 + len(options) + bool(options)))
         elif "caption" in options:
-            steps.append(FileBlock(options["caption"], body, line))
+            steps.append(FileBlock(options["caption"].strip("`"), body, line))
     return steps
 
 
@@ -212,7 +213,7 @@ def test_output_matching_is_ordered_and_honours_ellipses():
 
 def test_blocks_are_read_as_files_and_commands(tmp_path):
     page = tmp_path / "page.md"
-    page.write_text("```{code-block} python\n:caption: pkg/a.py\n\nx = 1\n```\n\n"
+    page.write_text("```{code-block} python\n:caption: `pkg/a.py`\n\nx = 1\n```\n\n"
                     "```python\nnot run\n```\n\n"
                     "```{code-block} console\n$ python a.py \\\n    --flag\nhello\n$ ls\n```\n",
                     encoding="utf-8")
