@@ -27,7 +27,15 @@ from filterpy.kalman import KalmanFilter as _FilterpyKF
 from probrob.core.beliefs import GaussianBelief
 from probrob.core.estimator import Estimate, Estimator
 
-__all__ = ["JointKalmanFilter"]
+__all__ = ["JointKalmanFilter", "MAX_TIME_STEP_S"]
+
+#: The longest time step ``predict`` accepts, seconds. For a long step Q dominates the
+#: predicted covariance, and Q's angle-rate block ``[[dt^3/3, dt^2/2], [dt^2/2, dt]]`` has
+#: the condition number 4 dt^2 / 3 (its eigenvalues tend to dt^3 / 3 and dt / 4, whatever
+#: the acceleration density). Kept at 1e12 or less (dt up to 8.7e5 s, ten days), the
+#: covariance keeps four orders of magnitude above float64's 1 / eps: measured, dt = 1e8 s
+#: already gives one that is not positive definite, and dt = 1e120 s an OverflowError.
+MAX_TIME_STEP_S = float(np.sqrt(0.75e12))
 
 
 def _positive(value, name: str) -> float:
@@ -58,7 +66,8 @@ class JointKalmanFilter(Estimator):
 
     Notes
     -----
-    ``predict(dt)`` takes the time step in seconds; ``update(q)`` takes the joints of shape
+    ``predict(dt)`` takes the time step in seconds (at most :data:`MAX_TIME_STEP_S`);
+    ``update(q)`` takes the joints of shape
     (n,) from the IK (``None`` when the IK or the tracking failed: no update).
 
     Attributes
@@ -123,6 +132,10 @@ class JointKalmanFilter(Estimator):
         if isinstance(control, bool) or not isinstance(control, numbers.Real) \
                 or not (np.isfinite(control) and control > 0):
             raise ValueError(f"control: expected the time step dt > 0 in seconds, got {control!r}")
+        if control > MAX_TIME_STEP_S:
+            raise ValueError(f"control: expected a time step of at most {MAX_TIME_STEP_S:.3g} s "
+                             f"(beyond it the constant-velocity covariance Q is too "
+                             f"ill-conditioned for float64), got {control!r}")
         n, dt = int(self.n_joints), float(control)
         F = np.eye(2 * n)
         F[:n, n:] = dt * np.eye(n)                                   # q += dt dq/dt

@@ -7,7 +7,8 @@ from scipy.stats import norm
 
 from probrob.core.beliefs import GaussianBelief, GridBelief
 from probrob.core.estimator import Estimate, Estimator
-from probrob.corridor._inputs import check_control, check_gaussian_prior, check_models, check_observation
+from probrob.corridor._inputs import (check_control, check_gaussian_prior, check_models,
+                                      check_observation, max_displacement)
 from probrob.corridor.kernels import discrete_bayes_update, door_log_likelihood, grid_predict, local_mode_mean
 from probrob.corridor.models import CorridorMap, DetectorModel, OdometryNoise
 
@@ -75,7 +76,8 @@ class GridBayesFilter(Estimator):
             return GridBelief(np.log(mass), centers, cell_volume=self.resolution)
 
     def _predict(self, control) -> GridBelief:
-        u = check_control(control)
+        u = check_control(control, limit=max_displacement(self.corridor_map,
+                                                          self.odometry_noise))
         b = self.belief_
         log_p = grid_predict(b.log_p, u, self.odometry_noise.variance(u), self.resolution)
         return GridBelief(log_p, b.centers, b.cell_volume)

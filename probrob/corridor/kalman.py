@@ -13,7 +13,8 @@ from filterpy.kalman import KalmanFilter as _FilterpyKF
 
 from probrob.core.beliefs import GaussianBelief
 from probrob.core.estimator import Estimate, Estimator
-from probrob.corridor._inputs import check_control, check_gaussian_prior, check_models, check_observation
+from probrob.corridor._inputs import (check_control, check_gaussian_prior, check_models,
+                                      check_observation, max_displacement)
 from probrob.corridor.models import CorridorMap, DetectorModel, OdometryNoise
 
 
@@ -70,7 +71,8 @@ class KalmanFilter(Estimator):
         return GaussianBelief(self.kf_.x.reshape(-1), self.kf_.P)
 
     def _predict(self, control) -> GaussianBelief:
-        u = check_control(control)
+        u = check_control(control, limit=max_displacement(self.corridor_map,
+                                                          self.odometry_noise))
         self.kf_.predict(u=np.array([[u]]), Q=np.array([[self.odometry_noise.variance(u)]]))
         return self._belief_from_kf()
 

@@ -56,11 +56,20 @@ def discrete_bayes_update(log_prior: ArrayLike, log_likelihood: ArrayLike) -> ND
     return log_post - norm
 
 
-def motion_kernel(u: float, variance: float, resolution: float) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+def motion_kernel(u: float, variance: float, resolution: float, max_offset: int | None = None
+                  ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     """Cell offsets and probabilities of a displacement ``x' = x + u + e``, ``e ~ N(0, variance)``.
 
     Each probability is the Gaussian mass falling into one cell, so the kernel sums to one
     also when the standard deviation is smaller than a cell.
+
+    Parameters
+    ----------
+    max_offset : int, optional
+        Offsets are kept within ``[-max_offset, max_offset]``: the edge offsets take the
+        mass of every larger move (their cells' Gaussian tails). For a grid of ``n`` cells
+        whose ends absorb the moves past them, ``n - 1`` changes nothing in the prediction
+        and bounds the kernel's length whatever ``u`` is.
 
     Returns
     -------
@@ -72,7 +81,13 @@ def motion_kernel(u: float, variance: float, resolution: float) -> tuple[NDArray
     sd = np.sqrt(max(variance, 0.0)) / resolution
     mu = u / resolution
     half = max(4.0 * sd, 0.5)
-    offsets = np.arange(int(np.floor(mu - half - 1)), int(np.ceil(mu + half + 1)) + 1)
+    lo, hi = int(np.floor(mu - half - 1)), int(np.ceil(mu + half + 1))
+    if max_offset is not None:
+        m = int(max_offset)
+        if m < 0:
+            raise ValueError(f"max_offset: expected a non-negative number of cells, got {max_offset}")
+        lo, hi = min(max(lo, -m), m), max(min(hi, m), -m)
+    offsets = np.arange(lo, hi + 1)
     if sd < 1e-9:
         probs = (np.abs(offsets - mu) <= 0.5).astype(np.float64)
         if probs.sum() == 0:
@@ -80,6 +95,9 @@ def motion_kernel(u: float, variance: float, resolution: float) -> tuple[NDArray
     else:
         upper = ndtr((offsets + 0.5 - mu) / sd)           # P(e <= edge) at the cell's upper edge
         lower = ndtr((offsets - 0.5 - mu) / sd)
+        if max_offset is not None:                        # the edge cells take the tails
+            upper[offsets == m] = 1.0
+            lower[offsets == -m] = 0.0
         probs = upper - lower
     keep = probs > 0
     return offsets[keep], probs[keep] / probs[keep].sum()
@@ -89,7 +107,9 @@ def grid_predict(log_belief: ArrayLike, u: float, variance: float, resolution: f
     """Histogram-filter prediction bel_bar(x_k) = sum_i p(x_k | u, x_i) bel(x_i) (Thrun Table 4.1, line 3).
 
     The robot cannot leave the corridor: probability mass pushed past either end piles up
-    in the end cell. Vectorised as one convolution; the per-cell loop it replaces is::
+    in the end cell (so the motion kernel is cut at ``n - 1`` cells, its tails folded into
+    the edge offsets, and the work stays O(n^2) at most for any ``u``). Vectorised as one
+    convolution; the per-cell loop it replaces is::
 
         for i in range(n):
             for off, p in zip(offsets, probs):
@@ -97,7 +117,7 @@ def grid_predict(log_belief: ArrayLike, u: float, variance: float, resolution: f
     """
     lb = np.asarray(log_belief, dtype=np.float64)
     n = lb.size
-    offsets, probs = motion_kernel(u, variance, resolution)
+    offsets, probs = motion_kernel(u, variance, resolution, max_offset=n - 1)
     peak = lb.max()
     bel = np.exp(lb - peak)                                   # scaled, so no underflow of the peak
     lo, hi = int(offsets[0]), int(offsets[-1])

@@ -9,7 +9,8 @@ from probrob.core.beliefs import ParticleBelief
 from probrob.core.estimator import Estimate, Estimator
 from probrob.core.resampling import get_resampler
 from probrob.core.weights import normalize_log_weights
-from probrob.corridor._inputs import check_control, check_gaussian_prior, check_models, check_observation
+from probrob.corridor._inputs import (check_control, check_gaussian_prior, check_models,
+                                      check_observation, max_displacement)
 from probrob.corridor.kernels import door_log_likelihood, local_mode_mean
 from probrob.corridor.models import CorridorMap, DetectorModel, OdometryNoise
 
@@ -76,7 +77,8 @@ class ParticleFilter(Estimator):
         return ParticleBelief(x[:, None])
 
     def _predict(self, control) -> ParticleBelief:
-        u = check_control(control)
+        u = check_control(control, limit=max_displacement(self.corridor_map,
+                                                          self.odometry_noise))
         b = self.belief_
         sd = np.sqrt(self.odometry_noise.variance(u))
         x = b.particles[:, 0] + u + sd * self.rng_.standard_normal(b.n)   # x_t ~ p(x_t | u_t, x_{t-1})

@@ -8,7 +8,7 @@ from filterpy.common import Q_continuous_white_noise
 
 from probrob.arm.estimator import CameraIKEstimator
 from probrob.arm.frames import camera_from_flange
-from probrob.arm.kalman import JointKalmanFilter
+from probrob.arm.kalman import MAX_TIME_STEP_S, JointKalmanFilter
 from probrob.arm.trajectories import smooth_random_path
 from probrob.core.beliefs import GaussianBelief
 from probrob.core.se3 import make_transform
@@ -152,6 +152,35 @@ def test_kalman_gate_rejects_a_jump():
     kf.update(np.full(6, 1.0))                                       # an IK branch flip
     assert kf.belief_ is predicted and kf.estimate().info["n_rejected"] == 1
     assert before is not predicted
+
+
+def test_kalman_refuses_a_time_step_past_the_limit_and_keeps_the_belief():
+    """Past ten days Q's condition number 4 dt^2 / 3 leaves float64 (dt = 1e8 s gave a
+    covariance with a negative eigenvalue, 1e120 s an OverflowError): a ValueError naming
+    the control and the limit, before anything changes. At the limit the covariance is
+    still positive definite."""
+    assert 8e5 < MAX_TIME_STEP_S < 9e5
+    kf = JointKalmanFilter().reset()
+    before, x, P = kf.belief_, kf.kf_.x.copy(), kf.kf_.P.copy()
+    for dt in (1e120, 1e8, 1.01 * MAX_TIME_STEP_S):
+        with pytest.raises(ValueError, match=r"control: .*at most 8\.66e\+05 s"):
+            kf.predict(dt)
+        assert kf.belief_ is before and kf.n_predicts_ == 0
+        np.testing.assert_array_equal(kf.kf_.x, x)
+        np.testing.assert_array_equal(kf.kf_.P, P)
+    kf.predict(MAX_TIME_STEP_S)
+    assert kf.belief_.is_normalized() and np.linalg.eigvalsh(kf.belief_.cov_).min() > 0
+
+
+def test_camera_ik_work_does_not_grow_with_the_target_distance():
+    """The reachability pre-check answers a target 1e9 m away without one LM iteration
+    (the iterations are bounded by the solver's max_iterations * (restarts + 1) anyway)."""
+    est = CameraIKEstimator(T_flange_camera=T_FLANGE_CAMERA).reset()
+    before = est.belief_
+    for distance in (1e3, 1e9, 1e150):
+        e = est.step(DT, make_transform(None, [distance, 0.0, 0.5]))
+        assert est.belief_ is before
+        assert e.info["ik_reason"] == "out_of_reach" and e.info["ik_iterations"] == 0
 
 
 @pytest.mark.parametrize("kwargs, field", [(dict(n_joints=0), "n_joints"),

@@ -51,6 +51,44 @@ def test_grid_predict_matches_per_cell_loop(rng):
     np.testing.assert_allclose(np.exp(out), loop, atol=1e-12)
 
 
+def _per_cell_loop(b, offsets, probs):
+    n = b.size
+    loop = np.zeros(n)
+    for i in range(n):
+        for off, p in zip(offsets, probs):
+            loop[min(max(i + off, 0), n - 1)] += p * b[i]
+    return loop
+
+
+@pytest.mark.parametrize("u, variance", [(2.7, 0.5 ** 2), (-3.1, 0.3 ** 2), (6.0, 1e-20)])
+def test_grid_predict_folds_moves_past_the_grid_exactly(rng, u, variance):
+    """A kernel longer than the grid is cut at n - 1 cells with its tails in the edge
+    offsets: the same prediction as the whole kernel (the ends absorb both), up to the
+    mass beyond 4 standard deviations that the whole kernel drops and the cut one keeps."""
+    n, res = 20, 0.1
+    b = rng.dirichlet(np.ones(n))
+    offsets, probs = motion_kernel(u, variance, res)
+    assert np.abs(offsets).max() > n - 1                      # the whole kernel overhangs
+    cut_offsets, cut_probs = motion_kernel(u, variance, res, max_offset=n - 1)
+    assert np.abs(cut_offsets).max() <= n - 1 and cut_probs.sum() == pytest.approx(1.0)
+    out = np.exp(grid_predict(np.log(b), u, variance, res))
+    np.testing.assert_allclose(out, _per_cell_loop(b, offsets, probs), rtol=1e-4, atol=1e-12)
+
+
+def test_grid_predict_work_is_bounded_by_the_grid():
+    """An odometry of 1e9 m on 240 cells of 5 cm: a kernel of at most 2 * 239 + 1 offsets
+    (the whole one would be 2e10 cells, about 160 GB), all the mass in the end cell."""
+    n, res = 240, 0.05
+    offsets, probs = motion_kernel(1e9, (0.1 * 1e9) ** 2, res, max_offset=n - 1)
+    assert offsets.size <= 2 * n - 1
+    out = np.exp(grid_predict(np.full(n, -np.log(n)), 1e9, (0.1 * 1e9) ** 2, res))
+    assert out[-1] > 0.5 and out.sum() == pytest.approx(1.0)
+    np.testing.assert_allclose(np.exp(grid_predict(np.full(n, -np.log(n)), -1e9, 1e-4, res)),
+                               np.eye(n)[0], atol=1e-12)
+    with pytest.raises(ValueError, match="max_offset"):
+        motion_kernel(0.1, 0.01, res, max_offset=-1)
+
+
 def test_grid_predict_matches_filterpy_away_from_walls():
     n, res = 200, 0.05
     prior = np.zeros(n)

@@ -5,6 +5,7 @@ import pytest
 
 from probrob.core import GaussianBelief, GridBelief
 from probrob.corridor import DoorObservation, GridBayesFilter, KalmanFilter, ParticleFilter
+from probrob.corridor._inputs import max_displacement
 from probrob.corridor.synthetic import simulate_episode
 
 
@@ -83,6 +84,30 @@ def test_bad_control_raises_and_leaves_the_belief(kind, bad_control, corridor_ma
     with pytest.raises(ValueError, match="control"):
         f.predict(bad_control)
     assert f.belief_ is before
+
+
+@pytest.mark.parametrize("kind", ["grid", "particle", "kalman"])
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_absurd_odometry_is_refused_with_the_limit(kind, sign, corridor_map, odometry_noise,
+                                                   detector_model):
+    """A reading longer than the corridor plus 6 sigma of a full-length move's noise is no
+    move of this model: ValueError naming the control and the limit, before anything
+    changes (the grid's motion kernel would otherwise be as long as the reading: 1e9 m is
+    2e10 cells). A full-length move is still a move."""
+    limit = 20.0 + 6.0 * np.sqrt(odometry_noise.variance(20.0))          # 20 + 6 * 2.0002 m
+    assert max_displacement(corridor_map, odometry_noise) == pytest.approx(limit)
+    f = make(kind, corridor_map, odometry_noise, detector_model).reset(rng=0)
+    for u in (1e9, 1e6, 1.001 * limit):
+        before, rng_state = f.belief_, f.rng_.bit_generator.state
+        with pytest.raises(ValueError, match=r"control: .*at most 32\.001\d* m"):
+            f.predict(np.array([sign * u]))
+        assert f.belief_ is before and f.rng_.bit_generator.state == rng_state
+        assert f.n_predicts_ == 0
+    e = f.predict(np.array([sign * 0.999 * limit])).estimate()
+    if kind == "kalman":                                                # a Gaussian: unbounded
+        assert e.state[0] == pytest.approx(10.0 + sign * 0.999 * limit)
+    else:                                                               # piled at the end
+        assert e.state[0] == pytest.approx(20.0 if sign > 0 else 0.0, abs=0.05)
 
 
 @pytest.mark.parametrize("kind", ["grid", "particle", "kalman"])

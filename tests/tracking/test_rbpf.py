@@ -251,3 +251,24 @@ def test_sharp_likelihood_does_not_underflow():
     sharp = MultiViewRBPF(CODEBOOK30, ENCODER30, likelihood_sigma=0.005, **kw).reset(PRIOR, rng=0)
     sharp.step(SEQ.controls[0], SEQ.observations[0])
     assert np.all(np.isfinite(sharp.belief_.log_weights)) and sharp.belief_.is_normalized()
+
+
+def test_work_does_not_grow_with_the_control_magnitude():
+    """The filter's arrays are (n_particles, n_rotations) and (n_particles, crop): a robot
+    motion of 1e9 m (crops of less than a pixel) allocates no more than a 1 cm one."""
+    import tracemalloc
+
+    def peak_bytes(translation_m):
+        f = MultiViewRBPF(CODEBOOK30, ENCODER30, n_particles=30, crop_size_m=0.25)
+        f.reset(PRIOR, rng=0)
+        motion = np.eye(4)
+        motion[0, 3] = translation_m
+        tracemalloc.start()
+        e = f.step(CameraMotion(motion), SEQ.observations[0])
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        assert np.all(np.isfinite(e.state)) and f.belief_.is_normalized()
+        return peak
+
+    peak_bytes(0.01)                                              # caches, imports
+    assert peak_bytes(1e9) < 1.5 * peak_bytes(0.01) + 1e6
