@@ -5,9 +5,14 @@ view per robot and :func:`~probrob.cooperative.team.localize_team` turns the vie
 the poses of the robots in the reference robot's frame. :class:`CooperativeLocalizer`
 wraps it so that ``probrob compare`` runs it beside its baselines on recorded episodes:
 
-* ``update(TeamObservation)`` runs the whole scheme on the team's views;
+* ``update(TeamObservation)`` runs the whole scheme on the team's views; a robot it does
+  not place keeps the pose it had (the prior after a move, its last pose while the team
+  stands still);
 * ``predict(TeamMotion.MOVED)`` forgets the poses (the robots moved: back to the prior),
   ``predict(TeamMotion.STATIC)`` keeps them;
+* a view without one usable depth pixel (empty, all zero, NaN or inf) takes no part in the
+  scheme; without the reference robot's view, or with fewer than two usable views, the
+  update is skipped (a predict-only step): the estimate is kept and its ``info`` says why;
 * the state is the stacked poses of robots 1..N-1 in robot 0's camera frame, then one
   localized flag per robot (see :func:`team_state_layout`).
 
@@ -17,7 +22,7 @@ A robot the dependency tree does not reach keeps the prior (mean 0, ``prior_std_
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import Enum
 from typing import Any
 
@@ -98,6 +103,16 @@ def _check_observation(observation: Any, n_robots: int) -> TeamObservation:
     return observation
 
 
+def _depth_frame(depth: Any, K: Any) -> DepthFrame | None:
+    """The view's :class:`DepthFrame`, or None when it has no usable pixel (an empty image,
+    or depth that is zero, NaN or inf everywhere): such a view cannot place its robot."""
+    d = np.asarray(depth, dtype=np.float64)
+    if d.size == 0 or not np.any(np.isfinite(d) & (d > 0)):
+        return None
+    frame = DepthFrame.from_depth(np.nan_to_num(d, nan=0.0), K)
+    return frame if frame.n_valid > 0 else None
+
+
 def team_state_layout(n_robots: int) -> dict[str, slice]:
     """Where things are in the state of an ``n_robots`` team.
 
@@ -116,14 +131,20 @@ class TeamBelief(GaussianBelief):
     Attributes
     ----------
     localized : tuple of bool
-        Robots 1..n-1: reached by the dependency tree.
+        Robots 1..n-1: reached by the dependency tree (in the last update that placed them).
     parent : tuple of int
         Robots 0..n-1: the robot whose relative pose located this one (-1: the root, a
         disconnected robot, or no views yet).
+    unusable : tuple of int
+        Robots whose view in the last update had no usable depth pixel.
+    skipped : str or None
+        Why the last update did not run the scheme (None: it ran, or no update yet).
     """
 
     localized: tuple[bool, ...] = ()
     parent: tuple[int, ...] = ()
+    unusable: tuple[int, ...] = ()
+    skipped: str | None = None
 
     def log_prob(self, state: Any) -> float:
         """Gaussian log density of the poses; a whole state vector (flags last) is accepted."""
@@ -207,32 +228,50 @@ class CooperativeLocalizer(Estimator):
         except ValueError:
             raise ValueError(f"control: expected a TeamMotion ('static' or 'moved'), got "
                              f"{control!r}") from None
-        return self.belief_ if motion is TeamMotion.STATIC else self._prior()
+        if motion is TeamMotion.MOVED:
+            return self._prior()
+        b = self.belief_                                   # the poses stand; the flags of
+        return b if not (b.unusable or b.skipped) else replace(b, unusable=(), skipped=None)
 
     def _update(self, observation: Any) -> TeamBelief:
         obs = _check_observation(observation, int(self.n_robots))
-        frames = [DepthFrame.from_depth(np.nan_to_num(np.asarray(d, dtype=np.float64), nan=0.0),
-                                        K) for d, K in zip(obs.depth, obs.K)]
-        result = localize_team(obs.rgb, frames, self.rng_, root=0,
-                               icp=Refinement(self.refinement).icp(),
+        frames = [_depth_frame(d, K) for d, K in zip(obs.depth, obs.K)]
+        usable = [i for i, f in enumerate(frames) if f is not None]
+        unusable = tuple(i for i, f in enumerate(frames) if f is None)
+        b = self.belief_
+        if 0 not in usable or len(usable) < 2:             # predict-only: keep what we know
+            why = ("the reference robot 0's view has no usable depth" if 0 not in usable
+                   else "fewer than two views have usable depth")
+            return replace(b, unusable=unusable, skipped=f"{why} (robots {list(unusable)}: "
+                           "empty, zero, NaN or inf depth)")
+        result = localize_team([obs.rgb[i] for i in usable], [frames[i] for i in usable],
+                               self.rng_, root=0, icp=Refinement(self.refinement).icp(),
                                min_overlap=self.min_overlap, n_features=self.n_features)
-        prior = self._prior()
-        mean, cov = prior.mean(), prior.cov()
-        localized = [False] * (int(self.n_robots) - 1)
+        mean, cov = b.mean(), b.cov()                      # robots not placed keep theirs
+        localized, parent = list(b.localized), list(b.parent)
         pose_var = np.r_[[self.pose_std_m ** 2] * 3, [self.pose_std_rad ** 2] * 3]
-        for i, T in result.poses.poses.items():
+        for k, T in result.poses.poses.items():
+            i = usable[k]
             if i == 0:
                 continue
-            k = slice(6 * (i - 1), 6 * i)
-            mean[k] = pose_to_vector(T)
-            cov[k, k] = np.diag(pose_var)
+            j = slice(6 * (i - 1), 6 * i)
+            mean[j] = pose_to_vector(T)
+            cov[j, :] = cov[:, j] = 0.0
+            cov[j, j] = np.diag(pose_var)
             localized[i - 1] = True
-        parent = tuple(result.tree.parent) + (-1,) * (int(self.n_robots) - obs.n_robots)
+            parent[i] = usable[result.tree.parent[k]]
         self.result_ = result
-        return TeamBelief(mean, cov, tuple(localized), parent)
+        return TeamBelief(mean, cov, tuple(localized), tuple(parent), unusable)
 
     def estimate(self) -> Estimate:
+        """The stacked poses and localized flags (:func:`team_state_layout`).
+
+        ``info``: ``localized`` and ``parent`` (see :class:`TeamBelief`),
+        ``unusable_views`` (robots whose view in this step's update had no usable depth)
+        and ``update_skipped`` (why the update was a predict-only step, else None).
+        """
         b = self.belief_
         state = np.r_[b.mean_, np.asarray(b.localized, dtype=np.float64)]
         return Estimate(state=state, spread=b.spread(), belief=b,
-                        info={"localized": b.localized, "parent": b.parent})
+                        info={"localized": b.localized, "parent": b.parent,
+                              "unusable_views": b.unusable, "update_skipped": b.skipped})

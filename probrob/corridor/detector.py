@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from probrob.corridor.models import DoorObservation
-from probrob.geometry.camera import check_camera_matrix
+from probrob.geometry.camera import check_camera_matrix, check_image_size
 
 
 def _check_rgb(rgb: object) -> NDArray[np.uint8]:
@@ -129,6 +129,15 @@ class DoorDetector:
         """Door-colour mask of shape (H, W)."""
         return door_mask(rgb, self.door_color, self.hue_tol_deg, self.min_saturation, self.min_value)
 
+    def check_image(self, rgb: object) -> NDArray[np.uint8]:
+        """``rgb`` if it is a uint8 (H, W, 3) image of this camera, else ``ValueError``: its
+        centre must be ``camera_K``'s principal point, up to
+        :data:`~probrob.geometry.camera.PRINCIPAL_POINT_TOLERANCE` of its size (a
+        transposed image is not)."""
+        rgb = _check_rgb(rgb)
+        check_image_size(rgb.shape, self.camera_K, "rgb", "camera_K")
+        return rgb
+
     def center_columns(self, width: int) -> NDArray[np.intp]:
         """Image columns nearest ``cx`` (two when ``cx`` falls half-way between columns)."""
         cx = float(self.camera_K[0, 2])
@@ -143,12 +152,13 @@ class DoorDetector:
         Parameters
         ----------
         rgb : ndarray of shape (H, W, 3), uint8
+            An image of the camera of ``camera_K`` (see :meth:`check_image`).
 
         Returns
         -------
         DoorObservation
         """
-        mask = self.mask(rgb)
+        mask = self.mask(self.check_image(rgb))
         height, width = mask.shape
         cols = self.center_columns(width)
         centre_fraction = float(mask[:, cols].mean())           # door pixels on the optical axis

@@ -27,7 +27,15 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["check_camera_matrix", "intrinsics_parts", "project", "project_from_pose", "pixel_rays"]
+__all__ = ["check_camera_matrix", "check_image_size", "check_not_transposed", "intrinsics_parts",
+           "project", "project_from_pose", "pixel_rays", "PRINCIPAL_POINT_TOLERANCE"]
+
+#: How far from the image centre, as a fraction of the image's width and height, the
+#: principal point of its camera matrix may lie (:func:`check_image_size`). Calibrations put
+#: it within a few per cent of the centre; an image of another camera, or one turned by 90
+#: degrees (height and width swapped: for a 4:3 image a shift of 12.5 % and 17 %), lands
+#: farther.
+PRINCIPAL_POINT_TOLERANCE = 0.1
 
 def check_camera_matrix(K: ArrayLike, name: str = "K") -> NDArray[np.float64]:
     """K as a float64 array ``[[f_x, 0, c_x], [0, f_y, c_y], [0, 0, 1]]``, f_x, f_y > 0.
@@ -65,6 +73,48 @@ def check_camera_matrix(K: ArrayLike, name: str = "K") -> NDArray[np.float64]:
         raise ValueError(f"{name}: expected [[f_x, 0, c_x], [0, f_y, c_y], [0, 0, 1]] with "
                          f"f_x, f_y > 0, got {rows}")
     return a
+
+
+def _centred(height: int, width: int, cx: float, cy: float) -> bool:
+    """Whether ``(cx, cy)`` is the centre of a ``height x width`` image, up to
+    :data:`PRINCIPAL_POINT_TOLERANCE` of its size."""
+    tol = PRINCIPAL_POINT_TOLERANCE
+    return abs(cx - (width - 1) / 2) <= tol * width and abs(cy - (height - 1) / 2) <= tol * height
+
+
+def _size_error(shape: tuple[int, ...], cx: float, cy: float, name: str, K_name: str,
+                turned: bool) -> ValueError:
+    expected = (round(2 * cy + 1), round(2 * cx + 1))
+    return ValueError(f"{name}: expected an image of about {expected[0]} x {expected[1]} pixels "
+                      f"(H x W), whose centre is {K_name}'s principal point ({cx:g}, {cy:g}), got "
+                      f"shape {tuple(shape)}"
+                      + (" (transposed: height and width swapped?)" if turned else ""))
+
+
+def check_image_size(shape: tuple[int, ...], K: ArrayLike, name: str = "image",
+                     K_name: str = "K") -> None:
+    """``ValueError`` unless an image of ``shape`` (H, W, ...) is one of the camera of ``K``:
+    the camera's principal point ``(c_x, c_y)`` must lie within
+    :data:`PRINCIPAL_POINT_TOLERANCE` of the image's size from its centre
+    ``((W - 1) / 2, (H - 1) / 2)``. The message names ``name`` and the size the calibration
+    implies, about ``(2 c_y + 1, 2 c_x + 1)``, and says so when height and width are swapped.
+    """
+    _, _, cx, cy = intrinsics_parts(K, K_name)
+    height, width = int(shape[0]), int(shape[1])
+    if not _centred(height, width, cx, cy):
+        raise _size_error(shape, cx, cy, name, K_name, _centred(width, height, cx, cy))
+
+
+def check_not_transposed(shape: tuple[int, ...], K: ArrayLike, name: str = "image",
+                         K_name: str = "K") -> None:
+    """``ValueError`` for an image of ``shape`` (H, W, ...) that is the camera's turned by 90
+    degrees: ``K``'s principal point is not its centre but that of the ``W x H`` image (as
+    :func:`check_image_size` decides). Any other size passes: for a camera whose principal
+    point may lie anywhere (a crop of a larger image), only a swap can be told."""
+    _, _, cx, cy = intrinsics_parts(K, K_name)
+    height, width = int(shape[0]), int(shape[1])
+    if not _centred(height, width, cx, cy) and _centred(width, height, cx, cy):
+        raise _size_error(shape, cx, cy, name, K_name, True)
 
 
 def intrinsics_parts(K: ArrayLike, name: str = "K") -> tuple[float, float, float, float]:

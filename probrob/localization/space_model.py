@@ -250,7 +250,12 @@ class EigenspaceModel:
         return out
 
     def distances(self, image: ArrayLike, name: str = "image") -> NDArray[np.float64]:
-        """Eigenspace distance from ``image`` to every state, shape (n_states,)."""
+        """Eigenspace distance from one ``image`` (shape ``image_shape``) to every state,
+        shape (n_states,). A stack of images is refused before any is projected."""
+        shape = np.shape(image)
+        if shape not in (self.image_shape, (1, *self.image_shape)):
+            raise ValueError(f"{name}: expected one grey image of shape {self.image_shape}, "
+                             f"got shape {shape}")
         return self.distances_from_weights(self.project(image, name))
 
     def leave_one_out_distances(self) -> NDArray[np.float64]:

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from probrob.core.se3 import check_rigid
-from probrob.geometry.camera import check_camera_matrix
+from probrob.geometry.camera import check_camera_matrix, check_not_transposed
 
 __all__ = ["CameraView", "MultiViewObservation", "CameraMotion", "TranslationPrior",
            "check_view", "check_observation", "check_control", "check_prior", "views_in_sight"]
@@ -166,6 +166,7 @@ def check_view(view: Any, k: int, crop_channels: int | None = None
             or min(img.shape[:2]) < 2:
         raise ValueError(f"views[{k}].image: expected an (H, W) or (H, W, 3) image, got "
                          f"{None if img is None else img.shape}")
+    check_not_transposed(img.shape, K, f"views[{k}].image", f"views[{k}].intrinsics")
     if crop_channels is not None and (3 if img.ndim == 3 else 1) != crop_channels:
         raise ValueError(f"views[{k}].image: expected {crop_channels} channel(s) like the "
                          f"encoder's crops, got shape {img.shape}")

@@ -159,3 +159,21 @@ def test_the_cooperative_kernel_projects_like_the_shared_one(rng):
     ahead = P[:, 2] > 0
     np.testing.assert_allclose(np.column_stack([u, v])[ahead], project(K, P[ahead]), atol=1e-9)
     assert np.isnan(u[~ahead]).all() and np.isnan(v[~ahead]).all()
+
+
+def test_image_size_against_the_principal_point():
+    """K's principal point (319.5, 239.5) is the centre of a 480 x 640 image, within 10 %."""
+    from probrob.geometry.camera import check_image_size, check_not_transposed
+
+    for shape in ((480, 640), (480, 640, 3), (450, 600), (500, 700)):
+        check_image_size(shape, K, "rgb")
+        check_not_transposed(shape, K, "rgb")
+    with pytest.raises(ValueError, match=r"^rgb: expected an image of about 480 x 640 pixels "
+                                         r"\(H x W\).*\(640, 480, 3\) \(transposed"):
+        check_image_size((640, 480, 3), K, "rgb")
+    with pytest.raises(ValueError, match="transposed"):
+        check_not_transposed((640, 480), K, "rgb")
+    with pytest.raises(ValueError, match=r"got shape \(240, 320\)$"):
+        check_image_size((240, 320), K, "rgb")              # another camera: not a swap
+    check_not_transposed((240, 320), K)                     # a crop may be any size
+    check_not_transposed((6, 8), _with(m02=-40.0, m12=900.0))

@@ -181,6 +181,7 @@ def test_bad_inputs_leave_the_belief_unchanged(world, rng):
     bad_observations = {
         "shape": (f[:, :-1], "observation.forward"),
         "rgb": (np.stack([f] * 3, axis=-1), "shape"),
+        "stack": (np.stack([f] * 64), r"observation\.forward: expected one grey image"),
         "nan": (np.where(np.arange(f.size).reshape(f.shape) == 5, np.nan, f), "NaN"),
         "dtype": (f.astype(np.int32), "dtype"),
         "type": ("an image", "observation"),

@@ -67,6 +67,19 @@ def test_bad_images_raise(bad):
         det.detect(bad)
 
 
+@pytest.mark.parametrize("shape, turned", [((128, 96, 3), True), ((96, 170, 3), False),
+                                           ((60, 128, 3), False), ((48, 64, 3), False)])
+def test_images_of_another_shape_than_the_camera_raise(shape, turned):
+    """K's principal point (63.5, 47.5) is the centre of a 96 x 128 image: a transposed one
+    (door columns read as rows) or one of another camera is refused, naming the shape."""
+    det = DoorDetector(K, wall_distance_m=1.17, door_color=DOOR)
+    with pytest.raises(ValueError, match=r"rgb: expected an image of about 96 x 128 pixels") \
+            as info:
+        det.detect(np.zeros(shape, np.uint8))
+    assert str(shape) in str(info.value) and ("transposed" in str(info.value)) == turned
+    assert not det.detect(np.full((97, 126, 3), 200, np.uint8)).door_visible   # a pixel off
+
+
 def test_bad_parameters_raise():
     with pytest.raises(ValueError, match="camera_K"):
         DoorDetector(np.eye(2), 1.0, DOOR)

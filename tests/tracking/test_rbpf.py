@@ -47,6 +47,7 @@ def _episode() -> CheckEpisode:
                           MultiViewObservation((dataclasses.replace(view, pose=None),)),
                           MultiViewObservation((dataclasses.replace(view, pose=bent),)),
                           MultiViewObservation((dataclasses.replace(view, image=view.image * np.nan),)),
+                          MultiViewObservation((dataclasses.replace(view, image=view.image.T),)),
                           MultiViewObservation(())])
 
 
@@ -272,3 +273,16 @@ def test_work_does_not_grow_with_the_control_magnitude():
 
     peak_bytes(0.01)                                              # caches, imports
     assert peak_bytes(1e9) < 1.5 * peak_bytes(0.01) + 1e6
+
+
+def test_a_transposed_view_is_refused_naming_the_shape():
+    """The crops are cut about pi(K t): a 160 x 120 image for a camera whose principal point
+    (79.5, 59.5) makes it 120 x 160 would be cropped in the wrong places."""
+    f = MultiViewRBPF(CODEBOOK30, ENCODER30, n_particles=30, crop_size_m=0.25).reset(PRIOR, rng=0)
+    before = f.belief_
+    views = SEQ.observations[0].views
+    turned = MultiViewObservation((views[0], dataclasses.replace(views[1], image=views[1].image.T)))
+    with pytest.raises(ValueError, match=r"views\[1\]\.image: expected an image of about 120 x "
+                                         r"160 pixels .*transposed"):
+        f.update(turned)
+    assert f.belief_ is before
