@@ -71,7 +71,7 @@ class TeamObservation:
     ----------
     rgb : tuple of n ndarrays of shape (H, W, 3), uint8
     depth : tuple of n ndarrays of shape (H, W), float
-        Metres along the optical axis; 0 or NaN where the sensor gave no depth.
+        Metres along the optical axis; 0, NaN or inf where the sensor gave no depth.
     K : tuple of n ndarrays of shape (3, 3)
         Calibrated intrinsics of each robot's camera.
     """
@@ -185,6 +185,10 @@ class CooperativeLocalizer(Estimator):
     X. Wang, Y. A. Sekercioglu, T. Drummond, "Vision-Based Cooperative Pose Estimation for
     Localization in Multi-Robot Systems Equipped with RGB-D Cameras", Robotics 4(1), 2015.
     """
+
+    #: NaN (and 0, and inf) in a depth image mean "no depth at this pixel" (see
+    #: TeamObservation), not an error.
+    _probrob_tags = {"allow_nonfinite": ("depth",)}
 
     def __init__(self, n_robots: int, refinement: Refinement | str = Refinement.BIDIRECTIONAL,
                  *, min_overlap: float = 0.05, n_features: int = 2000, prior_std_m: float = 10.0,

@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 
 from probrob.core import Estimate, Estimator, GridBelief
 from probrob.localization.beliefs import PoseGridBelief
-from probrob.localization.space_model import EigenspaceModel
+from probrob.localization.space_model import EigenspaceModel, check_images
 from probrob.localization.states import Action, GridStateSpace
 from probrob.localization.transitions import TransitionModel
 
@@ -34,14 +34,24 @@ class CameraImages:
 
     @classmethod
     def coerce(cls, observation: Any) -> "CameraImages":
+        """``observation`` as CameraImages; a side image is checked here (a grey image of
+        finite pixels) also for the estimators that do not use it, the forward one by the
+        space model it is compared with."""
         if isinstance(observation, cls):
-            return observation
-        if isinstance(observation, np.ndarray):
-            return cls(observation)
-        if isinstance(observation, tuple) and len(observation) in (1, 2):
-            return cls(*observation)
-        raise ValueError("observation: expected CameraImages, a grey image array or a tuple "
-                         f"(forward, side), got {type(observation).__name__}")
+            images = observation
+        elif isinstance(observation, np.ndarray):
+            images = cls(observation)
+        elif isinstance(observation, tuple) and len(observation) in (1, 2):
+            images = cls(*observation)
+        else:
+            raise ValueError("observation: expected CameraImages, a grey image array or a tuple "
+                             f"(forward, side), got {type(observation).__name__}")
+        if images.side is not None:
+            shape = np.shape(images.side)
+            if len(shape) != 2:
+                raise ValueError(f"observation.side: expected a grey image (H, W), got shape {shape}")
+            check_images(images.side, shape, "observation.side")
+        return images
 
 
 class GridLocalizer(Estimator):

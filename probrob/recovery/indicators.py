@@ -40,8 +40,10 @@ Measures (g the grey image in the region of interest):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import Enum
+from numbers import Real
 
 import cv2
 import numpy as np
@@ -127,6 +129,14 @@ class IndicatorContext:
     expected_region: tuple[int, int, int, int] | None = None
     expected_distance: float | None = None
     distance_tolerance: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("expected_distance", "distance_tolerance"):
+            value = getattr(self, name)
+            if value is not None and (isinstance(value, bool) or not isinstance(value, Real)
+                                      or not (math.isfinite(value) and value > 0)):
+                raise ValueError(f"{name}: expected None or a positive finite distance in "
+                                 f"metres, got {value!r}")
 
 
 def _bad(fault: FaultKind, message: str, threshold: float) -> IndicatorResult:

@@ -18,6 +18,9 @@ An estimator class may declare ``_probrob_tags`` (read with ``getattr``, default
 ``"xfail_checks": {}``
     ``{"check_name": "reason"}`` for known failures: skipped by :func:`check_estimator`,
     marked ``xfail`` by :func:`parametrize_with_checks`.
+``"allow_nonfinite": ()``
+    Names of observation fields whose NaN or inf values are data (``("depth",)``: "no
+    depth at this pixel"): :func:`check_nonfinite_observations` does not probe them.
 
 Examples
 --------
@@ -41,7 +44,8 @@ from probrob.core.errors import NotResetError
 from probrob.core.estimator import Estimate, Estimator
 from probrob.testing._compare import (equal_values, estimates_equal, first_difference, rng_state,
                                       same_seed_difference, snapshot)
-from probrob.testing.episode import CheckEpisode
+from probrob.testing.episode import CheckEpisode, get_tags
+from probrob.testing.probes import nonfinite_probes
 
 __all__ = ["ALL_CHECKS"]  # and every check_* function
 
@@ -239,9 +243,16 @@ def check_step_returns_estimate(estimator: Estimator, episode: CheckEpisode) -> 
 
 @_check
 def check_estimate_no_side_effects(estimator: Estimator, episode: CheckEpisode) -> None:
-    """``estimate()`` changes nothing: belief_ and rng_ as they were, two calls equal."""
+    """``estimate()`` changes nothing: belief_ and rng_ as they were, two calls equal.
+
+    The run before it calls only predict and update, so that the snapshot is taken before
+    the first ``estimate()``: a change that estimate() makes once and then repeats without
+    effect (normalising the belief in place, say) would be in the snapshot otherwise.
+    """
     est = _fresh(estimator)
-    _run(est, episode, SEED_A, stop=episode.n_steps // 2 + 1)
+    est.reset(episode.prior, rng=SEED_A)
+    for t in range(episode.n_steps // 2 + 1):
+        est.predict(episode.controls[t]).update(episode.observations[t])
     belief, belief_copy = est.belief_, snapshot(est.belief_)
     state = snapshot(rng_state(est.rng_))
     first = est.estimate()
@@ -404,6 +415,32 @@ def check_bad_observations(estimator: Estimator, episode: CheckEpisode) -> None:
 
 
 @_check
+def check_nonfinite_observations(estimator: Estimator, episode: CheckEpisode) -> None:
+    """``update`` refuses a NaN or an inf in any numeric field of the sample observations
+    (:func:`~probrob.testing.probes.nonfinite_probes`) and leaves belief_ unchanged."""
+    probes = nonfinite_probes(episode.observations, get_tags(estimator)["allow_nonfinite"])
+    est = _reset_and_predict(estimator, episode)
+    belief, belief_copy = est.belief_, snapshot(est.belief_)
+    for probe in probes:
+        try:
+            est.update(probe.observation)
+        except ValueError:
+            pass
+        except Exception as err:
+            raise AssertionError(
+                f"{_name(est)}.update() raised {type(err).__name__} for a {probe.value} in "
+                f"{probe.where}: {err}; bad input must raise ValueError naming it") from err
+        else:
+            raise AssertionError(
+                f"{_name(est)}.update() accepted a {probe.value} in {probe.where} (one value "
+                "of a sample observation changed): refuse non-finite input with ValueError, "
+                "or name the field in _probrob_tags['allow_nonfinite'] if NaN/inf are data")
+        assert est.belief_ is belief and equal_values(est.belief_, belief_copy), (
+            f"{_name(est)}.update() raised ValueError for a {probe.value} in {probe.where} "
+            "after changing belief_: validate before changing anything")
+
+
+@_check
 def check_log_prob(estimator: Estimator, episode: CheckEpisode) -> None:
     """``Estimate.log_prob(estimate.state)`` is a finite float or NaN, never an exception."""
     est = _fresh(estimator)
@@ -426,5 +463,6 @@ ALL_CHECKS: tuple[CheckFunction, ...] = (
     check_estimate_no_side_effects, check_update_none, check_belief_normalized,
     check_belief_not_mutated, check_same_seed_same_run, check_reset_starts_over,
     check_different_seeds_differ, check_no_global_random_state, check_deepcopy_mid_run,
-    check_inputs_not_mutated, check_bad_controls, check_bad_observations, check_log_prob,
+    check_inputs_not_mutated, check_bad_controls, check_bad_observations,
+    check_nonfinite_observations, check_log_prob,
 )

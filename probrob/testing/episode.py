@@ -7,7 +7,7 @@ from typing import Any, Sequence
 
 __all__ = ["CheckEpisode", "DEFAULT_TAGS", "get_tags"]
 
-DEFAULT_TAGS: dict[str, Any] = {"deterministic": False, "xfail_checks": {}}
+DEFAULT_TAGS: dict[str, Any] = {"deterministic": False, "xfail_checks": {}, "allow_nonfinite": ()}
 
 
 @dataclass(frozen=True)

@@ -9,8 +9,9 @@ from typing import Callable, Iterator, Sequence
 from probrob.core.estimator import Estimator
 from probrob.core.policy import Policy
 from probrob.testing.checks import (ALL_CHECKS, check_bad_controls, check_bad_observations,
-                                    check_different_seeds_differ)
+                                    check_different_seeds_differ, check_nonfinite_observations)
 from probrob.testing.episode import CheckEpisode, get_tags
+from probrob.testing.probes import nonfinite_probes
 from probrob.testing.policy_checks import ALL_POLICY_CHECKS, CheckBeliefs, check_bad_beliefs
 
 __all__ = ["check_estimator", "check_policy", "parametrize_with_checks"]
@@ -28,6 +29,9 @@ def _applicable(estimator: Estimator, episode: CheckEpisode) -> Iterator[Callabl
         if check is check_bad_controls and not episode.bad_controls:
             continue
         if check is check_bad_observations and not episode.bad_observations:
+            continue
+        if check is check_nonfinite_observations and not nonfinite_probes(
+                episode.observations, tags["allow_nonfinite"]):
             continue
         yield check
 

@@ -332,6 +332,30 @@ class PredictMutatesBelief(KalmanRandomWalk1D):
         return MutableGaussian(b.mean_ + k * (z - b.mean_), (1 - k) * b.var)
 
 
+class EstimateRoundsInPlace(KalmanRandomWalk1D):
+    """Rounds its belief's mean in place on the first estimate(): later calls change
+    nothing more, so a snapshot taken after one estimate() would not see it."""
+
+    def _reset(self, prior, rng):
+        return MutableGaussian(np.array([self.prior_mean]), self.prior_var)
+
+    def _predict(self, control):
+        u = as_scalar_vector(control, "control")
+        b = self.belief_
+        return MutableGaussian(b.mean_ + u, b.var + self.motion_var)
+
+    def _update(self, observation):
+        z = as_scalar_vector(observation, "observation")
+        b = self.belief_
+        k = b.var / (b.var + self.measurement_var)
+        return MutableGaussian(b.mean_ + k * (z - b.mean_), (1 - k) * b.var)
+
+    def estimate(self):
+        b = self.belief_
+        np.round(b.mean_, 2, out=b.mean_)               # "display precision", in the belief
+        return Estimate(state=b.mean(), cov=b.cov(), spread=b.spread(), belief=b)
+
+
 class GlobalRandomNoise(ParticleRandomWalk1D):
     def _motion_noise(self, n):
         return np.random.normal(0.0, self.motion_std, (n, 1))
@@ -390,6 +414,28 @@ class UsesFirstElementOfObservation(KalmanRandomWalk1D):
         return super()._update(np.asarray(observation).reshape(-1)[:1])  # shape (3,) passes
 
 
+class RefusesInfButNotNaN(KalmanRandomWalk1D):
+    """Its own belief type (no finiteness check of its own); checks the observation's shape
+    and for inf, as the episode's bad inputs ask, and lets a NaN through: x + K (NaN - x)
+    is NaN, the belief is lost silently."""
+
+    def _reset(self, prior, rng):
+        return MutableGaussian(np.array([self.prior_mean]), self.prior_var)
+
+    def _predict(self, control):
+        u = as_scalar_vector(control, "control")
+        b = self.belief_
+        return MutableGaussian(b.mean() + u, float(b.cov()[0, 0]) + self.motion_var)
+
+    def _update(self, observation):
+        z = np.asarray(observation, dtype=np.float64).reshape(-1)
+        if z.shape != (1,) or np.isinf(z).any():
+            raise ValueError(f"observation: expected a finite number, got {observation!r}")
+        b = self.belief_
+        k = b.var / (b.var + self.measurement_var)
+        return MutableGaussian(b.mean() + k * (z - b.mean()), (1 - k) * b.var)
+
+
 class BeliefOfWrongDimension(KalmanRandomWalk1D):
     def estimate(self):
         b = self.belief_
@@ -412,6 +458,7 @@ BROKEN = [
     (EstimateReturnsArray, "check_step_returns_estimate"),
     (EstimateDrawsSample, "check_estimate_no_side_effects"),
     (EstimateResamples, "check_estimate_no_side_effects"),
+    (EstimateRoundsInPlace, "check_estimate_no_side_effects"),
     (UpdateNoneInflates, "check_update_none"),
     (PredictSubtractsNoise, "check_belief_normalized"),
     (PredictMutatesBelief, "check_belief_not_mutated"),
@@ -425,6 +472,7 @@ BROKEN = [
     (InflatesBeforeValidating, "check_bad_controls"),
     (TypeErrorOnBadObservation, "check_bad_observations"),
     (UsesFirstElementOfObservation, "check_bad_observations"),
+    (RefusesInfButNotNaN, "check_nonfinite_observations"),
     (BeliefOfWrongDimension, "check_log_prob"),
 ]
 
@@ -467,6 +515,67 @@ def test_check_estimator_lists_every_failure():
     assert message.startswith(f"GlobalRandomNoise failed {len(failed)} check(s):")
     assert {"check_no_global_random_state", "check_same_seed_same_run"} <= set(failed)
     assert "check_update_none" not in failed
+
+
+def test_nan_is_probed_without_listed_bad_observations():
+    """The NaN probes come from the sample observations, not from the episode's list: an
+    estimator that takes NaN fails with an episode that lists no bad input at all."""
+    bare = CheckEpisode(KALMAN_EPISODE.controls, KALMAN_EPISODE.observations)
+    assert check_estimator(KalmanRandomWalk1D(), bare) is None
+    with pytest.raises(AssertionError) as info:
+        check_estimator(RefusesInfButNotNaN(), bare)
+    assert "check_nonfinite_observations: RefusesInfButNotNaN.update() accepted a nan in " \
+           "observation" in str(info.value)
+    # the episode's own bad inputs (an inf among them) do not catch it
+    checks_module.check_bad_observations(RefusesInfButNotNaN(), KALMAN_EPISODE)
+
+
+def test_side_effects_are_seen_before_the_first_estimate():
+    """The old procedure (a run of step() calls, then the snapshot) misses the rounding:
+    it happened at the run's first estimate() and repeats as a no-op."""
+    est = EstimateRoundsInPlace().reset(rng=0)
+    for t in range(KALMAN_EPISODE.n_steps // 2 + 1):
+        est.step(KALMAN_EPISODE.controls[t], KALMAN_EPISODE.observations[t])
+    before = copy.deepcopy(est.belief_)
+    est.estimate()
+    assert equal_values(est.belief_, before)                    # unseen after a run
+    with pytest.raises(AssertionError, match="changed belief_"):
+        checks_module.check_estimate_no_side_effects(EstimateRoundsInPlace(), KALMAN_EPISODE)
+
+
+@dataclass(frozen=True, eq=False)
+class _View:
+    image: np.ndarray
+    depth: np.ndarray
+    exposure: float
+    label: str = "robot"
+
+
+@dataclass(frozen=True)
+class _CheckedReading:
+    value: float
+
+    def __post_init__(self):
+        if not np.isfinite(self.value):
+            raise ValueError("value: expected a finite number")
+
+
+def test_probes_cover_the_numeric_fields_of_nested_observations():
+    from probrob.testing.probes import nonfinite_probes
+
+    obs = (_View(np.zeros((2, 3)), np.ones((2, 3)), 0.5), np.arange(4), _CheckedReading(1.0))
+    probes = nonfinite_probes([None, obs])
+    assert [(p.where, str(p.value)) for p in probes] == [
+        ("observation[0].image", "nan"), ("observation[0].image", "inf"),
+        ("observation[0].depth", "nan"), ("observation[0].depth", "inf"),
+        ("observation[0].exposure", "nan"), ("observation[0].exposure", "inf")]
+    bad = probes[2].observation                                  # a NaN in the middle of depth
+    assert isinstance(bad, tuple) and isinstance(bad[0], _View) and bad[0].label == "robot"
+    assert np.isnan(bad[0].depth).sum() == 1 and np.isnan(bad[0].depth[1, 0])
+    assert bad[0].image is obs[0].image and bad[1] is obs[1]     # the rest as it was
+    assert not np.isnan(obs[0].depth).any()                      # the sample untouched
+    allowed = nonfinite_probes([obs], allow_nonfinite=("depth",))
+    assert {p.where for p in allowed} == {"observation[0].image", "observation[0].exposure"}
 
 
 # -- generation, ids and tags ---------------------------------------------------------------
