@@ -253,18 +253,24 @@ def exercise_start(exercise_id: str, dest_dir: str) -> None:
 
 
 @exercise_group.command("check", context_settings={"ignore_unknown_options": True})
+@click.option("--timeout", "timeout_s", type=float, default=60.0, show_default=True,
+              help="Stop the tests after this many seconds (an endless loop in the solution).")
 @click.argument("exercise_id", metavar="ID")
 @click.argument("student_dir", metavar="DIR", type=click.Path(file_okay=False))
 @click.argument("pytest_args", nargs=-1, type=click.UNPROCESSED)
 @_one_line_errors
-def exercise_check(exercise_id: str, student_dir: str, pytest_args: tuple[str, ...]) -> None:
+def exercise_check(timeout_s: float, exercise_id: str, student_dir: str,
+                   pytest_args: tuple[str, ...]) -> None:
     """Grade the student's file in DIR with exercise ID's tests (exit status of pytest).
 
     Arguments after DIR go to pytest, e.g. ``probrob exercise check ID DIR -- -x -q``.
     """
     from probrob.exercises import check_exercise
+    from probrob.exercises.runner import check_timeout
 
-    code = int(check_exercise(exercise_id, student_dir, pytest_args=pytest_args))
+    check_timeout(timeout_s, "--timeout")
+    code = int(check_exercise(exercise_id, student_dir, pytest_args=pytest_args,
+                              timeout_s=timeout_s))
     if code:
         sys.exit(code)
 

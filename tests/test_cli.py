@@ -117,10 +117,15 @@ def test_exercise_commands(runner, tmp_path, monkeypatch):
                                                                     str(tmp_path / "hw")]))
     assert "expected one of" in _one_line_error(runner.invoke(main, ["exercise", "start", "nope", str(tmp_path)]))
     calls = []
-    monkeypatch.setattr(exercises, "check_exercise", lambda i, d, pytest_args=(): calls.append((i, d, tuple(pytest_args))) or 3)
+    monkeypatch.setattr(exercises, "check_exercise", lambda i, d, pytest_args=(), timeout_s=None:
+                        calls.append((i, d, tuple(pytest_args), timeout_s)) or 3)
     result = runner.invoke(main, ["exercise", "check", first.id, str(tmp_path / "hw")])
-    assert result.exit_code == 3 and calls == [(first.id, str(tmp_path / "hw"), ())]
-    monkeypatch.setattr(exercises, "check_exercise", lambda i, d, pytest_args=(): 0)
+    assert result.exit_code == 3 and calls == [(first.id, str(tmp_path / "hw"), (), 60.0)]
+    result = runner.invoke(main, ["exercise", "check", "--timeout", "2.5", first.id, "hw", "-x"])
+    assert result.exit_code == 3 and calls[-1] == (first.id, "hw", ("-x",), 2.5)
+    assert "--timeout: expected a positive number" in _one_line_error(
+        runner.invoke(main, ["exercise", "check", "--timeout", "0", first.id, "hw"]))
+    monkeypatch.setattr(exercises, "check_exercise", lambda i, d, pytest_args=(), timeout_s=None: 0)
     assert runner.invoke(main, ["exercise", "check", first.id, str(tmp_path / "hw")]).exit_code == 0
 
 

@@ -26,13 +26,15 @@ from __future__ import annotations
 
 import os
 import shutil
+import sys
 from pathlib import Path
 from typing import Sequence
 
 from probrob.exercises.catalog import Exercise, catalog, exercise_at, exercise_errors
+from probrob.exercises.runner import DEFAULT_TIMEOUT_S, check_timeout, run_pytest
 
-__all__ = ["Exercise", "list_exercises", "get_exercise", "start_exercise", "check_exercise",
-           "exercise_errors", "exercise_at"]
+__all__ = ["Exercise", "ExerciseTimeout", "list_exercises", "get_exercise", "start_exercise",
+           "check_exercise", "exercise_errors", "exercise_at", "run_pytest", "DEFAULT_TIMEOUT_S"]
 
 
 def list_exercises() -> tuple[Exercise, ...]:
@@ -89,13 +91,19 @@ def start_exercise(exercise_id: str, dest_dir: str | os.PathLike) -> Path:
     return target
 
 
+class ExerciseTimeout(TimeoutError):
+    """An exercise's tests did not finish within the time limit (and were stopped)."""
+
+
 def check_exercise(exercise_id: str, student_dir: str | os.PathLike, *,
-                   pytest_args: Sequence[str] = ()) -> int:
+                   pytest_args: Sequence[str] = (),
+                   timeout_s: float | None = DEFAULT_TIMEOUT_S) -> int:
     """Grade the student's ``student_dir/<id>.py`` with the exercise's tests.
 
-    Runs ``pytest.main`` in this process on the exercise's test file with
-    ``--probrob-impl=student --probrob-student-dir=student_dir`` and returns its exit code
-    (0 when every test passes, 1 when some fail; see ``pytest.ExitCode``).
+    Runs pytest in a child process (:func:`~probrob.exercises.runner.run_pytest`) on the
+    exercise's test file with ``--probrob-impl=student --probrob-student-dir=student_dir``
+    and returns its exit code (0 when every test passes, 1 when some fail; see
+    ``pytest.ExitCode``); its report is copied to ``sys.stdout`` as it comes.
 
     Parameters
     ----------
@@ -104,15 +112,20 @@ def check_exercise(exercise_id: str, student_dir: str | os.PathLike, *,
         The folder ``start_exercise`` copied the stub into.
     pytest_args : sequence of str, optional
         Extra pytest arguments, e.g. ``("-q",)`` or ``("-x",)``.
+    timeout_s : float or None, default 60
+        Wall-clock limit of the whole check in seconds (None: none). At the limit the tests
+        are stopped (the child and everything it started are killed).
 
     Raises
     ------
     ValueError
-        If the id is unknown or ``student_dir/<id>.py`` does not exist.
+        If the id is unknown, ``student_dir/<id>.py`` does not exist, or ``timeout_s`` is
+        not a positive number.
+    ExerciseTimeout
+        If the tests ran past ``timeout_s`` (a solution that loops forever).
     """
-    import pytest
-
     exercise = get_exercise(exercise_id)
+    check_timeout(timeout_s)
     student_dir = Path(student_dir).resolve()
     student_file = student_dir / exercise.student_filename
     if not student_file.is_file():
@@ -121,12 +134,17 @@ def check_exercise(exercise_id: str, student_dir: str | os.PathLike, *,
     args = [*map(str, exercise.test_paths), "--probrob-impl=student",
             f"--probrob-student-dir={student_dir}", "-p", "no:cacheprovider",
             f"--rootdir={exercise.folder}",
-            # probrob is imported before pytest starts, so the entry-point plugin's package
-            # cannot be assertion-rewritten; the test file itself still is
+            # with an editable install probrob may be imported before pytest starts, so the
+            # entry-point plugin's package cannot be assertion-rewritten (the test file is)
             "-W", "ignore:Module already imported:pytest.PytestAssertRewriteWarning",
             *pytest_args]
     if os.environ.get("PYTEST_DISABLE_PLUGIN_AUTOLOAD"):
         # the plugin normally comes in through its pytest11 entry point; registering it a
         # second time with -p would raise, so only name it when autoloading is off
         args[:0] = ["-p", "probrob.testing.plugin"]
-    return int(pytest.main(args))
+    run = run_pytest(args, timeout_s=timeout_s, echo=sys.stdout)
+    if run.timed_out:
+        raise ExerciseTimeout(f"exercise {exercise_id}: the tests of {student_file} did not "
+                              f"finish within {timeout_s:g} s and were stopped (does the "
+                              "solution loop forever?)")
+    return run.exit_code

@@ -1,21 +1,24 @@
 """The CI driver of the exercises: every exercise's tests pass on the reference kernel and
 fail, every one with NotImplementedError, on the untouched stub; start/check round trip.
 
-The exercise tests are run with ``pytest.main`` inside this process (as
-``probrob exercise check`` does), collecting each test's outcome with a small plugin.
+The exercise tests are run with ``pytest.main`` inside this process, collecting each
+test's outcome with a small plugin; ``probrob exercise check`` (``check_exercise``) runs
+them in a child process with a time limit.
 """
 
 from __future__ import annotations
 
 import ast
 import inspect
+import io
 import os
 import textwrap
+import time
 
 import pytest
 
-from probrob.exercises import (Exercise, check_exercise, exercise_errors, get_exercise, list_exercises,
-                               start_exercise)
+from probrob.exercises import (Exercise, ExerciseTimeout, check_exercise, exercise_errors,
+                               get_exercise, list_exercises, run_pytest, start_exercise)
 from probrob.exercises.catalog import read_exercise, scan_exercises
 from probrob.testing.plugin import load_student_function
 
@@ -78,6 +81,71 @@ def test_start_then_check_round_trip(exercise, tmp_path):
     assert check_exercise(exercise.id, student, pytest_args=["-q"]) == pytest.ExitCode.TESTS_FAILED
     path.write_text(_reference_solution(exercise))
     assert check_exercise(exercise.id, student, pytest_args=["-q"]) == pytest.ExitCode.OK
+
+
+#: A solution that never returns, after starting a process of its own (whose pid it writes
+#: down): the limit must end both.
+LOOPING = """
+import subprocess, sys, pathlib
+child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(600)"])
+pathlib.Path(__file__).with_name("child.pid").write_text(str(child.pid))
+
+def discrete_bayes_update(log_prior, log_likelihood):
+    while True:
+        pass
+"""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    with open(f"/proc/{pid}/stat") as f:                  # a zombie has ended
+        return f.read().split(")")[-1].split()[0] != "Z"
+
+
+def test_check_stops_a_looping_solution_and_what_it_started(tmp_path):
+    path = start_exercise("bayes_update", tmp_path)
+    path.write_text(LOOPING)
+    start = time.monotonic()
+    with pytest.raises(ExerciseTimeout, match=r"bayes_update.*did not finish within 3 s"):
+        check_exercise("bayes_update", tmp_path, pytest_args=["-q"], timeout_s=3)
+    assert time.monotonic() - start < 3 + 20                  # the limit, plus start-up
+    pid = int((tmp_path / "child.pid").read_text())
+    deadline = time.monotonic() + 5
+    while _alive(pid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not _alive(pid), "the solution's own process outlived the check"
+
+
+def test_cli_check_with_a_time_limit_is_one_line_and_nonzero(tmp_path):
+    from click.testing import CliRunner
+
+    from probrob.cli import main
+
+    start_exercise("bayes_update", tmp_path).write_text(LOOPING)
+    result = CliRunner().invoke(main, ["exercise", "check", "--timeout", "3", "bayes_update",
+                                       str(tmp_path), "-q"])
+    assert result.exit_code == 1
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in result.output
+    assert lines[0].startswith("probrob: error: exercise bayes_update: the tests of ")
+    assert "did not finish within 3 s" in lines[0]
+
+
+def test_run_pytest_reports_the_exit_code_and_refuses_bad_limits(tmp_path):
+    (tmp_path / "test_one.py").write_text("def test_fails():\n    assert 1 == 2\n")
+    echo = io.StringIO()
+    run = run_pytest([str(tmp_path / "test_one.py"), "-q", "-p", "no:cacheprovider"],
+                     echo=echo, cwd=tmp_path)
+    assert run.exit_code == pytest.ExitCode.TESTS_FAILED and not run.timed_out
+    assert "1 failed" in run.output and echo.getvalue() == run.output
+    for bad in (0, -1.0, float("nan"), "60", True):
+        with pytest.raises(ValueError, match="timeout_s: expected a positive number"):
+            run_pytest(["--version"], timeout_s=bad)
+        with pytest.raises(ValueError, match="timeout_s"):
+            check_exercise("bayes_update", tmp_path, timeout_s=bad)
 
 
 def test_start_refuses_to_overwrite(tmp_path):
