@@ -314,27 +314,9 @@ class PredictSubtractsNoise(KalmanRandomWalk1D):
         return MutableGaussian(b.mean() + k * (z - b.mean()), (1 - k) * b.cov()[0, 0])
 
 
-class PredictMutatesBelief(KalmanRandomWalk1D):
-    def _reset(self, prior, rng):
-        return MutableGaussian(np.array([self.prior_mean]), self.prior_var)
-
-    def _predict(self, control):
-        u = as_scalar_vector(control, "control")
-        b = self.belief_
-        b.mean_ += u                                    # in place: earlier estimates change
-        b.var += self.motion_var
-        return b
-
-    def _update(self, observation):
-        z = as_scalar_vector(observation, "observation")
-        b = self.belief_
-        k = b.var / (b.var + self.measurement_var)
-        return MutableGaussian(b.mean_ + k * (z - b.mean_), (1 - k) * b.var)
-
-
-class EstimateRoundsInPlace(KalmanRandomWalk1D):
-    """Rounds its belief's mean in place on the first estimate(): later calls change
-    nothing more, so a snapshot taken after one estimate() would not see it."""
+class MutableKalman(KalmanRandomWalk1D):
+    """The Kalman toy on :class:`MutableGaussian` beliefs (a new one per step): the base of
+    the variants below, which each break one rule with the writable arrays."""
 
     def _reset(self, prior, rng):
         return MutableGaussian(np.array([self.prior_mean]), self.prior_var)
@@ -349,6 +331,20 @@ class EstimateRoundsInPlace(KalmanRandomWalk1D):
         b = self.belief_
         k = b.var / (b.var + self.measurement_var)
         return MutableGaussian(b.mean_ + k * (z - b.mean_), (1 - k) * b.var)
+
+
+class PredictMutatesBelief(MutableKalman):
+    def _predict(self, control):
+        u = as_scalar_vector(control, "control")
+        b = self.belief_
+        b.mean_ += u                                    # in place: earlier estimates change
+        b.var += self.motion_var
+        return b
+
+
+class EstimateRoundsInPlace(MutableKalman):
+    """Rounds its belief's mean in place on the first estimate(): later calls change
+    nothing more, so a snapshot taken after one estimate() would not see it."""
 
     def estimate(self):
         b = self.belief_
@@ -414,18 +410,10 @@ class UsesFirstElementOfObservation(KalmanRandomWalk1D):
         return super()._update(np.asarray(observation).reshape(-1)[:1])  # shape (3,) passes
 
 
-class RefusesInfButNotNaN(KalmanRandomWalk1D):
+class RefusesInfButNotNaN(MutableKalman):
     """Its own belief type (no finiteness check of its own); checks the observation's shape
     and for inf, as the episode's bad inputs ask, and lets a NaN through: x + K (NaN - x)
     is NaN, the belief is lost silently."""
-
-    def _reset(self, prior, rng):
-        return MutableGaussian(np.array([self.prior_mean]), self.prior_var)
-
-    def _predict(self, control):
-        u = as_scalar_vector(control, "control")
-        b = self.belief_
-        return MutableGaussian(b.mean() + u, float(b.cov()[0, 0]) + self.motion_var)
 
     def _update(self, observation):
         z = np.asarray(observation, dtype=np.float64).reshape(-1)
