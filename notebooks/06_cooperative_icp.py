@@ -45,6 +45,7 @@ from IPython.display import Markdown, display
 
 from probrob.core.se3 import exp_se3, invert
 from probrob.experiments.cooperative import relative_pose_errors
+from probrob.geometry.frames import offset_at_magnitude
 
 FAST = os.environ.get("PROBROB_FAST", "0") == "1"
 PROFILE = "fast" if FAST else "full"   # the comparisons' size (`probrob list` shows each's)
@@ -273,11 +274,7 @@ MAGNITUDES = [(0.03, 2.0), (0.08, 5.0), (0.15, 10.0)]
 basin_rng = np.random.default_rng(SEED)
 success = {name: [] for name in METHODS}
 for t_m, r_deg in MAGNITUDES:
-    starts = []
-    for _ in range(N_TRIALS):
-        d, a = basin_rng.normal(size=3), basin_rng.normal(size=3)
-        xi = np.r_[t_m * d / np.linalg.norm(d), np.deg2rad(r_deg) * a / np.linalg.norm(a)]
-        starts.append(exp_se3(xi) @ M_true)
+    starts = [offset_at_magnitude(M_true, t_m, np.deg2rad(r_deg), basin_rng) for _ in range(N_TRIALS)]
     for name, method in METHODS.items():
         errs = [relative_pose_errors(method().align(frame_a, frame_b, T0, rng=k).T, M_true)
                 for k, T0 in enumerate(starts)]

@@ -22,6 +22,7 @@ from probrob.cooperative.frames import DepthFrame
 from probrob.cooperative.icp import BidirectionalICP, Correspondences, ForwardICP, ICPResult
 from probrob.cooperative.point_to_point import PointToPointICP
 from probrob.cooperative.kernels import bidirectional_weights, kdtree_associate, sample_pixels
+from probrob.geometry.frames import offset_at_magnitude
 from probrob.cooperative.synthetic import (TEAM_CAMERAS, add_depth_noise, default_room,
                                            intrinsics, look_at, punch_holes, render)
 from probrob.cooperative.team import localize_team
@@ -171,11 +172,7 @@ def convergence_basin(magnitudes=((0.03, 2.0), (0.08, 5.0), (0.15, 10.0)), n_tri
     rng = np.random.default_rng(seed)
     records = []
     for t_m, r_deg in magnitudes:
-        starts = []
-        for _ in range(n_trials):
-            d, a = rng.normal(size=3), rng.normal(size=3)
-            xi = np.r_[t_m * d / np.linalg.norm(d), np.deg2rad(r_deg) * a / np.linalg.norm(a)]
-            starts.append(exp_se3(xi) @ M_true)
+        starts = [offset_at_magnitude(M_true, t_m, np.deg2rad(r_deg), rng) for _ in range(n_trials)]
         for method in methods:
             results = [method().align(fa, fb, T0, rng=seed + k) for k, T0 in enumerate(starts)]
             errors = np.array([_errors(r.T, M_true) for r in results if r.T is not None])

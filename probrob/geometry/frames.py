@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from probrob.core.se3 import check_rigid, exp_se3
 from probrob.core.seeding import RNGLike, as_generator
 
-__all__ = ["offset_pose", "perturb_pose"]
+__all__ = ["offset_pose", "perturb_pose", "offset_at_magnitude"]
 
 
 def offset_pose(T: ArrayLike, twist: ArrayLike) -> NDArray[np.float64]:
@@ -57,3 +57,32 @@ def perturb_pose(T: ArrayLike, translation_std: float, rotation_std: float,
     xi = np.concatenate([gen.normal(0.0, translation_std, 3) if translation_std else np.zeros(3),
                          gen.normal(0.0, rotation_std, 3) if rotation_std else np.zeros(3)])
     return offset_pose(T, xi)
+
+
+def offset_at_magnitude(T: ArrayLike, translation_m: float, rotation_rad: float,
+                        rng: RNGLike) -> NDArray[np.float64]:
+    """exp(xi^) T with |rho| = ``translation_m`` and |phi| = ``rotation_rad`` in random directions.
+
+    A start of a known size for a registration (how far from the truth an alignment still
+    converges): both directions uniform on the sphere, drawn from ``rng`` (translation
+    first). The offset acts on the left, in the frame T maps into.
+
+    Parameters
+    ----------
+    T : array_like of shape (4, 4)
+    translation_m, rotation_rad : float
+        Sizes of the offset (>= 0).
+    rng : int, SeedSequence or Generator
+
+    Returns
+    -------
+    ndarray of shape (4, 4)
+    """
+    for name, v in (("translation_m", translation_m), ("rotation_rad", rotation_rad)):
+        if not (np.isfinite(v) and v >= 0):
+            raise ValueError(f"{name}: expected a finite number >= 0, got {v!r}")
+    T = check_rigid(T, "T")
+    gen = as_generator(rng)
+    d, a = gen.normal(size=3), gen.normal(size=3)
+    xi = np.r_[translation_m * d / np.linalg.norm(d), rotation_rad * a / np.linalg.norm(a)]
+    return exp_se3(xi) @ T

@@ -30,3 +30,27 @@ def test_perturb_pose_is_seeded_and_has_the_asked_spread():
     np.testing.assert_array_equal(perturb_pose(T, 0.0, 0.0, rng=1), T)
     with pytest.raises(ValueError, match="rotation_std"):
         perturb_pose(T, 0.001, -1.0, rng=1)
+
+
+def test_offset_at_magnitude_has_the_asked_sizes_and_follows_the_seed():
+    from probrob.core.se3 import invert, log_se3
+    from probrob.geometry.frames import offset_at_magnitude
+
+    T = np.eye(4)
+    T[:3, 3] = [0.3, -0.2, 1.0]
+    for t_m, r_rad in [(0.03, np.deg2rad(2.0)), (0.15, np.deg2rad(10.0)), (0.0, 0.0)]:
+        out = offset_at_magnitude(T, t_m, r_rad, rng=7)
+        xi = log_se3(out @ invert(T))                       # the offset, on the left
+        np.testing.assert_allclose(np.linalg.norm(xi[3:]), r_rad, atol=1e-12)
+        np.testing.assert_allclose(np.linalg.norm(xi[:3]), t_m, atol=1e-12)
+        np.testing.assert_array_equal(out, offset_at_magnitude(T, t_m, r_rad, rng=7))
+    gen = np.random.default_rng(3)
+    d, a = gen.normal(size=3), gen.normal(size=3)            # the draws, in the documented order
+    out = offset_at_magnitude(T, 0.1, 0.2, np.random.default_rng(3))
+    xi = log_se3(out @ invert(T))
+    np.testing.assert_allclose(xi[3:], 0.2 * a / np.linalg.norm(a), atol=1e-12)
+    np.testing.assert_allclose(xi[:3], 0.1 * d / np.linalg.norm(d), atol=1e-12)
+    with pytest.raises(ValueError, match="translation_m"):
+        offset_at_magnitude(T, -1.0, 0.1, rng=0)
+    with pytest.raises(ValueError, match="rotation_rad"):
+        offset_at_magnitude(T, 0.1, np.nan, rng=0)
