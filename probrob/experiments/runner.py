@@ -152,7 +152,7 @@ def _check_scenario(spec: ScenarioSpec, scenario: Any) -> None:
 
 
 #: What the runner uses of an estimator (the Estimator contract; duck types are welcome).
-ESTIMATOR_MEMBERS = ("reset", "predict", "update", "estimate", "angular_dims")
+ESTIMATOR_MEMBERS = ("reset", "update", "step", "estimate", "angular_dims")
 
 
 def _made(name: str, estimator: Any) -> Any:
