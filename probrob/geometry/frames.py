@@ -38,6 +38,13 @@ def offset_pose(T: ArrayLike, twist: ArrayLike) -> NDArray[np.float64]:
     return check_rigid(T, "T") @ exp_se3(twist)
 
 
+def _check_sizes(**sizes: float) -> None:
+    """Each of ``sizes`` a finite number >= 0 (ValueError naming the first that is not)."""
+    for name, v in sizes.items():
+        if not (np.isfinite(v) and v >= 0):
+            raise ValueError(f"{name}: expected a finite number >= 0, got {v!r}")
+
+
 def perturb_pose(T: ArrayLike, translation_std: float, rotation_std: float,
                  rng: RNGLike) -> NDArray[np.float64]:
     """T exp(xi^) with xi ~ N(0, diag(translation_std^2 I, rotation_std^2 I)) (m, rad).
@@ -50,9 +57,7 @@ def perturb_pose(T: ArrayLike, translation_std: float, rotation_std: float,
     rng : int, SeedSequence or Generator
         Source of the draw (required: same seed, same error).
     """
-    for name, v in (("translation_std", translation_std), ("rotation_std", rotation_std)):
-        if not (np.isfinite(v) and v >= 0):
-            raise ValueError(f"{name}: expected a finite number >= 0, got {v!r}")
+    _check_sizes(translation_std=translation_std, rotation_std=rotation_std)
     gen = as_generator(rng)
     xi = np.concatenate([gen.normal(0.0, translation_std, 3) if translation_std else np.zeros(3),
                          gen.normal(0.0, rotation_std, 3) if rotation_std else np.zeros(3)])
@@ -78,9 +83,7 @@ def offset_at_magnitude(T: ArrayLike, translation_m: float, rotation_rad: float,
     -------
     ndarray of shape (4, 4)
     """
-    for name, v in (("translation_m", translation_m), ("rotation_rad", rotation_rad)):
-        if not (np.isfinite(v) and v >= 0):
-            raise ValueError(f"{name}: expected a finite number >= 0, got {v!r}")
+    _check_sizes(translation_m=translation_m, rotation_rad=rotation_rad)
     T = check_rigid(T, "T")
     gen = as_generator(rng)
     d, a = gen.normal(size=3), gen.normal(size=3)
