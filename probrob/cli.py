@@ -37,6 +37,28 @@ def _one_line_errors(fn: Callable) -> Callable:
     return wrapper
 
 
+def _interruptible(fn: Callable) -> Callable:
+    """SIGINT, SIGTERM and SIGHUP end the command with one line and status 128 + the signal.
+
+    Inside, they raise :class:`~probrob.experiments.interrupts.Interrupted`, so the runs'
+    executor stops its worker processes before the process exits.
+    """
+    @functools.wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        import signal
+
+        from probrob.experiments.interrupts import signal_name, signals_interrupt
+
+        try:
+            with signals_interrupt():
+                return fn(*args, **kwargs)
+        except KeyboardInterrupt as exc:
+            signum = getattr(exc, "signum", signal.SIGINT)
+            click.echo(f"probrob: error: interrupted by {signal_name(signum)}", err=True)
+            raise SystemExit(128 + signum) from None
+    return wrapper
+
+
 def _interactive() -> bool:
     """Progress bars only on a terminal (not in logs, pipes or CliRunner)."""
     return bool(getattr(sys.stderr, "isatty", lambda: False)())
@@ -162,17 +184,32 @@ def list_cmd() -> None:
               help="The size of the run, one of the scenario's profiles (default: full).")
 @click.option("--fast", is_flag=True, help="The same as --profile fast (a quick look, CI).")
 @click.option("--no-figures", is_flag=True, help="Write results.json and table.md only.")
+@click.option("--resume", is_flag=True,
+              help="Continue the comparison saved in --out DIR (DIR/runs): run only the runs "
+                   "it had not finished.")
 @_one_line_errors
+@_interruptible
 def compare_cmd(scenario: str, estimators: tuple[str, ...], runs: int | None, seed: int, jobs: int,
                 dask_scheduler: str | None, json_path: str | None, out_dir: str | None,
                 world: str | None, option_texts: tuple[str, ...], profile: str | None, fast: bool,
-                no_figures: bool) -> None:
-    """Run estimators side by side on SCENARIO; write the report and print the table."""
+                no_figures: bool, resume: bool) -> None:
+    """Run estimators side by side on SCENARIO; write the report and print the table.
+
+    Each run is saved into the report folder (DIR/runs) as it finishes; after an
+    interruption, the same command with --resume runs only the missing ones.
+    """
     from probrob.experiments import compare, summary_line, write_json
     from probrob.experiments.options import check_world, parse_option_texts, profile_name
+    from probrob.experiments.outputs import check_output_dir, check_output_file, write_text_atomic
     from probrob.experiments.registry import get_scenario
     from probrob.experiments.tables import results_table
 
+    if resume and out_dir is None:
+        raise ValueError("--resume: needs --out DIR, the report folder of the comparison to resume")
+    if out_dir is not None:
+        check_output_dir(out_dir, "--out")
+    if json_path is not None:
+        check_output_file(json_path, "--json")
     spec = get_scenario(scenario)
     names = _split_names(estimators)
     spec.resolve_estimators(names)   # unknown names and bad references fail before any work
@@ -180,13 +217,13 @@ def compare_cmd(scenario: str, estimators: tuple[str, ...], runs: int | None, se
     spec.resolve_profile(profile_name(profile, fast))
     check_world(spec.name, spec.options, world)
     _check_world(world)
+    out = check_output_dir(Path(out_dir) if out_dir is not None else Path("results") / spec.name, "--out")
     doc = compare(spec, names, runs=runs, seed=seed, jobs=jobs, dask_scheduler=dask_scheduler,
-                  world=world, options=options, profile=profile, fast=fast, progress=_interactive())
-    out = Path(out_dir) if out_dir is not None else Path("results") / spec.name
+                  world=world, options=options, profile=profile, fast=fast, progress=_interactive(),
+                  runs_dir=out / "runs", resume=resume)
     if no_figures:
-        out.mkdir(parents=True, exist_ok=True)
         write_json(doc, out / "results.json")
-        (out / "table.md").write_text(f"{summary_line(doc)}\n\n{results_table(doc)}", encoding="utf-8")
+        write_text_atomic(out / "table.md", f"{summary_line(doc)}\n\n{results_table(doc)}")
     else:
         from probrob.viz import write_report
 

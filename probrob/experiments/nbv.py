@@ -261,7 +261,7 @@ def compare_nbv(spec: ScenarioSpec, *, runs: int, seed: int, jobs: int, world: s
     """
     from joblib import delayed
 
-    from probrob.experiments.runner import _execute
+    from probrob.experiments.parallel import execute
 
     names = tuple(estimators) if estimators else STRATEGIES
     unknown = [n for n in names if n not in STRATEGIES]
@@ -270,7 +270,7 @@ def compare_nbv(spec: ScenarioSpec, *, runs: int, seed: int, jobs: int, world: s
     run_seeds = np.random.SeedSequence(int(seed)).spawn(int(runs))
     tasks = [delayed(run_nbv_episode)(i, ss, world, options, profile, names)
              for i, ss in enumerate(run_seeds)]
-    results = _execute(tasks, int(jobs), progress, f"{spec.name}: {runs} runs")
+    results = execute(tasks, int(jobs), progress, f"{spec.name}: {runs} runs")
     from probrob.sim.paths import resolve_world_path
 
     world_name = world or spec.default_world

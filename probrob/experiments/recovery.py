@@ -77,7 +77,8 @@ import numpy as np
 from probrob.experiments.options import option
 from probrob.experiments.references import EstimatorReference
 from probrob.experiments.registry import ScenarioSpec, register_scenario
-from probrob.experiments.runner import _execute, summarise_runs, versions
+from probrob.experiments.parallel import execute
+from probrob.experiments.runner import summarise_runs, versions
 from probrob.experiments.tables import _fmt
 from probrob.core.policy import Policy
 from probrob.recovery.episodes import DEFAULT_FAULT_SETS, run_pair_episode, synthetic_factory
@@ -362,7 +363,7 @@ def run_recovery_comparison(spec: ScenarioSpec, *, runs: int, seed: int, jobs: i
     tasks = [delayed(run_scene)(where, fs, seed + i, levels) for fs in sets for i in range(n_eps)]
     n_cal = profile.calibration_runs if calibration else 0
     tasks += [delayed(run_calibration)(where, seed + i, profile.calibration_views) for i in range(n_cal)]
-    results = _execute(tasks, int(jobs), progress, f"{spec.name}: {len(tasks)} tasks")
+    results = execute(tasks, int(jobs), progress, f"{spec.name}: {len(tasks)} tasks")
     eps, cals = results[:len(results) - n_cal], results[len(results) - n_cal:]
     doc: dict[str, Any] = {
         "scenario": spec.name, "world": where["name"], "seed": int(seed), "runs": n_eps,

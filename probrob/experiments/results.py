@@ -33,6 +33,8 @@ from typing import Any
 
 import numpy as np
 
+from probrob.experiments.outputs import write_text_atomic
+
 #: Top-level keys that describe the machine or the clock rather than the results.
 NON_RESULT_KEYS = ("versions",)
 
@@ -80,15 +82,13 @@ def dumps(doc: Any, indent: int = 1) -> str:
 
 
 def write_json(doc: dict, path: str | os.PathLike) -> Path:
-    """Write ``doc`` to ``path`` as JSON (parent directories are created)."""
-    clean = to_jsonable(doc)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    text = dumps(clean)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text + "\n", encoding="utf-8")
-    tmp.replace(path)
-    return path
+    """Write ``doc`` to ``path`` as JSON (parent directories are created).
+
+    The text goes to a temporary file in the same folder, renamed over ``path`` when
+    complete (:func:`probrob.experiments.outputs.write_text_atomic`): ``path`` is never
+    half-written, even if the process is killed.
+    """
+    return write_text_atomic(path, dumps(to_jsonable(doc)) + "\n")
 
 
 def read_json(path: str | os.PathLike) -> dict:

@@ -21,8 +21,8 @@ through ``joblib.parallel_config(backend="dask")``. Results do not depend on eit
 
 from __future__ import annotations
 
+import os
 import platform
-import sys
 import time
 import zlib
 from importlib import metadata
@@ -33,6 +33,8 @@ import numpy as np
 from probrob.core.scenario import SCENARIO_MEMBERS, Scenario
 from probrob.experiments.episode import EpisodeResult
 from probrob.experiments.options import FAST_PROFILE, check_world, options_json, profile_name
+from probrob.experiments.parallel import execute
+from probrob.experiments.checkpoint import RunStore, using_store
 from probrob.experiments.registry import ScenarioSpec, get_scenario
 from probrob.experiments.snapshots import snapshot, snapshot_steps
 
@@ -230,34 +232,6 @@ def _summary(values: list[float]) -> dict[str, Any]:
             "median": float(np.median(v)), "runs": [float(x) for x in v]}
 
 
-def _shutdown_local_pool() -> None:
-    """Stop joblib's worker processes after a failed run (else loky warns of leaked semaphores)."""
-    from joblib.externals.loky import reusable_executor
-
-    executor = getattr(reusable_executor, "_executor", None)
-    if executor is not None:
-        executor.shutdown(wait=True, kill_workers=True)
-
-
-def _execute(tasks: list, jobs: int, progress: bool, desc: str, local_pool: bool = True) -> list[dict]:
-    from joblib import Parallel
-    from tqdm.auto import tqdm
-
-    results = Parallel(n_jobs=jobs, return_as="generator")(tasks)
-    # the bar is erased if a run fails, so that the error is the last thing on stderr
-    bar = tqdm(results, total=len(tasks), desc=desc, unit="run", disable=not progress, file=sys.stderr)
-    try:
-        out = list(bar)
-    except BaseException:
-        bar.leave = False
-        if local_pool and jobs != 1:
-            _shutdown_local_pool()
-        raise
-    finally:
-        bar.close()
-    return out
-
-
 def _check_int(name: str, value: Any, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
         raise ValueError(f"{name}: expected an int >= {minimum}, got {value!r}")
@@ -273,7 +247,8 @@ def compare(scenario: str | ScenarioSpec, estimators: Sequence[str] | str | Mapp
             runs: int | None = None, seed: int = 0, jobs: int = 1,
             dask_scheduler: str | None = None, world: str | None = None,
             options: Mapping[str, Any] | Any = None, profile: str | None = None,
-            fast: bool = False, progress: bool = False, max_frames: int = 60) -> dict[str, Any]:
+            fast: bool = False, progress: bool = False, max_frames: int = 60,
+            runs_dir: str | os.PathLike | None = None, resume: bool = False) -> dict[str, Any]:
     """Run estimators side by side on the same episodes; return the results document.
 
     Parameters
@@ -312,6 +287,16 @@ def compare(scenario: str | ScenarioSpec, estimators: Sequence[str] | str | Mapp
         Show a tqdm progress bar over the runs on stderr (a widget in a notebook).
     max_frames : int, default 60
         Belief snapshots kept for run 0 (the animation's frames).
+    runs_dir : path, optional
+        Save every finished run into this folder as it finishes
+        (:mod:`probrob.experiments.checkpoint`; ``probrob compare --out DIR`` uses
+        ``DIR/runs``). Without ``resume``, runs saved there before are deleted first.
+    resume : bool, default False
+        Load the runs an interrupted comparison saved in ``runs_dir`` and run only the
+        others; the document equals an uninterrupted one's (:func:`metrics_equal`). A
+        folder of another comparison (any of scenario, estimators, seed, runs, world,
+        options, profile, max_frames or package versions different) is a ``ValueError``
+        naming what differs.
 
     Returns
     -------
@@ -335,6 +320,21 @@ def compare(scenario: str | ScenarioSpec, estimators: Sequence[str] | str | Mapp
     chosen = spec.resolve_profile(profile)
     options = spec.resolve_options(options)
     check_world(spec.name, spec.options, world)
+    if not isinstance(resume, bool) or (resume and runs_dir is None):
+        raise ValueError(f"resume: expected True with a runs_dir (or False), got {resume!r}")
+    store = None
+    if runs_dir is not None:
+        store = RunStore(runs_dir, {"scenario": spec.name, "estimators": list(factories), "seed": seed,
+                                    "runs": runs, "world": None if world is None else str(world), **_config_keys(options, profile),
+                                    "max_frames": max_frames, "versions": versions()}, resume=resume)
+    with using_store(store):
+        return _compare(spec, factories, runs, seed, int(jobs), dask_scheduler, world, options,
+                        profile, chosen, progress, max_frames)
+
+
+def _compare(spec: ScenarioSpec, factories: Mapping[str, Any], runs: int, seed: int, jobs: int,
+             dask_scheduler: str | None, world: str | None, options: Any, profile: str,
+             chosen: Any, progress: bool, max_frames: int) -> dict[str, Any]:
     custom = spec.resolve_run()
     if custom is not None:
         doc = run_custom(spec, custom, factories, runs=runs, seed=seed, jobs=int(jobs),
@@ -353,9 +353,9 @@ def compare(scenario: str | ScenarioSpec, estimators: Sequence[str] | str | Mapp
         from dask.distributed import Client
 
         with Client(dask_scheduler, timeout="20s") as _client, joblib.parallel_config(backend="dask"):
-            results = _execute(tasks, -1, progress, desc, local_pool=False)
+            results = execute(tasks, -1, progress, desc, local_pool=False)
     else:
-        results = _execute(tasks, int(jobs), progress, desc)
+        results = execute(tasks, jobs, progress, desc)
     return build_document(spec, results, seed=seed, world=world, options=options, profile=profile)
 
 
@@ -373,7 +373,9 @@ def run_custom(spec: ScenarioSpec, fn: Callable[..., dict], selected: Mapping[st
     estimators=, progress=, max_frames=)``: ``options`` and ``profile`` the objects,
     ``estimators`` the selected strategies (``name -> value``). With ``dask_scheduler``
     the call runs inside ``joblib.parallel_config(backend="dask")`` with ``jobs=-1``, so
-    the hook's own ``joblib.Parallel`` sends its tasks to the cluster.
+    the hook's own ``joblib.Parallel`` sends its tasks to the cluster. A hook that runs its
+    tasks through :func:`probrob.experiments.parallel.execute` gets saved runs, resuming
+    and a clean stop on a signal as :func:`compare`'s own runs do.
 
     Raises
     ------

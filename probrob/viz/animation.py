@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from probrob.experiments.outputs import atomic_path
 from probrob.viz.figures import draw_belief_panel, pick_steps, x_range
 
 
@@ -76,6 +77,6 @@ def save_gif(fig, draw, n_frames: int, path: str | os.PathLike, *, fps: int, dpi
 
     anim = FuncAnimation(fig, draw, frames=n_frames, blit=False, repeat=False)
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(path, writer=PillowWriter(fps=fps), dpi=dpi)
+    with atomic_path(path) as tmp:     # the same suffix, so Pillow writes a GIF
+        anim.save(tmp, writer=PillowWriter(fps=fps), dpi=dpi)
     return path

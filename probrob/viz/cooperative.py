@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from probrob.experiments.outputs import save_figure, write_text_atomic
+
 __all__ = ["error_bars", "team_poses"]
 
 _PANELS = (("location_error_mm", "location error (mm)"),
@@ -29,7 +31,7 @@ def _datasets(doc: dict) -> list[str]:
 
 def _save(fig: Any, path: str | os.PathLike | None) -> None:
     if path is not None:
-        fig.savefig(path, dpi=110)
+        save_figure(fig, path, dpi=110)
 
 
 def error_bars(doc: dict, path: str | os.PathLike | None = None) -> Any:
@@ -174,7 +176,7 @@ def cooperative_figures(doc: dict, out_dir: Any) -> list:
 
     out = Path(out_dir)
     table = out / "paper_table.md"
-    table.write_text(paper_table(doc), encoding="utf-8")
+    write_text_atomic(table, paper_table(doc))
     bars, poses = out / "cooperative_errors.png", out / "cooperative_poses.png"
     error_bars(doc, bars)
     team_poses(doc, poses)

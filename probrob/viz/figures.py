@@ -8,10 +8,11 @@ notebook shows the returned figure as is.
 from __future__ import annotations
 
 import os
-from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
+
+from probrob.experiments.outputs import save_figure
 
 
 # -- reading the document ------------------------------------------------------------------
@@ -62,8 +63,7 @@ def x_range(doc: dict, steps: Sequence[int] | None = None, dim: int = 0) -> tupl
 
 def _save(fig: Any, path: str | os.PathLike | None, dpi: int = 120) -> None:
     if path is not None:
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=dpi, bbox_inches="tight")
+        save_figure(fig, path, dpi=dpi, bbox_inches="tight")
 
 
 # -- error over time ---------------------------------------------------------------------

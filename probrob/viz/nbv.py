@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from probrob.experiments.outputs import save_figure, write_text_atomic
+
 __all__ = ["entropy_figure", "pose_error_figure", "nbv_figures"]
 
 
@@ -35,7 +37,7 @@ def _runs(doc: dict, est: str, key: str) -> np.ndarray:
 
 def _save(fig: Any, path: str | os.PathLike | None) -> None:
     if path is not None:
-        fig.savefig(path, dpi=100)
+        save_figure(fig, path, dpi=100)
 
 
 def entropy_figure(doc: dict, path: str | os.PathLike | None = None) -> Any:
@@ -116,7 +118,7 @@ def nbv_figures(doc: dict, out_dir: Any) -> list:
 
     out = Path(out_dir)
     table = out / "nbv_table.md"
-    table.write_text(nbv_table(doc), encoding="utf-8")
+    write_text_atomic(table, nbv_table(doc))
     ent, err = out / "nbv_entropy.png", out / "nbv_pose_error.png"
     entropy_figure(doc, ent)
     pose_error_figure(doc, err)

@@ -27,6 +27,7 @@ from typing import Any, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from probrob.experiments.outputs import save_figure
 from probrob.viz.notebook import markdown_table
 
 __all__ = ["success_bars", "action_bars", "pose_errors", "recovery_figures", "draw_model_edges",
@@ -47,8 +48,7 @@ def _colors(levels: list[str]) -> dict[str, str]:
 
 def _save(fig: Any, path: str | os.PathLike | None) -> None:
     if path is not None:
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=110)
+        save_figure(fig, path, dpi=110)
 
 
 def success_bars(doc: dict, path: str | os.PathLike | None = None) -> Any:

@@ -7,6 +7,7 @@ import importlib
 import os
 from pathlib import Path
 
+from probrob.experiments.outputs import write_text_atomic
 from probrob.experiments.results import write_json
 from probrob.experiments.tables import results_table, summary_line
 from probrob.viz.animation import belief_animation
@@ -31,7 +32,7 @@ def write_report(doc: dict, out_dir: str | os.PathLike, *, gif: bool = True,
     out.mkdir(parents=True, exist_ok=True)
     written = {"json": write_json(doc, out / "results.json")}
     table = out / "table.md"
-    table.write_text(f"{summary_line(doc)}\n\n{results_table(doc)}", encoding="utf-8")
+    write_text_atomic(table, f"{summary_line(doc)}\n\n{results_table(doc)}")
     written["table"] = table
     traces = doc.get("traces") or {}
     if traces.get("error"):             # a custom comparison may have no per-step traces

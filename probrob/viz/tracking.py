@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from probrob.experiments.outputs import save_figure, write_text_atomic
+
 __all__ = ["errors_over_time", "add_bars", "uncertainty_over_time", "tracking_figures"]
 
 
@@ -40,7 +42,7 @@ def _traces(doc: dict, est: str, prefix: str) -> dict[str, np.ndarray]:
 
 def _save(fig: Any, path: str | os.PathLike | None) -> None:
     if path is not None:
-        fig.savefig(path, dpi=100)
+        save_figure(fig, path, dpi=100)
 
 
 def errors_over_time(doc: dict, path: str | os.PathLike | None = None) -> Any:
@@ -162,7 +164,7 @@ def tracking_figures(doc: dict, out_dir: Any) -> list:
 
     out = Path(out_dir)
     table = out / "tracking_table.md"
-    table.write_text(tracking_table(doc), encoding="utf-8")
+    write_text_atomic(table, tracking_table(doc))
     errors, bars = out / "tracking_errors.png", out / "tracking_add.png"
     errors_over_time(doc, errors)
     add_bars(doc, bars)
