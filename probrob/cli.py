@@ -171,9 +171,9 @@ def list_cmd() -> None:
               help="Parallel runs with joblib (-1: all cores).")
 @click.option("--dask-scheduler", metavar="ADDRESS", default=None,
               help="Send the runs to this Dask scheduler (tcp://host:8786).")
-@click.option("--json", "json_path", type=click.Path(dir_okay=False), default=None,
+@click.option("--json", "json_path", type=click.Path(), default=None,      # checked by check_output_file
               help="Also write the results document to this file.")
-@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+@click.option("--out", "out_dir", type=click.Path(), default=None,         # checked by check_output_dir
               help="Report folder (default: results/SCENARIO).")
 @click.option("--world", default=None, help="One world file (or packaged world name).")
 @click.option("--option", "-o", "option_texts", multiple=True, metavar="KEY=VALUE",
@@ -206,8 +206,7 @@ def compare_cmd(scenario: str, estimators: tuple[str, ...], runs: int | None, se
 
     if resume and out_dir is None:
         raise ValueError("--resume: needs --out DIR, the report folder of the comparison to resume")
-    if out_dir is not None:
-        check_output_dir(out_dir, "--out")
+    out = check_output_dir(Path(out_dir) if out_dir is not None else Path("results") / scenario, "--out")
     if json_path is not None:
         check_output_file(json_path, "--json")
     spec = get_scenario(scenario)
@@ -217,7 +216,6 @@ def compare_cmd(scenario: str, estimators: tuple[str, ...], runs: int | None, se
     spec.resolve_profile(profile_name(profile, fast))
     check_world(spec.name, spec.options, world)
     _check_world(world)
-    out = check_output_dir(Path(out_dir) if out_dir is not None else Path("results") / spec.name, "--out")
     doc = compare(spec, names, runs=runs, seed=seed, jobs=jobs, dask_scheduler=dask_scheduler,
                   world=world, options=options, profile=profile, fast=fast, progress=_interactive(),
                   runs_dir=out / "runs", resume=resume)

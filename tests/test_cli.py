@@ -83,14 +83,16 @@ def test_compare_writes_report_json_and_prints_table(runner, walk_registered, tm
     assert list(doc["estimators"]) == ["kalman", "grid"] and doc["runs"] == 2 and doc["seed"] == 4
     assert doc["n_steps"] == 12                                   # --fast
     assert {p.name for p in out.iterdir()} == {"results.json", "table.md", "error_over_time.png",
-                                               "belief_snapshots.png", "belief.gif"}
+                                               "belief_snapshots.png", "belief.gif", "runs"}
+    assert sorted(p.name for p in (out / "runs").iterdir()) == [      # each run, as it finished
+        "comparison.json", "run-0000.json", "run-0001.json"]
 
 
 def test_compare_default_out_dir_and_no_figures(runner, walk_registered, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     result = runner.invoke(main, ["compare", "walk-cli", "--runs", "1", "--fast", "--no-figures"])
     assert result.exit_code == 0, result.output
-    assert sorted(os.listdir(tmp_path / "results" / "walk-cli")) == ["results.json", "table.md"]
+    assert sorted(os.listdir(tmp_path / "results" / "walk-cli")) == ["results.json", "runs", "table.md"]
 
 
 def test_bench_quick_json(runner, tmp_path):
