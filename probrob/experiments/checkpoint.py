@@ -11,7 +11,8 @@ DIR`` uses ``DIR/runs``) writes there
   and so on for the later calls.
 
 ``resume=True`` reads ``comparison.json``, refuses a different comparison with one line
-naming what differs, loads the finished runs and runs only the others. A run file that is
+naming what differs, loads the finished runs and runs only the others (a folder without
+``comparison.json`` has nothing to resume: the comparison starts afresh). A run file that is
 not a complete record is an error naming the file (the writer renames only complete
 files, so such a file was damaged after it was written: delete it to run it again).
 

@@ -105,6 +105,11 @@ def test_a_damaged_run_file_is_an_error_naming_it(tmp_path, uninterrupted):
     assert not list(runs.glob(".*"))
 
 
+def test_resume_without_a_runs_folder_is_refused_before_any_run():
+    with pytest.raises(ValueError, match="resume: expected True with a runs_dir"):
+        compare("corridor", runs=200, fast=True, resume=True)
+
+
 def test_a_fresh_comparison_clears_the_runs_of_the_last_one(tmp_path):
     runs = tmp_path / "runs"
     compare("corridor", runs=3, seed=0, fast=True, runs_dir=runs)

@@ -119,3 +119,43 @@ def test_a_signal_ends_a_comparison_on_a_dask_cluster(tmp_path):
         # the cluster is the user's: it is still there and still runs work
         with distributed.Client(cluster.scheduler_address, timeout="20s") as client:
             assert client.submit(sum, [1, 2]).result(timeout=20) == 3
+
+
+# -- the mechanism, in this process ----------------------------------------------------------
+def test_inside_the_block_a_signal_raises_once_and_the_handlers_come_back():
+    from probrob.experiments.interrupts import Interrupted, signals_interrupt
+
+    before = signal.signal(signal.SIGTERM, signal.SIG_DFL)     # a test runner may have its own
+    try:
+        with pytest.raises(Interrupted) as caught:
+            with signals_interrupt():
+                try:
+                    os.kill(os.getpid(), signal.SIGTERM)
+                    time.sleep(5)                              # the handler raises first
+                finally:
+                    os.kill(os.getpid(), signal.SIGTERM)       # during the clean-up: ignored
+                    time.sleep(0.05)
+        assert caught.value.signum == signal.SIGTERM and str(caught.value) == "interrupted by SIGTERM"
+        assert isinstance(caught.value, KeyboardInterrupt)     # `except Exception` does not swallow it
+        assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    finally:
+        signal.signal(signal.SIGTERM, before)
+
+
+def test_a_handler_of_the_program_is_left_alone():
+    from probrob.experiments.interrupts import signals_interrupt
+
+    got = []
+
+    def mine(signum, frame):
+        got.append(signum)
+
+    previous = signal.signal(signal.SIGHUP, mine)
+    try:
+        with signals_interrupt():
+            assert signal.getsignal(signal.SIGHUP) is mine
+            os.kill(os.getpid(), signal.SIGHUP)
+            time.sleep(0.05)
+        assert got == [signal.SIGHUP]
+    finally:
+        signal.signal(signal.SIGHUP, previous)
