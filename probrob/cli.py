@@ -275,5 +275,10 @@ def exercise_check(timeout_s: float, exercise_id: str, student_dir: str,
         sys.exit(code)
 
 
+from probrob.formats.commands import register as _register_formats  # noqa: E402
+
+_register_formats(main, _one_line_errors)
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()

@@ -83,6 +83,10 @@ class RGBDSlam:
         one keyframe only are never included: they could move freely).
     max_new_points : int
         Most new map points per keyframe.
+    anchor : object, optional
+        What gives the first pose, ``camera_pose(gray, K, depth) -> (T_world_camera or
+        None, n)``; default ``BoardAnchor(board, T_base_board)`` (then ``board`` and
+        ``T_base_board`` are not used).
 
     Attributes
     ----------
@@ -95,13 +99,13 @@ class RGBDSlam:
         tracking rate with and without it.
     """
 
-    def __init__(self, board: CharucoSpec, T_base_board: ArrayLike, *, n_features: int = 1000,
-                 min_inliers: int = 20, relocalization_inliers: int = 30,
+    def __init__(self, board: CharucoSpec | None, T_base_board: ArrayLike | None, *,
+                 n_features: int = 1000, min_inliers: int = 20, relocalization_inliers: int = 30,
                  n_local_keyframes: int = 6, gate_px: float = 40.0, max_jump_m: float = 0.15,
                  keyframe_inlier_ratio: float = 0.6, keyframe_distance_m: float = 0.05,
                  ba_window: int = 3, ba_evaluations: int = 6, ba_max_points: int = 300,
-                 max_new_points: int = 400):
-        self.anchor = BoardAnchor(board, T_base_board)
+                 max_new_points: int = 400, anchor=None):
+        self.anchor = BoardAnchor(board, T_base_board) if anchor is None else anchor
         self.extractor = OrbExtractor(n_features)
         if int(min_inliers) != min_inliers or min_inliers < 6:
             raise ValueError(f"min_inliers: expected an integer >= 6, got {min_inliers!r}")

@@ -35,15 +35,18 @@ class FrameToFrameVO:
     n_features : int
     min_inliers : int
         Fewer PnP inliers: lost.
+    anchor : object, optional
+        What gives the first pose (and the pose after a loss), ``camera_pose(gray, K,
+        depth) -> (T_world_camera or None, n)``; default ``BoardAnchor(board, T_base_board)``.
 
     Attributes
     ----------
     trajectory_ : list of TrackResult
     """
 
-    def __init__(self, board: CharucoSpec, T_base_board: ArrayLike, *, n_features: int = 1000,
-                 min_inliers: int = 20):
-        self.anchor = BoardAnchor(board, T_base_board)
+    def __init__(self, board: CharucoSpec | None, T_base_board: ArrayLike | None, *,
+                 n_features: int = 1000, min_inliers: int = 20, anchor=None):
+        self.anchor = BoardAnchor(board, T_base_board) if anchor is None else anchor
         self.extractor = OrbExtractor(n_features)
         if int(min_inliers) != min_inliers or min_inliers < 6:
             raise ValueError(f"min_inliers: expected an integer >= 6, got {min_inliers!r}")
