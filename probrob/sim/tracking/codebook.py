@@ -26,7 +26,7 @@ from __future__ import annotations
 import time
 from enum import Enum
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 import pybullet as p
@@ -39,7 +39,7 @@ from probrob.tracking import (COARSE_GRID, Codebook, CropAugmenter, DenoisingAut
                               PCAEncoder, RotationGrid, build_codebook, codebook_path)
 from probrob.tracking.crops import crop_at
 
-__all__ = ["render_view_crops", "object_codebook", "model_points", "model_center",
+__all__ = ["render_view_crops", "render_body_crops", "fit_pca_codebook", "object_codebook", "model_points", "model_center",
            "model_fingerprint", "EncoderKind", "make_encoder", "DAE_OPTIONS",
            "DAE_FAST_OPTIONS", "DAE_AUGMENTER", "DAE_TRAIN", "PCA_AUGMENTER"]
 
@@ -113,18 +113,31 @@ def render_view_crops(spec: Any, name: str, grid: RotationGrid, *, distance_m: f
     """
     body = _body(spec, name)
     center = model_center(spec, name)
+
+    def load(c: int) -> int:                            # object centre at the origin
+        return p.loadURDF(str(body.urdf), (-center).tolist(), globalScaling=body.scale,
+                          useFixedBase=True, physicsClientId=c)
+
+    return render_body_crops(load, grid, distance_m=distance_m, crop_size_m=crop_size_m,
+                             crop_pixels=crop_pixels, light=spec.light)
+
+
+def render_body_crops(load: Callable[[int], int], grid: RotationGrid, *, distance_m: float,
+                      crop_size_m: float, crop_pixels: int, light: Any) -> np.ndarray:
+    """The renders of :func:`render_view_crops` of the body that ``load(client)`` puts in a
+    private DIRECT client (returning its id), its object frame at the origin; ``light`` is
+    a world's light spec (``color``, ``distance``, ``ambient``, ``diffuse``,
+    ``specular``)."""
     S = 2 * int(crop_pixels)
     f = S * distance_m / crop_size_m
     K = np.array([[f, 0, (S - 1) / 2], [0, f, (S - 1) / 2], [0, 0, 1.0]])
     proj = projection_matrix_from_K(K, S, S, 0.05, distance_m + 2.0).T.ravel().tolist()
     e, a = np.divmod(np.arange(grid.n_views), grid.n_azimuth)
     R_co = grid.matrices(grid.index(e, a, 0))
-    light = spec.light
     c = p.connect(p.DIRECT)
     out = np.empty((grid.n_views, crop_pixels, crop_pixels), dtype=np.float32)
     try:
-        b = p.loadURDF(str(body.urdf), (-center).tolist(), globalScaling=body.scale,
-                       useFixedBase=True, physicsClientId=c)     # object centre at the origin
+        b = load(c)
         for v in range(grid.n_views):
             T_co = np.eye(4)
             T_co[:3, :3], T_co[:3, 3] = R_co[v], (0.0, 0.0, distance_m)
@@ -167,6 +180,16 @@ def _training_crops(views: np.ndarray, grid: RotationGrid, n: int, rng: Any) -> 
     g = np.random.default_rng(rng)
     rotated = _rotated_views(views, grid, n, g)
     return np.concatenate([views, PCA_AUGMENTER(rotated, g)])
+
+
+def fit_pca_codebook(views: np.ndarray, grid: RotationGrid, name: str, *,
+                     n_components: int = 64, n_train: int = 3000, seed: int = 0
+                     ) -> tuple[Codebook, PCAEncoder]:
+    """A PCA encoder fitted as :func:`object_codebook` fits it (the views and ``n_train``
+    augmented crops, :data:`PCA_AUGMENTER`) and the codebook of ``views``, uncached."""
+    enc = make_encoder(EncoderKind.PCA, n_components=n_components)
+    enc = enc.fit(_training_crops(views, grid, int(n_train), seed), rng=seed)
+    return build_codebook(views, grid, enc, name), enc
 
 
 class EncoderKind(str, Enum):

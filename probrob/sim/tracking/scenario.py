@@ -152,7 +152,9 @@ class TrackingScenario(ScenarioBase):
 
     Attributes (after ``reset``)
     ----------------------------
-    object_name, prior (TranslationPrior from the first detection), T_world_object
+    object_name, prior (TranslationPrior from the first detection), T_world_object,
+    rendered_ (the last step's :class:`~probrob.sim.camera.Frame` per camera: colour,
+    metric depth, segmentation, as rendered; for exporters, never given to an estimator)
     """
 
     name = table = "tracking"
@@ -303,9 +305,11 @@ class TrackingScenario(ScenarioBase):
             motion = noise @ motion
             T_est = T_est_prev @ np.linalg.inv(motion)
         views, n_pixels, frames = [], {}, {}
+        self.rendered_ = {}                                      # for exporters (BOP)
         for name in self.cameras:
             cam = self.world.camera(name)
             frame = cam.render()
+            self.rendered_[name] = frame
             mask = frame.seg == self._object_id
             n_pixels[name] = int(mask.sum())
             grey = frame.rgb.astype(np.float32).mean(axis=2) / 255.0
