@@ -40,6 +40,7 @@ from probrob.formats.bop import BopScene, read_model, read_scene
 from probrob.formats.errors import FormatError
 from probrob.formats.ply import Mesh
 from probrob.formats.pose_error import add, adi, points_diameter
+from probrob.formats.tracking_views import first_prior, masked_view
 
 __all__ = ["scene_episode", "mesh_codebook", "run_scene", "write_obj"]
 
@@ -114,8 +115,7 @@ def scene_episode(scene: BopScene, obj_id: int | None = None) -> dict[str, Any]:
     MultiViewObservation per step), ``controls`` (CameraMotion per step after the first),
     ``truth`` (n_steps, 6) ``(t, rotvec)`` of T^{cr_t}_o, ``prior`` (TranslationPrior),
     ``obj_id``, ``robot_camera``."""
-    from probrob.sim.tracking.scenario import detect
-    from probrob.tracking import CameraMotion, CameraView, MultiViewObservation, TranslationPrior
+    from probrob.tracking import CameraMotion, MultiViewObservation
 
     steps, cams, robot = _steps(scene)
     if obj_id is None:
@@ -135,18 +135,11 @@ def scene_episode(scene: BopScene, obj_id: int | None = None) -> dict[str, Any]:
     for t, ids in enumerate(steps):
         views = []
         for name, i in zip(cams, ids):
-            k = _annotation(scene, i, obj_id)
-            mask = scene.mask_visib(i, k)
-            rgb = scene.rgb(i)
-            grey = rgb.astype(np.float32).mean(axis=2) / 255.0
-            grey[~mask] = 0.0
-            views.append(CameraView(grey, scene.cameras[i].K.copy(),
-                                    W[ids[r]] @ np.linalg.inv(W[i]), name,
-                                    bool(mask.sum() >= min_px)))
+            mask = scene.mask_visib(i, _annotation(scene, i, obj_id))
+            views.append(masked_view(scene.rgb(i), mask, scene.cameras[i].K,
+                                     W[ids[r]] @ np.linalg.inv(W[i]), name, min_px))
             if t == 0:
-                d = detect(mask, np.nan_to_num(scene.depth(i), nan=0.0), min_px)
-                if d is not None:
-                    first[name] = d
+                first[name] = (mask, scene.depth(i))
         observations.append(MultiViewObservation(tuple(views)))
         T_co = scene.annotations[ids[r]][_annotation(scene, ids[r], obj_id)].T_camera_object
         truth.append(np.r_[T_co[:3, 3], Rotation.from_matrix(T_co[:3, :3]).as_rotvec()])
@@ -155,11 +148,10 @@ def scene_episode(scene: BopScene, obj_id: int | None = None) -> dict[str, Any]:
             ext = {name: (W[prev] @ np.linalg.inv(W[i]), W[ids[r]] @ np.linalg.inv(W[i]))
                    for name, i in zip(cams, ids) if name != robot}
             controls.append(CameraMotion(W[ids[r]] @ np.linalg.inv(W[prev]), None, ext))
-    if not first:
+    prior = first_prior(observations[0].views, first, min_px)
+    if prior is None:
         raise FormatError(scene.root / "mask_visib", "step 0", f"obj_id {obj_id} is seen by "
                                                                f"no camera at the first step")
-    prior = TranslationPrior.from_pixels(observations[0].views, first, std_px=6.0,
-                                         depth_std_m=0.05)
     return {"observations": observations, "controls": controls, "truth": np.array(truth),
             "prior": prior, "obj_id": obj_id, "robot_camera": robot, "cameras": cams}
 
