@@ -6,6 +6,8 @@ estimators on recordings in them.
     probrob formats tum-run SEQ [--tracker slam|vo] [--intrinsics fr1|fx,fy,cx,cy]
     probrob formats bop-export OUT [--n-steps 4 --runs 1 --object duck]
     probrob formats bop-run OUT/SCENE [--particles 20 --step-deg 15]
+    probrob formats ros-export corridor|tracking OUT [--ros 1|2]
+    probrob formats ros-run corridor|tracking BAG
 
 Results go to stdout as one JSON document per run (``--json FILE`` also writes it). The
 commands are registered on the ``probrob`` group by :func:`register`, which receives the
@@ -148,5 +150,47 @@ def register(main: click.Group, one_line_errors: Callable) -> click.Group:
 
         result = run_scene(scene, n_particles=particles, step_deg=step_deg, seed=seed)
         _emit(result, json_path)
+
+    @formats_group.command("ros-export")
+    @click.argument("scenario", type=click.Choice(["corridor", "tracking"]))
+    @click.argument("out", type=click.Path())
+    @click.option("--ros", type=click.Choice(["1", "2"]), default="2", show_default=True,
+                  help="ROS 1 (a .bag file) or ROS 2 (a folder, sqlite3).")
+    @click.option("--seed", "-s", type=click.IntRange(min=0), default=0, show_default=True)
+    @click.option("--n-steps", type=click.IntRange(min=1), default=None,
+                  help="Steps after the first (default: corridor's world, tracking 4).")
+    @click.option("--object", "object_name", default=None, help="Tracking: the object.")
+    @click.option("--world", default=None)
+    @one_line_errors
+    def ros_export(scenario: str, out: str, ros: str, seed: int, n_steps: int | None,
+                   object_name: str | None, world: str | None) -> None:
+        """Write a corridor or tracking episode as a ROS bag."""
+        from probrob.formats.ros_episodes import export_corridor_bag, export_tracking_bag
+
+        if scenario == "corridor":
+            path = export_corridor_bag(out, world=world or "corridor", seed=seed,
+                                       n_steps=n_steps, ros=int(ros))
+        else:
+            path = export_tracking_bag(out, world=world or "tracking_table", seed=seed,
+                                       n_steps=n_steps or 4, object_name=object_name,
+                                       ros=int(ros))
+        click.echo(f"wrote {path}")
+
+    @formats_group.command("ros-run")
+    @click.argument("scenario", type=click.Choice(["corridor", "tracking"]))
+    @click.argument("bag", type=click.Path())
+    @click.option("--world", default=None, help="The world of the public models.")
+    @click.option("--seed", "-s", type=click.IntRange(min=0), default=0, show_default=True)
+    @click.option("--particles", type=click.IntRange(min=2), default=20, show_default=True)
+    @click.option("--step-deg", type=float, default=15.0, show_default=True)
+    @click.option("--json", "json_path", type=click.Path(dir_okay=False), default=None)
+    @one_line_errors
+    def ros_run(scenario: str, bag: str, world: str | None, seed: int, particles: int,
+                step_deg: float, json_path: str | None) -> None:
+        """Run the corridor filters or the tracking RBPF on a ROS bag."""
+        from probrob.formats.ros_run import run_bag
+
+        _emit(run_bag(bag, scenario, world=world, seed=seed, n_particles=particles,
+                      step_deg=step_deg), json_path)
 
     return formats_group

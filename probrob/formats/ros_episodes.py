@@ -188,6 +188,8 @@ class TrackingBag(_BagScenario):
     ----------
     cameras : tuple of str
     robot_camera : str
+    object_name : str
+        The child frame of ``/ground_truth/object``.
     prior : TranslationPrior
     config : TrackingConfig
     """
@@ -214,6 +216,7 @@ class TrackingBag(_BagScenario):
         odom = msgs.get("/odom", "nav_msgs/msg/Odometry", n)
         gt_cam = msgs.get("/ground_truth/odom", "nav_msgs/msg/Odometry", n)
         gt_obj = msgs.get("/ground_truth/object", "nav_msgs/msg/Odometry", n)
+        self.object_name = gt_obj[0][1].child_frame_id
         static = {tf.child_frame_id: pose_of(tf.transform.translation, tf.transform.rotation)
                   for _, m in msgs.get("/tf_static", "tf2_msgs/msg/TFMessage")
                   for tf in m.transforms}

@@ -34,7 +34,7 @@ def first_prior(views: Any, masks_depths: Mapping[str, tuple], min_pixels: int) 
 
     found = {}
     for name, (mask, depth) in masks_depths.items():
-        d = detect(mask, np.nan_to_num(np.asarray(depth, dtype=np.float64), nan=0.0), min_pixels)
+        d = detect(mask, np.nan_to_num(np.asarray(depth), nan=0.0), min_pixels)   # dtype kept
         if d is not None:
             found[name] = d
     if not found:
