@@ -10,6 +10,10 @@
   (:mod:`~probrob.formats.bop_run`), ADD / ADD-S as the BOP toolkit defines them
   (:mod:`~probrob.formats.pose_error`).
 
+* ROS 1 and ROS 2 bags (:mod:`~probrob.formats.rosbag`, through ``rosbags``): corridor and
+  tracking episodes written as bags and replayed through the Scenario protocol
+  (:mod:`~probrob.formats.ros_episodes`, :mod:`~probrob.formats.ros_run`).
+
 A malformed file is a :class:`~probrob.formats.errors.FormatError`: one line naming the
 file and the field or line, raised before anything is returned.
 """
