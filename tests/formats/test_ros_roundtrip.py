@@ -12,12 +12,11 @@ def _run(scenario, estimator, seed):
     """The runner's protocol, written out (not probrob.formats.ros_run's)."""
     obs, info = scenario.reset(seed=seed)
     estimator.reset(getattr(scenario, "prior", None), rng=0)
-    states, truth = [estimator.update(obs).estimate().state], [info["truth"]]
-    for _ in range(scenario.n_steps):
+    rows = [(estimator.update(obs).estimate().state, info["truth"])]
+    while len(rows) <= scenario.n_steps:
         c, o, i = scenario.step()
-        states.append(estimator.step(c, o).state)
-        truth.append(i["truth"])
-    return np.array(states), np.array(truth)
+        rows.append((estimator.step(c, o).state, i["truth"]))
+    return np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
 
 
 @pytest.mark.parametrize("ros", [1, 2])

@@ -10,11 +10,12 @@
 from probrob.sim.tracking.codebook import (DAE_AUGMENTER, DAE_FAST_OPTIONS, DAE_OPTIONS, DAE_TRAIN,
                                            PCA_AUGMENTER, EncoderKind, make_encoder, model_center,
                                            model_fingerprint, model_points, object_codebook,
-                                           render_view_crops)
+                                           render_view_crops, render_body_crops, fit_pca_codebook)
 from probrob.sim.tracking.scenario import (TrackingConfig, TrackingScenario, camera_look_at, detect,
                                            read_tracking_config)
 
 __all__ = ["TrackingConfig", "TrackingScenario", "read_tracking_config", "render_view_crops",
            "object_codebook", "model_points", "model_center", "detect", "EncoderKind",
            "make_encoder", "DAE_OPTIONS", "DAE_FAST_OPTIONS", "DAE_AUGMENTER", "DAE_TRAIN",
-           "camera_look_at", "model_fingerprint", "PCA_AUGMENTER"]
+           "camera_look_at", "model_fingerprint", "PCA_AUGMENTER", "render_body_crops",
+           "fit_pca_codebook"]
