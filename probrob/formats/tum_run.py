@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from probrob.core.se3 import check_rigid
 from probrob.formats.errors import FormatError
 from probrob.formats.trajectory_metrics import EVO_MAX_DIFF, TrajectoryErrors, trajectory_errors
 from probrob.formats.tum import Trajectory, TumSequence, read_sequence, write_trajectory
@@ -41,8 +42,6 @@ class FirstFrameAnchor:
     """
 
     def __init__(self, T_world_camera: ArrayLike | None = None) -> None:
-        from probrob.core.se3 import check_rigid
-
         T = np.eye(4) if T_world_camera is None else check_rigid(T_world_camera,
                                                                   "T_world_camera")
         if T.shape != (4, 4):
