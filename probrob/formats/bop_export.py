@@ -10,8 +10,12 @@ per episode, ``test/{scene:06d}/`` in the layout of :mod:`probrob.formats.bop`:
 * ``scene_camera.json``: K and ``cam_R_w2c`` / ``cam_t_w2c``, the camera pose as the robot
   knows it -- the external cameras' calibrated poses and, for the robot camera, its noisy
   odometry (what the filter is given; the truth is in ``scene_gt.json``);
+* ``scene_gt_info.json``'s ``bbox_obj`` and ``px_count_all`` from ``mask`` (so clipped to
+  the image, where the toolkit's renderer sees beyond it), ``px_count_valid`` the
+  silhouette's pixels with depth;
 * ``scene_gt.json``: the tracked object (``obj_id`` = its index in the world's
-  ``[tracking] objects`` + 1) in every image, at its true pose; ``scene_gt_info.json``;
+  ``[tracking] objects`` + 1) in every image, at its true pose (the other objects are not
+  annotated);
 * ``probrob_views.json``: which image ids make each step and which camera each is, the
   robot camera's name and the world's crop and detection settings (a reader without it
   treats each image as one single-view step).

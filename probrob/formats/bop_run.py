@@ -159,7 +159,7 @@ def scene_episode(scene: BopScene, obj_id: int | None = None) -> dict[str, Any]:
 def run_scene(scene: BopScene | str | os.PathLike, *, models_dir: str | os.PathLike | None = None,
               obj_id: int | None = None, codebook: tuple[Any, Any] | None = None,
               n_particles: int = 20, step_deg: float = 15.0, seed: int = 0,
-              n_train: int = 3000) -> dict[str, Any]:
+              n_train: int = 3000, crop_size_m: float | None = None) -> dict[str, Any]:
     """Track the scene's object with the multi-view and the single-view RBPF.
 
     Parameters
@@ -170,6 +170,9 @@ def run_scene(scene: BopScene | str | os.PathLike, *, models_dir: str | os.PathL
     codebook : (Codebook, encoder), optional
         Default: built from the model's PLY (:func:`mesh_codebook`) on a ``step_deg`` grid,
         the encoder fitted on ``n_train`` augmented crops.
+    crop_size_m : float, optional
+        The crop side at the object (default: ``probrob_views.json``'s, else 0.3 m; a
+        scene from elsewhere may want about 1.5 times its object's diameter).
 
     Returns
     -------
@@ -185,7 +188,9 @@ def run_scene(scene: BopScene | str | os.PathLike, *, models_dir: str | os.PathL
     models = Path(models_dir) if models_dir is not None else scene.root.parents[1] / "models"
     mesh = read_model(models, ep["obj_id"])
     extra = scene.extra
-    crop = float(extra.get("crop_size_m", 0.3))
+    crop = float(extra.get("crop_size_m", 0.3) if crop_size_m is None else crop_size_m)
+    if not crop > 0:
+        raise ValueError(f"crop_size_m: expected a positive length (m), got {crop_size_m!r}")
     if codebook is None:
         from probrob.sim.worldfile import LightSpec
 

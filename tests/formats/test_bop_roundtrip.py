@@ -90,6 +90,21 @@ def test_codebook_from_the_ply_tracks(exported):
         assert all(s <= a + 1e-9 for s, a in zip(adds, res[name]["add_mm"]))
 
 
+def test_scene_without_probrob_views_is_single_view(exported, tmp_path):
+    """A scene from elsewhere: every image one step of one camera, moved by cam_R_w2c."""
+    import shutil
+
+    _, scene_dir, live = exported
+    copy = tmp_path / "test" / "000000"
+    shutil.copytree(scene_dir, copy)
+    shutil.copytree(scene_dir.parents[1] / "models", tmp_path / "models")
+    (copy / "probrob_views.json").unlink()
+    res = run_scene(copy, codebook=live["codebook"], n_particles=10)
+    assert "multi_view" not in res and res["n_steps"] == 12
+    assert len(res["single_view"]["adds_mm"]) == 12
+    assert np.all(np.isfinite(res["single_view"]["adds_mm"]))
+
+
 def test_cli_bop(exported, tmp_path):
     from probrob.cli import main
 
