@@ -106,12 +106,16 @@ class SequenceRun:
         Against the sequence's ground truth (None without one).
     anchor : str
         ``"board"`` or ``"first_frame"``.
+    note : str
+        Why there are no errors although there is a ground truth (too few associated poses,
+        collinear positions), else ``""``.
     """
 
     estimate: Trajectory
     states: tuple[str, ...]
     errors: TrajectoryErrors | None
     anchor: str
+    note: str = ""
 
     def summary(self) -> dict[str, Any]:
         """JSON-able: frame counts, the anchor and the errors."""
@@ -119,6 +123,8 @@ class SequenceRun:
                                "n_lost": self.states.count("lost"), "anchor": self.anchor}
         if self.errors is not None:
             out.update(self.errors.as_dict())
+        if self.note:
+            out["note"] = self.note
         return out
 
 
@@ -160,7 +166,10 @@ def run_sequence(sequence: TumSequence | str | os.PathLike, tracker: str = "slam
         write_trajectory(Path(estimate_out), estimate,
                          header=f"estimate of probrob's {tracker} tracker on {seq.root.name}\n"
                                 f"timestamp tx ty tz qx qy qz qw")
-    errors = None
+    errors, note = None, ""
     if seq.groundtruth is not None:
-        errors = trajectory_errors(seq.groundtruth, estimate, max_diff=max_diff)
-    return SequenceRun(estimate, tuple(states), errors, anchor)
+        try:
+            errors = trajectory_errors(seq.groundtruth, estimate, max_diff=max_diff)
+        except ValueError as err:                   # too few poses, or collinear ones
+            note = f"no ATE / RPE: {err}"
+    return SequenceRun(estimate, tuple(states), errors, anchor, note)

@@ -85,6 +85,8 @@ def test_cooperative_export_one_sequence_per_robot(tmp_path):
     np.testing.assert_array_equal(seq.K, obs.K[1])
     rgbs, depths = seq.load()
     np.testing.assert_array_equal(rgbs[1], obs1.rgb[1])
+    run = run_sequence(folders[0], "vo")               # two snapshots: no ATE, said why
+    assert run.errors is None and "at least 3 poses" in run.summary()["note"]
     z = np.asarray(obs1.depth[1])
     np.testing.assert_array_equal(np.isnan(depths[1]), ~(z > 0) | (z > 65535 / 5000))
     ok = np.isfinite(depths[1])
