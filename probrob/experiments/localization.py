@@ -24,13 +24,14 @@ and the softmax ``tau`` are fitted on a calibration base (positions shifted with
 cells, ``seed=123``, training light), never on the episodes:
 ``threshold = quantile(diag(D), 0.9)``, ``tau = fit_temperature(D, arange(n)).scale``.
 
-The space model and T are cached on disk by :mod:`probrob.sim`; the calibration and the
-recognition rates are memoised in-process per world fingerprint, so the factories, called
-once per run, cost a lookup after the first run of a worker.
+The space model, T and the calibration distances are cached on disk by :mod:`probrob.sim`;
+the factories read them once per scenario object (some 20 ms a run), the recognition rates
+(for the scenario facts) are memoised in-process per world fingerprint.
 """
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 from typing import Any
 
@@ -50,6 +51,7 @@ RELOCALIZE_HOLD = 3
 PAPER_RECOGNITION_RATE = {"training": 0.36, "changed": 0.10}
 
 _MEMO: dict[tuple, Any] = {}
+_MODELS: "weakref.WeakKeyDictionary[Any, LocalizationModels]" = weakref.WeakKeyDictionary()
 
 
 # -- the models the factories share ---------------------------------------------------------
@@ -86,18 +88,22 @@ def _world_key(scenario: Any) -> tuple:
 
 
 def localization_models(scenario: Any) -> LocalizationModels:
-    """The models of ``scenario``'s world, built (or read from the caches) once per process."""
+    """The models of ``scenario``'s world, read once per scenario object.
+
+    Kept per scenario object (the simulator caches the databases on disk; reading them
+    costs some 20 ms), so that every scenario's factories read its public models through
+    the scenario itself: a recorder of what they read, or a replay of it, sees them all.
+    """
     from probrob.localization import fit_temperature
 
-    key = ("models", *_world_key(scenario))
-    if key not in _MEMO:
+    if scenario not in _MODELS:
         D = scenario.calibration_distances("training", seed=CALIBRATION_SEED)
-        _MEMO[key] = LocalizationModels(
+        _MODELS[scenario] = LocalizationModels(
             state_space=scenario.state_space, transitions=scenario.transition_model(),
             space_model=scenario.space_model(), side_heading_offset=int(scenario.side_heading_offset),
             growing_threshold=float(np.quantile(np.diag(D), GROWING_THRESHOLD_QUANTILE)),
             softmax_tau=float(fit_temperature(D, np.arange(D.shape[0])).scale))
-    return _MEMO[key]
+    return _MODELS[scenario]
 
 
 def recognition_rates(scenario: Any) -> dict[str, float]:

@@ -26,7 +26,8 @@ import sys
 import time
 import zlib
 from importlib import metadata
-from typing import Any, Callable, Mapping, Sequence
+from contextlib import contextmanager
+from typing import Any, Callable, Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -174,27 +175,59 @@ def run_episode(spec: ScenarioSpec, run: int, run_seed: np.random.SeedSequence,
     profiles (``"full"``'s if None): the objects ``make_scenario`` receives. Belief
     snapshots (at most ``max_frames``) are kept for run 0 only.
     """
-    seed = scenario_seed(run_seed)
+    with live_scenario(spec, run_seed, world, options, profile) as (seed, scenario):
+        prepared = prepare_episode(spec, run, seed, scenario, factories)
+    return score_episode(spec, run, run_seed, prepared, max_frames)
+
+
+@contextmanager
+def live_scenario(spec: ScenarioSpec, run_seed: np.random.SeedSequence, world: str | None = None,
+                  options: Any = None, profile: Any = None) -> Iterator[tuple[int, Any]]:
+    """``(scenario seed, scenario)`` of the run owning ``run_seed``: built, checked, closed after."""
     options = spec.resolve_options(options)
     profile = spec.resolve_profile() if profile is None else profile
     scenario = spec.make_scenario(world, options, profile)
     try:
         _check_scenario(spec, scenario)
-        episode = record_episode(scenario, seed)
-        estimators = {name: _made(name, make(scenario)) for name, make in factories.items()}
-        prior = spec.prior(scenario) if spec.prior is not None else None
-        context = spec.metrics_context(scenario) if spec.metrics_context is not None else None
-        info = spec.describe(scenario) if (spec.describe is not None and run == 0) else None
-        world_path = scenario.world_path
+        yield scenario_seed(run_seed), scenario
     finally:
         scenario.close()
+
+
+def prepare_episode(spec: ScenarioSpec, run: int, seed: int, scenario: Any,
+                    factories: Mapping[str, Callable[[Any], Any]]) -> dict[str, Any]:
+    """What :func:`score_episode` needs of one live episode, made while the scenario is open.
+
+    Returns
+    -------
+    dict
+        ``seed``, ``episode`` (:func:`record_episode`), ``estimators`` (name -> estimator
+        made from the scenario), ``prior``, ``context`` (the spec's hooks on the scenario),
+        ``info`` (``describe``, run 0 only) and ``world_path``. A replay of a recorded
+        episode makes the same dict from its files.
+    """
+    episode = record_episode(scenario, seed)
+    estimators = {name: _made(name, make(scenario)) for name, make in factories.items()}
+    prior = spec.prior(scenario) if spec.prior is not None else None
+    context = spec.metrics_context(scenario) if spec.metrics_context is not None else None
+    info = spec.describe(scenario) if (spec.describe is not None and run == 0) else None
+    world_path = scenario.world_path
+    return {"seed": seed, "episode": episode, "estimators": estimators, "prior": prior,
+            "context": context, "info": info,
+            "world_path": None if world_path is None else str(world_path)}
+
+
+def score_episode(spec: ScenarioSpec, run: int, run_seed: np.random.SeedSequence,
+                  prepared: Mapping[str, Any], max_frames: int = 60) -> dict[str, Any]:
+    """Run every estimator of ``prepared`` (:func:`prepare_episode`) on its episode; reduce."""
+    episode, prior, context = prepared["episode"], prepared["prior"], prepared["context"]
     n_steps = episode["truth"].shape[0] - 1
     frames = snapshot_steps(n_steps, max_frames) if run == 0 else []
-    out: dict[str, Any] = {"run": run, "scenario_seed": seed, "n_steps": n_steps,
-                           "truth": episode["truth"], "scenario_info": info,
-                           "world_path": None if world_path is None else str(world_path),
-                           "frames": frames, "estimators": {}}
-    for name, est in estimators.items():
+    out: dict[str, Any] = {"run": run, "scenario_seed": prepared["seed"], "n_steps": n_steps,
+                           "truth": episode["truth"], "scenario_info": prepared["info"],
+                           "world_path": prepared["world_path"], "frames": frames,
+                           "estimators": {}}
+    for name, est in prepared["estimators"].items():
         rec = run_estimator(est, episode, estimator_seed(run_seed, name), frames, prior=prior,
                             snapshot_fn=spec.snapshot)
         result = EpisodeResult(scenario=spec.name, estimator=name, run=run, truth=episode["truth"],

@@ -1,0 +1,17 @@
+"""Recorded episodes: write a comparison's episodes to files, score estimators on them later.
+
+>>> from probrob.recordings import record, compare_recorded          # doctest: +SKIP
+>>> record("corridor", "rec/corridor", runs=3, seed=0, fast=True)    # doctest: +SKIP
+>>> doc = compare_recorded("corridor", "rec/corridor")               # doctest: +SKIP
+
+The layout (JSON and ``.npz`` / PNG, no pickles) is in :mod:`probrob.recordings.layout`
+and ``docs/your_own_data.md``. Replaying imports neither pybullet nor matplotlib.
+"""
+
+from probrob.recordings.codec import RecordingError
+from probrob.recordings.models import ModelRecorder, ReplayScenario
+from probrob.recordings.record import record
+from probrob.recordings.replay import Recording, compare_recorded
+
+__all__ = ["RecordingError", "ModelRecorder", "ReplayScenario", "record", "Recording",
+           "compare_recorded"]
