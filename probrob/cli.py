@@ -162,11 +162,14 @@ def list_cmd() -> None:
               help="The size of the run, one of the scenario's profiles (default: full).")
 @click.option("--fast", is_flag=True, help="The same as --profile fast (a quick look, CI).")
 @click.option("--no-figures", is_flag=True, help="Write results.json and table.md only.")
+@click.option("--episodes", type=click.Path(file_okay=False), default=None, metavar="DIR",
+              help="Score the estimators on the episodes recorded in DIR (probrob record), "
+                   "without the simulator.")
 @_one_line_errors
 def compare_cmd(scenario: str, estimators: tuple[str, ...], runs: int | None, seed: int, jobs: int,
                 dask_scheduler: str | None, json_path: str | None, out_dir: str | None,
                 world: str | None, option_texts: tuple[str, ...], profile: str | None, fast: bool,
-                no_figures: bool) -> None:
+                no_figures: bool, episodes: str | None) -> None:
     """Run estimators side by side on SCENARIO; write the report and print the table."""
     from probrob.experiments import compare, summary_line, write_json
     from probrob.experiments.options import check_world, parse_option_texts, profile_name
@@ -180,8 +183,14 @@ def compare_cmd(scenario: str, estimators: tuple[str, ...], runs: int | None, se
     spec.resolve_profile(profile_name(profile, fast))
     check_world(spec.name, spec.options, world)
     _check_world(world)
-    doc = compare(spec, names, runs=runs, seed=seed, jobs=jobs, dask_scheduler=dask_scheduler,
-                  world=world, options=options, profile=profile, fast=fast, progress=_interactive())
+    if episodes is not None:
+        from probrob.recordings.command import compare_episodes
+
+        doc = compare_episodes(spec, names, episodes, jobs, click.get_current_context())
+    else:
+        doc = compare(spec, names, runs=runs, seed=seed, jobs=jobs, dask_scheduler=dask_scheduler,
+                      world=world, options=options, profile=profile, fast=fast,
+                      progress=_interactive())
     out = Path(out_dir) if out_dir is not None else Path("results") / spec.name
     if no_figures:
         out.mkdir(parents=True, exist_ok=True)
@@ -197,6 +206,16 @@ def compare_cmd(scenario: str, estimators: tuple[str, ...], runs: int | None, se
     click.echo("")
     click.echo(results_table(doc), nl=False)
     click.echo(f"\nreport written to {out}/")
+
+
+def _register_record() -> None:
+    from probrob.recordings.command import record_cmd
+
+    record_cmd.callback = _one_line_errors(record_cmd.callback)
+    main.add_command(record_cmd)
+
+
+_register_record()
 
 
 @main.command("bench", short_help="Time hot paths against same-run baselines.")

@@ -4,11 +4,11 @@
 
     DIR/recording.json              what was recorded: scenario, seed, runs, profile, options
     DIR/episode_000/episode.json    what the estimators receive: first observation, controls,
-                                    observations (JSON nodes, see probrob.recordings.codec)
+                                    observations, prior (JSON nodes, probrob.recordings.codec)
     DIR/episode_000/episode.npz     their arrays; images/episode_*.png their 8-bit images
     DIR/episode_000/truth.json      what only the metrics see: truth, metrics context, facts
     DIR/episode_000/truth.npz
-    DIR/models/<digest>/models.json what the factories read off the scenario, and the prior
+    DIR/models/<digest>/models.json what the estimator factories read off the scenario
     DIR/models/<digest>/models.npz  (shared by the episodes whose models are the same)
 
 Reading checks every file and field before returning and raises
@@ -90,7 +90,8 @@ def write_episode(out: Path, run: int, seed: int, world_path: str | None, episod
            "controls": [encode(c, inputs, f"controls[{i}]") for i, c in enumerate(episode["controls"])],
            "observations": [encode(o, inputs, f"observations[{i}]")
                             for i, o in enumerate(episode["observations"])]}
-    models = _write_models(out, models_log, prior, estimators)
+    doc["prior"] = encode(prior, inputs, "prior")
+    models = _write_models(out, models_log, estimators)
     doc["models"] = models
     truth = ArrayWriter(folder, "truth")
     truth_doc = {"truth": encode(np.asarray(episode["truth"], dtype=np.float64), truth, "truth"),
@@ -103,14 +104,13 @@ def write_episode(out: Path, run: int, seed: int, world_path: str | None, episod
     return {"folder": folder.name, "models": models}
 
 
-def _write_models(out: Path, log: dict, prior: Any, estimators: list[str]) -> str:
+def _write_models(out: Path, log: dict, estimators: list[str]) -> str:
     tmp = out / "models" / f".tmp-{os.getpid()}-{id(log):x}"
     store = ArrayWriter(tmp, "models")
     doc = {"estimators": list(estimators),
            "values": {p: encode(v, store, f"scenario.{p}") for p, v in log["values"].items()},
            "calls": {p: [{"arguments": json.loads(k), "result": encode(r, store, f"scenario.{p}()")}
-                         for k, r in results.items()] for p, results in log["calls"].items()},
-           "prior": encode(prior, store, "prior")}
+                         for k, r in results.items()] for p, results in log["calls"].items()}}
     store.write()
     write_json_file(tmp / "models.json", doc)
     target = out / "models" / _digest(tmp)
@@ -155,9 +155,9 @@ def read_manifest(root: Path) -> dict:
 
 
 _EPISODE_FIELDS = {"run": int, "scenario_seed": int, "n_steps": int, "first_observation": object,
-                   "controls": list, "observations": list, "models": str}
+                   "controls": list, "observations": list, "prior": object, "models": str}
 _TRUTH_FIELDS = {"truth": dict, "metrics_context": object, "describe": object}
-_MODELS_FIELDS = {"estimators": list, "values": dict, "calls": dict, "prior": object}
+_MODELS_FIELDS = {"estimators": list, "values": dict, "calls": dict}
 
 
 def read_episode(root: Path, name: str) -> dict[str, Any]:
@@ -185,6 +185,7 @@ def read_episode(root: Path, name: str) -> dict[str, Any]:
                "controls": [decode(c, inputs, str(path), f"controls[{i}]") for i, c in enumerate(doc["controls"])],
                "observations": [decode(o, inputs, str(path), f"observations[{i}]")
                                 for i, o in enumerate(doc["observations"])]}
+    prior = decode(doc["prior"], inputs, str(path), "prior")
     tpath = folder / "truth.json"
     tdoc = read_json_file(tpath, _TRUTH_FIELDS)
     tarrays = ArrayReader(folder, "truth", required=True)
@@ -198,7 +199,7 @@ def read_episode(root: Path, name: str) -> dict[str, Any]:
     models = read_models(Path(root), doc["models"], str(path))
     return {"run": doc["run"], "scenario_seed": doc["scenario_seed"],
             "world_path": doc.get("world_path"), "episode": episode, "models": models,
-            "prior": models.pop("prior"), "context": context, "describe": tdoc["describe"]}
+            "prior": prior, "context": context, "describe": tdoc["describe"]}
 
 
 def read_models(root: Path, name: str, referrer: str) -> dict[str, Any]:
@@ -219,5 +220,4 @@ def read_models(root: Path, name: str, referrer: str) -> dict[str, Any]:
         calls[p] = {json.dumps(e["arguments"], sort_keys=True):
                     decode(e["result"], arrays, label, f"calls.{p}[{i}].result")
                     for i, e in enumerate(entries)}
-    return {"estimators": [str(e) for e in doc["estimators"]], "values": values, "calls": calls,
-            "prior": decode(doc["prior"], arrays, label, "prior")}
+    return {"estimators": [str(e) for e in doc["estimators"]], "values": values, "calls": calls}
