@@ -181,12 +181,12 @@ def make_tracking(world: str | None, options: TrackingOptions, profile: Tracking
 
 
 def _filter(scenario: Any, cameras: Any, encoder: str = "pca") -> TrackingRBPF:
-    from probrob.sim.tracking import DAE_FAST_OPTIONS, DAE_OPTIONS, DAE_TRAIN
-
     profile = scenario.profile
     if encoder == "pca":
-        codebook, enc = scenario.codebook("pca")
+        codebook, enc = scenario.codebook("pca")       # no simulator import: replays run it
     else:
+        from probrob.sim.tracking import DAE_FAST_OPTIONS, DAE_OPTIONS, DAE_TRAIN
+
         fast = profile.dae == "fast"
         codebook, enc = scenario.codebook("dae", DAE_FAST_OPTIONS if fast else DAE_OPTIONS,
                                           n_train=DAE_TRAIN[profile.dae])
