@@ -1,7 +1,7 @@
 """The layers of DESIGN.md: each imports only the layers before it, with no exemption.
 
 1. probrob.core  1.5. probrob.geometry (what two or more lectures share)  2. capability
-packages, none importing another  3. probrob.sim  4. probrob.experiments
+packages, none importing another  3. probrob.sim  4. probrob.experiments (and probrob.recordings)
 5. probrob.viz, probrob.cli, probrob.testing, probrob.bench (and probrob.exercises).
 """
 
@@ -16,7 +16,7 @@ import pytest
 PKG = Path(__file__).resolve().parents[1] / "probrob"
 CAPABILITIES = ("corridor", "localization", "tracking", "arm", "recovery", "cooperative")
 LAYER = {"core": 1, "geometry": 1.5, **{c: 2 for c in CAPABILITIES}, "sim": 3, "experiments": 4,
-         "viz": 5, "cli": 5, "testing": 5, "bench": 5, "exercises": 5}
+         "recordings": 4, "viz": 5, "cli": 5, "testing": 5, "bench": 5, "exercises": 5}
 #: What the shared layer may import besides probrob.core: numpy, scipy and the standard library.
 GEOMETRY_THIRD_PARTY = ("numpy", "scipy")
 # probrob.testing is imported by exercise tests only; capability *tests* live in tests/.

@@ -52,11 +52,10 @@ def read_json_file(path: Path, fields: dict[str, type]) -> dict:
     if not path.is_file():
         raise RecordingError(f"{path}: missing file")
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except UnicodeDecodeError:
-        raise RecordingError(f"{path}: not UTF-8 text") from None
-    except json.JSONDecodeError as exc:
-        raise RecordingError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+        doc = json.loads(path.read_bytes().decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        why = f"{exc.msg} at line {exc.lineno}" if isinstance(exc, json.JSONDecodeError) else "not UTF-8"
+        raise RecordingError(f"{path}: not valid JSON ({why})") from None
     if not isinstance(doc, dict):
         raise RecordingError(f"{path}: expected a JSON object")
     for name, kind in fields.items():
