@@ -15,11 +15,11 @@ pre-grasp planning on mobile robots"). Each run:
    propose a move: ``nbv`` (:class:`~probrob.tracking.nbv.NextBestView`, the lowest
    expected entropy, its noise model calibrated on the object's codebook renders; it
    scores every candidate, and its scores give every strategy's expected reduction),
-   ``fixed`` (an orbit of 30 degrees, :data:`~probrob.sim.tracking.nbv.FIXED_MOVE`,
+   ``fixed`` (an orbit of 30 degrees, :data:`~probrob.tracking.nbv.FIXED_MOVE`,
    :class:`~probrob.tracking.nbv.FixedMovePolicy`), ``none`` (stay and look again,
    :class:`~probrob.tracking.nbv.StayPolicy`) and two more baselines, ``closer``
    (straight towards the object to 3/4 of the distance,
-   :data:`~probrob.sim.tracking.nbv.CLOSER_MOVE`: is nbv more than "go closer"?) and
+   :data:`~probrob.tracking.nbv.CLOSER_MOVE`: is nbv more than "go closer"?) and
    ``random`` (a seeded random candidate move, :class:`~probrob.tracking.nbv.RandomMovePolicy`);
 3. the strategies branch from the same filter (copies, same generator state): each
    executes its move (:func:`~probrob.sim.tracking.nbv.execute_move`, same noise seed) and
@@ -58,7 +58,7 @@ import math
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Iterator, Mapping
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -150,96 +150,151 @@ def run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | Non
         return _run_nbv_episode(run, run_seed, world, options, profile, strategies)
 
 
+class LiveViews:
+    """The simulator side of one run: the approach, the models, the candidate moves' views.
+
+    :func:`score_nbv` asks it for everything the world gives (a recording of the run,
+    :mod:`probrob.recordings.nbv`, answers the same questions from files): ``first_observation``,
+    ``prior``, :meth:`approach` (the steps' ``(control, observation)``; ``last_info`` after
+    it), :meth:`models`, :meth:`calibrate`, :meth:`candidates`, :meth:`execute` and
+    :meth:`model_points`, and the facts ``object_name``, ``object_index``, ``robot_camera``,
+    ``crop_size_m`` and ``min_object_pixels``.
+    """
+
+    def __init__(self, run: int, run_seed: np.random.SeedSequence, world: str | None,
+                 options: TrackingOptions, profile: NbvProfile):
+        from probrob.sim.tracking import TrackingScenario
+        from probrob.tracking import RotationGrid
+
+        world_name = world or "tracking_table"
+        config = _world_config(world_name)
+        pool = options.objects or profile.objects or config.objects
+        self.object_name = pool[run % len(pool)]
+        self.object_index = config.objects.index(self.object_name)
+        self.robot_camera = config.robot_camera
+        self.sc = TrackingScenario(world_name, self.object_name, n_steps=profile.n_steps,
+                                   grid=RotationGrid(profile.step_deg),
+                                   cameras=(self.robot_camera,))  # only the camera the robot moves
+        self.first_observation, self.last_info = self.sc.reset(seed=scenario_seed(run_seed))
+        self.prior = self.sc.prior
+        self.crop_size_m = self.sc.config.crop_size_m
+        self.min_object_pixels = self.sc.config.min_object_pixels
+
+    def models(self) -> tuple:
+        return _models(self.sc)
+
+    def approach(self) -> Iterator[tuple[Any, Any]]:
+        for _ in range(self.sc.n_steps):
+            control, obs, self.last_info = self.sc.step()
+            yield control, obs
+
+    def calibrate(self, encoder: Any, codebook: Any, rng: Any) -> dict:
+        from probrob.sim.tracking.nbv import calibrate_observation_model
+
+        return calibrate_observation_model(self.sc, encoder, codebook=codebook, rng=rng)
+
+    def candidates(self, T_w_cr: np.ndarray, translation_mean: Any, profile: NbvProfile) -> list:
+        from probrob.sim.tracking.nbv import object_estimate_world, orbit_candidates
+
+        return orbit_candidates(T_w_cr, object_estimate_world(T_w_cr, translation_mean),
+                                azimuths_deg=profile.azimuths_deg,
+                                elevations_deg=profile.elevations_deg,
+                                distance_scales=profile.distance_scales)
+
+    def execute(self, index: int, candidate: Any, seed: Any) -> Any:
+        """Candidate ``index``'s move (``candidate``) from the end of the approach."""
+        from probrob.sim.tracking.nbv import execute_move
+
+        return execute_move(self.sc, self.last_info, candidate, seed=seed)
+
+    def model_points(self) -> np.ndarray:
+        return self.sc.model_points()
+
+    def close(self) -> None:
+        self.sc.close()
+
+
 def _run_nbv_episode(run: int, run_seed: np.random.SeedSequence, world: str | None,
                      options: TrackingOptions, profile: NbvProfile, strategies: tuple) -> dict[str, Any]:
-    from probrob.sim.tracking import TrackingScenario
-    from probrob.sim.tracking.nbv import (CLOSER_MOVE, FIXED_MOVE, calibrate_observation_model,
-                                          execute_move, object_estimate_world, orbit_candidates)
-    from probrob.tracking import RotationGrid
+    views = LiveViews(run, run_seed, world, options, profile)
+    try:
+        return score_nbv(run, run_seed, views, profile, strategies)
+    finally:
+        views.close()
+
+
+def score_nbv(run: int, run_seed: np.random.SeedSequence, views: Any, profile: NbvProfile,
+              strategies: tuple) -> dict[str, Any]:
+    """One run on ``views`` (:class:`LiveViews` or a recording's): per-strategy metrics."""
     from probrob.tracking.entropy import belief_entropy
-    from probrob.tracking.nbv import (FixedMovePolicy, NextBestView, RandomMovePolicy, StayPolicy,
-                                      clone_filter)
+    from probrob.tracking.nbv import (CLOSER_MOVE, FIXED_MOVE, FixedMovePolicy, NextBestView,
+                                      RandomMovePolicy, StayPolicy, clone_filter)
 
     s = profile
-    world_name = world or "tracking_table"
-    config = _world_config(world_name)
-    objects = config.objects
-    pool = options.objects or profile.objects or objects
-    obj = pool[run % len(pool)]
-    robot = config.robot_camera
-    sc = TrackingScenario(world_name, obj, n_steps=s.n_steps, grid=RotationGrid(s.step_deg),
-                          cameras=(robot,))             # only the camera the robot moves renders
-    try:
-        obs, info = sc.reset(seed=scenario_seed(run_seed))
-        codebook, encoder = _models(sc)
-        rbpf = TrackingRBPF(codebook, encoder, cameras=(robot,), n_particles=s.n_particles,
-                            crop_size_m=sc.config.crop_size_m)
-        rbpf.reset(sc.prior, rng=_child(run_seed, 1))
-        rbpf.update(obs)
-        for _ in range(sc.n_steps):
-            control, obs, info = sc.step()
-            rbpf.step(control, obs)
-        before = belief_entropy(rbpf.belief_)
-        est0 = rbpf.estimate().state[:6]
-        t0, r0 = pose_errors(est0[None], info["truth"][None])
-        cal = calibrate_observation_model(sc, encoder, codebook=codebook, rng=_child(run_seed, 2))
-        T_w_cr = info["T_world_camera_odometry"]
-        candidates = orbit_candidates(
-            T_w_cr, object_estimate_world(T_w_cr, rbpf.belief_.translation_mean()),
-            azimuths_deg=s.azimuths_deg, elevations_deg=s.elevations_deg,
-            distance_scales=s.distance_scales)
-        policies = {
-            "nbv": NextBestView(rbpf, candidates, s.n_hypotheses,
-                                embedding_noise_std=cal["embedding_noise_std"],
-                                crop_offset_scale=cal["crop_offset_scale"],
-                                crop_zoom_scale=cal["crop_zoom_scale"]).reset(rng=_child(run_seed, 3)),
-            "fixed": FixedMovePolicy(candidates, FIXED_MOVE).reset(),
-            "none": StayPolicy(candidates).reset(),
-            "closer": FixedMovePolicy(candidates, CLOSER_MOVE).reset(),
-            "random": RandomMovePolicy(candidates).reset(rng=_child(run_seed, 5))}
+    robot = views.robot_camera
+    codebook, encoder = views.models()
+    rbpf = TrackingRBPF(codebook, encoder, cameras=(robot,), n_particles=s.n_particles,
+                        crop_size_m=views.crop_size_m)
+    rbpf.reset(views.prior, rng=_child(run_seed, 1))
+    rbpf.update(views.first_observation)
+    for control, obs in views.approach():
+        rbpf.step(control, obs)
+    info = views.last_info
+    before = belief_entropy(rbpf.belief_)
+    est0 = rbpf.estimate().state[:6]
+    t0, r0 = pose_errors(est0[None], info["truth"][None])
+    cal = views.calibrate(encoder, codebook, rng=_child(run_seed, 2))
+    T_w_cr = info["T_world_camera_odometry"]
+    candidates = views.candidates(T_w_cr, rbpf.belief_.translation_mean(), s)
+    policies = {
+        "nbv": NextBestView(rbpf, candidates, s.n_hypotheses,
+                            embedding_noise_std=cal["embedding_noise_std"],
+                            crop_offset_scale=cal["crop_offset_scale"],
+                            crop_zoom_scale=cal["crop_zoom_scale"]).reset(rng=_child(run_seed, 3)),
+        "fixed": FixedMovePolicy(candidates, FIXED_MOVE).reset(),
+        "none": StayPolicy(candidates).reset(),
+        "closer": FixedMovePolicy(candidates, CLOSER_MOVE).reset(),
+        "random": RandomMovePolicy(candidates).reset(rng=_child(run_seed, 5))}
+    start = time.perf_counter()
+    planned = policies["nbv"].propose(rbpf.belief_)           # scores every candidate
+    plan_ms = 1e3 * (time.perf_counter() - start)
+    decision = planned.decision
+    points = views.model_points()
+    adds0 = add_metrics(est0, info["truth"], points)[1]
+    out: dict[str, Any] = {"run": run, "object": views.object_name, "object_index": views.object_index,
+                           "calibration": cal, "candidates": [c.name for c in candidates],
+                           "strategies": {}}
+    for name in strategies:
+        f = clone_filter(rbpf)
+        choice = planned if name == "nbv" else policies[name].propose(f.belief_)
+        k = choice.index
+        move = views.execute(k, choice.candidate, seed=_child(run_seed, 4))
         start = time.perf_counter()
-        planned = policies["nbv"].propose(rbpf.belief_)           # scores every candidate
-        plan_ms = 1e3 * (time.perf_counter() - start)
-        decision = planned.decision
-        points = sc.model_points()
-        adds0 = add_metrics(est0, info["truth"], points)[1]
-        out: dict[str, Any] = {"run": run, "object": obj, "object_index": objects.index(obj),
-                               "calibration": cal, "candidates": [c.name for c in candidates],
-                               "strategies": {}}
-        for name in strategies:
-            f = clone_filter(rbpf)
-            choice = planned if name == "nbv" else policies[name].propose(f.belief_)
-            k = choice.index
-            move = execute_move(sc, info, choice.candidate, seed=_child(run_seed, 4))
-            start = time.perf_counter()
-            f.predict(move.control).update(move.observation)
-            step_ms = 1e3 * (time.perf_counter() - start)
-            after = belief_entropy(f.belief_)
-            state = f.estimate().state[:6]
-            t1, r1 = pose_errors(state[None], move.truth[None])
-            m = {"object_index": float(out["object_index"]), **_entropy_keys("before", before),
-                 **_entropy_keys("after", after),
-                 "expected_reduction_nats": decision.expected_reduction(k),
-                 "expected_orientation_entropy_after_nats": decision.scores[k].expected.orientation,
-                 "expected_translation_entropy_after_nats": decision.scores[k].expected.translation,
-                 "realised_reduction_nats": before.total - after.total,
-                 "translation_error_before_mm": float(t0[0]),
-                 "orientation_error_before_deg": float(r0[0]),
-                 "translation_error_after_mm": float(t1[0]),
-                 "orientation_error_after_deg": float(r1[0]),
-                 "adds_before_mm": adds0,
-                 "adds_after_mm": add_metrics(state, move.truth, points)[1],
-                 "true_bin_in_top_l": _top_l(f.belief_, move.truth[3:6], f.n_best_orientations),
-                 "object_seen_after": float(move.object_pixels[robot]
-                                            >= sc.config.min_object_pixels),
-                 "move_index": float(k),
-                 **{f"move_{key}": float(v) for key, v in (candidates[k].params or {}).items()}}
-            m = {key: float(v) for key, v in m.items()}
-            out["strategies"][name] = {"metrics": m, "step_ms": step_ms,
-                                       "plan_ms": plan_ms if name == "nbv" else 0.0}
-        return out
-    finally:
-        sc.close()
+        f.predict(move.control).update(move.observation)
+        step_ms = 1e3 * (time.perf_counter() - start)
+        after = belief_entropy(f.belief_)
+        state = f.estimate().state[:6]
+        t1, r1 = pose_errors(state[None], move.truth[None])
+        m = {"object_index": float(out["object_index"]), **_entropy_keys("before", before),
+             **_entropy_keys("after", after),
+             "expected_reduction_nats": decision.expected_reduction(k),
+             "expected_orientation_entropy_after_nats": decision.scores[k].expected.orientation,
+             "expected_translation_entropy_after_nats": decision.scores[k].expected.translation,
+             "realised_reduction_nats": before.total - after.total,
+             "translation_error_before_mm": float(t0[0]),
+             "orientation_error_before_deg": float(r0[0]),
+             "translation_error_after_mm": float(t1[0]),
+             "orientation_error_after_deg": float(r1[0]),
+             "adds_before_mm": adds0,
+             "adds_after_mm": add_metrics(state, move.truth, points)[1],
+             "true_bin_in_top_l": _top_l(f.belief_, move.truth[3:6], f.n_best_orientations),
+             "object_seen_after": float(move.object_pixels[robot] >= views.min_object_pixels),
+             "move_index": float(k),
+             **{f"move_{key}": float(v) for key, v in (candidates[k].params or {}).items()}}
+        m = {key: float(v) for key, v in m.items()}
+        out["strategies"][name] = {"metrics": m, "step_ms": step_ms,
+                                   "plan_ms": plan_ms if name == "nbv" else 0.0}
+    return out
 
 
 def compare_nbv(spec: ScenarioSpec, *, runs: int, seed: int, jobs: int, world: str | None,
@@ -274,10 +329,18 @@ def compare_nbv(spec: ScenarioSpec, *, runs: int, seed: int, jobs: int, world: s
     from probrob.sim.paths import resolve_world_path
 
     world_name = world or spec.default_world
-    path = resolve_world_path(world_name)
-    objects = list(_world_config(world_name).objects)
+    return nbv_document(spec, results, names, seed=int(seed),
+                        world_path=str(resolve_world_path(world_name)),
+                        objects=list(_world_config(world_name).objects), profile=profile)
+
+
+def nbv_document(spec: ScenarioSpec, results: list[dict], names: tuple, *, seed: int,
+                 world_path: str, objects: list[str], profile: NbvProfile) -> dict[str, Any]:
+    """The results document of the per-run records of :func:`score_nbv` (run 0 first)."""
+    runs = len(results)
+    run_seeds = np.random.SeedSequence(seed).spawn(runs)
     doc: dict[str, Any] = {
-        "scenario": spec.name, "world": str(path), "seed": int(seed), "runs": int(runs),
+        "scenario": spec.name, "world": world_path, "seed": seed, "runs": runs,
         "n_steps": profile.n_steps + 1,
         "versions": versions(), "run_seeds": [scenario_seed(ss) for ss in run_seeds],
         "scenario_info": {"objects": objects,

@@ -29,8 +29,14 @@ from probrob.tracking.entropy import TRANSLATION_RESOLUTION_M, BeliefEntropy, be
 from probrob.tracking.expected_entropy import ExpectedEntropy, ObservationModel, expected_entropy
 from probrob.tracking.observations import CameraMotion
 
-__all__ = ["ViewCandidate", "ViewScore", "NBVDecision", "ViewChoice", "change_frame", "clone_filter",
+__all__ = ["ViewCandidate", "FIXED_MOVE", "CLOSER_MOVE", "ViewScore", "NBVDecision", "ViewChoice", "change_frame", "clone_filter",
            "find_candidate", "NextBestView", "StayPolicy", "FixedMovePolicy", "RandomMovePolicy"]
+
+#: The fixed move of the comparison: an orbit of 30 degrees about the estimated object
+#: (the ``params`` of a candidate of ``probrob.sim.tracking.nbv.orbit_candidates``).
+FIXED_MOVE = {"azimuth_deg": 30.0, "elevation_deg": 0.0, "distance_scale": 1.0}
+#: A second fixed move: straight towards the estimated object, to three quarters the distance.
+CLOSER_MOVE = {"azimuth_deg": 0.0, "elevation_deg": 0.0, "distance_scale": 0.75}
 
 
 @dataclass(frozen=True, eq=False)

@@ -30,17 +30,13 @@ from probrob.sim.tracking.codebook import render_view_crops
 from probrob.sim.tracking.scenario import TrackingScenario
 from probrob.tracking import CameraMotion, CameraView, CropAugmenter, MultiViewObservation
 from probrob.tracking.expected_entropy import embedding_noise_from_codes
-from probrob.tracking.nbv import ViewCandidate
+from probrob.tracking.nbv import CLOSER_MOVE, FIXED_MOVE, ViewCandidate  # noqa: F401 (re-exported)
 from probrob.tracking.rotations import RotationGrid
 from probrob.tracking.synthetic import look_at
 
 __all__ = ["orbit_candidates", "FIXED_MOVE", "CLOSER_MOVE", "find_move", "MoveResult",
            "execute_move", "calibrate_observation_model", "object_estimate_world"]
 
-#: The fixed move of the comparison: an orbit of 30 degrees about the estimated object.
-FIXED_MOVE = {"azimuth_deg": 30.0, "elevation_deg": 0.0, "distance_scale": 1.0}
-#: A second fixed move: straight towards the estimated object, to three quarters the distance.
-CLOSER_MOVE = {"azimuth_deg": 0.0, "elevation_deg": 0.0, "distance_scale": 0.75}
 
 
 def object_estimate_world(T_world_camera_odometry: np.ndarray, translation_cr: Any) -> np.ndarray:
