@@ -76,9 +76,11 @@ def _json_type(kind: type) -> str:
 # -- writing an episode --------------------------------------------------------------------
 def write_episode(out: Path, run: int, seed: int, world_path: str | None, episode: dict,
                   models_log: dict, prior: Any, context: Any, describe: Any,
-                  estimators: list[str]) -> dict[str, Any]:
+                  estimators: list[str], extra: Any = None, extra_truth: Any = None) -> dict[str, Any]:
     """Write one episode (and its models, unless the same are there) under ``out``.
 
+    ``extra`` and ``extra_truth`` are what a closed-loop scenario's recorder keeps besides
+    the episode (``episode.json`` and ``truth.json`` field ``extra``).
     Returns ``{"folder", "models"}``: the episode's folder name and its models' folder.
     """
     folder = out / episode_name(run)
@@ -90,12 +92,13 @@ def write_episode(out: Path, run: int, seed: int, world_path: str | None, episod
            "observations": [encode(o, inputs, f"observations[{i}]")
                             for i, o in enumerate(episode["observations"])]}
     doc["prior"] = encode(prior, inputs, "prior")
+    doc["extra"] = encode(extra, inputs, "extra")
     models = _write_models(out, models_log, estimators)
     doc["models"] = models
     truth = ArrayWriter(folder, "truth")
     truth_doc = {"truth": encode(np.asarray(episode["truth"], dtype=np.float64), truth, "truth"),
                  "metrics_context": encode(context, truth, "metrics_context"),
-                 "describe": describe}
+                 "describe": describe, "extra": encode(extra_truth, truth, "extra")}
     inputs.write()
     write_json_file(folder / "episode.json", doc)
     truth.write()
@@ -169,7 +172,7 @@ def read_episode(root: Path, name: str) -> dict[str, Any]:
         ``controls``, ``observations``, ``truth``: as :func:`~probrob.experiments.runner.record_episode`
         returns them), ``models`` (``estimators``, ``values``, ``calls`` for
         :class:`~probrob.recordings.models.ReplayScenario`), ``prior``, ``context`` and
-        ``describe``.
+        ``describe``, and ``extra`` / ``extra_truth`` (None but for closed-loop recordings).
     """
     folder = Path(root) / name
     path = folder / "episode.json"
@@ -185,6 +188,7 @@ def read_episode(root: Path, name: str) -> dict[str, Any]:
                "observations": [decode(o, inputs, str(path), f"observations[{i}]")
                                 for i, o in enumerate(doc["observations"])]}
     prior = decode(doc["prior"], inputs, str(path), "prior")
+    extra = decode(doc.get("extra"), inputs, str(path), "extra")
     tpath = folder / "truth.json"
     tdoc = read_json_file(tpath, _TRUTH_FIELDS)
     tarrays = ArrayReader(folder, "truth", required=True)
@@ -198,7 +202,8 @@ def read_episode(root: Path, name: str) -> dict[str, Any]:
     models = read_models(Path(root), doc["models"], str(path))
     return {"run": doc["run"], "scenario_seed": doc["scenario_seed"],
             "world_path": doc.get("world_path"), "episode": episode, "models": models,
-            "prior": prior, "context": context, "describe": tdoc["describe"]}
+            "prior": prior, "context": context, "describe": tdoc["describe"], "extra": extra,
+            "extra_truth": decode(tdoc.get("extra"), tarrays, str(tpath), "extra")}
 
 
 def read_models(root: Path, name: str, referrer: str) -> dict[str, Any]:

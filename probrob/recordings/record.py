@@ -25,12 +25,30 @@ from probrob.recordings.layout import FORMAT, MANIFEST, VERSION, write_episode, 
 from probrob.recordings.models import ModelRecorder
 
 
-def refuse_closed_loop(spec: ScenarioSpec, verb: str) -> None:
-    """A scenario compared by a ``run`` hook acts on its world: no recording replays it."""
+def refuse_closed_loop(spec: ScenarioSpec, verb: str) -> bool:
+    """Whether ``spec`` is the next-best-view comparison (recorded by
+    :mod:`probrob.recordings.nbv`); any other scenario compared by a ``run`` hook acts on its
+    world, and no recording replays it (ValueError)."""
+    from probrob.recordings.nbv import RUN_HOOK
+
+    if spec.run == RUN_HOOK:
+        return True
     if spec.run is not None:
         raise ValueError(f"{verb}: scenario {spec.name!r} is closed-loop: what it observes depends "
                          "on what its strategies do (it is compared by its own run hook), so a "
                          "recording of one episode cannot stand in for it")
+    return False
+
+
+def check_strategies(spec: ScenarioSpec, names: Any) -> list[str]:
+    """The next-best-view strategies chosen (its own names only)."""
+    from probrob.experiments.nbv import STRATEGIES
+
+    chosen = list(spec.resolve_estimators(names))
+    unknown = [n for n in chosen if n not in STRATEGIES]
+    if unknown:
+        raise ValueError(f"estimators: unknown strategies {unknown}; known: {list(STRATEGIES)}")
+    return chosen
 
 
 def record_run(spec: ScenarioSpec, run: int, run_seed: np.random.SeedSequence,
@@ -68,7 +86,9 @@ def record(scenario: str | ScenarioSpec, out: str | Path, runs: int | None = Non
     Parameters
     ----------
     scenario : str or ScenarioSpec
-        A registered scenario (not a closed-loop one: those with a ``run`` hook).
+        A registered scenario: not a closed-loop one (those with a ``run`` hook) but
+        ``recovery_nbv``, whose runs are recorded with every candidate move's view
+        (:mod:`probrob.recordings.nbv`).
     out : path-like
         A new or empty folder (``overwrite=True`` replaces a recording there).
     runs, seed, world, options, profile, fast, jobs, progress
@@ -93,8 +113,8 @@ def record(scenario: str | ScenarioSpec, out: str | Path, runs: int | None = Non
     from probrob.experiments.runner import _check_int, _execute
 
     spec = get_scenario(scenario)
-    refuse_closed_loop(spec, "record")
-    factories = spec.resolve_estimators(estimators)
+    nbv = refuse_closed_loop(spec, "record")
+    factories = check_strategies(spec, estimators) if nbv else spec.resolve_estimators(estimators)
     runs = spec.default_runs if runs is None else _check_int("runs", runs, 1)
     seed = _check_int("seed", seed, 0)
     name = profile_name(profile, fast)
@@ -107,13 +127,23 @@ def record(scenario: str | ScenarioSpec, out: str | Path, runs: int | None = Non
         shutil.rmtree(out)
     out.mkdir(parents=True, exist_ok=True)
     run_seeds = np.random.SeedSequence(seed).spawn(runs)
-    tasks = [delayed(record_run)(spec, i, ss, factories, world, options, chosen, out)
-             for i, ss in enumerate(run_seeds)]
+    if nbv:
+        from probrob.recordings.nbv import record_nbv_run
+
+        tasks = [delayed(record_nbv_run)(spec, i, ss, world, options, chosen, factories, out)
+                 for i, ss in enumerate(run_seeds)]
+    else:
+        tasks = [delayed(record_run)(spec, i, ss, factories, world, options, chosen, out)
+                 for i, ss in enumerate(run_seeds)]
     written = _execute(tasks, int(jobs), progress, f"record {spec.name}: {runs} runs")
     manifest = {"format": FORMAT, "version": VERSION, "scenario": spec.name, "seed": seed,
                 "runs": runs, "profile": name, "fast": name == "fast",
                 "options": options_json(options), "world": world,
                 "estimators": list(factories), "versions": versions(),
                 "episodes": [w["folder"] for w in written]}
+    if nbv:
+        from probrob.recordings.nbv import world_objects
+
+        manifest["facts"] = {"world_path": written[0]["world_path"], "objects": world_objects(world)}
     write_json_file(out / MANIFEST, manifest)
     return {**manifest, "seconds": [w["seconds"] for w in written]}

@@ -20,7 +20,7 @@ from probrob.experiments.runner import _made, build_document, scenario_seed, sco
 from probrob.recordings.codec import RecordingError
 from probrob.recordings.layout import MANIFEST, read_episode, read_manifest
 from probrob.recordings.models import ReplayScenario
-from probrob.recordings.record import refuse_closed_loop
+from probrob.recordings.record import check_strategies, refuse_closed_loop
 
 
 class Recording:
@@ -104,18 +104,44 @@ def compare_recorded(scenario: str | ScenarioSpec, episodes: str | Path,
     from probrob.experiments.runner import _check_int, _execute
 
     spec = get_scenario(scenario)
-    refuse_closed_loop(spec, "compare --episodes")
+    nbv = refuse_closed_loop(spec, "compare --episodes")
     recording = Recording(episodes)
     m = recording.manifest
     if m["scenario"] != spec.name:
         raise RecordingError(f"{recording.root / MANIFEST}: field scenario: the recording is of "
                              f"{m['scenario']!r}, not {spec.name!r}")
-    factories = spec.resolve_estimators(estimators)
     max_frames = _check_int("max_frames", max_frames, 1)
     options = spec.resolve_options(m["options"])
-    spec.resolve_profile(m["profile"])
+    profile = spec.resolve_profile(m["profile"])
+    if nbv:
+        return _compare_nbv(spec, recording, check_strategies(spec, estimators), options, profile,
+                            jobs, progress)
+    factories = spec.resolve_estimators(estimators)
     tasks = [delayed(replay_run)(spec, recording.root, i, factories, max_frames)
              for i in range(len(recording))]
     results = _execute(tasks, int(jobs), progress, f"{spec.name}: {len(tasks)} recorded runs")
     return build_document(spec, results, seed=m["seed"], world=m.get("world"), options=options,
                           profile=m["profile"])
+
+
+def _compare_nbv(spec: ScenarioSpec, recording: Recording, names: list[str], options: Any,
+                 profile: Any, jobs: int, progress: bool) -> dict[str, Any]:
+    """The ``recovery_nbv`` document of a recording (:mod:`probrob.recordings.nbv`)."""
+    from joblib import delayed
+
+    from probrob.experiments.nbv import nbv_document
+    from probrob.experiments.runner import _config_keys, _execute
+    from probrob.recordings.nbv import replay_nbv_run
+
+    m = recording.manifest
+    facts = m.get("facts")
+    if not isinstance(facts, dict) or not {"world_path", "objects"} <= set(facts):
+        raise RecordingError(f"{recording.root / MANIFEST}: field facts: a recovery_nbv recording "
+                             "needs world_path and objects")
+    tasks = [delayed(replay_nbv_run)(recording.root, i, profile, tuple(names))
+             for i in range(len(recording))]
+    results = _execute(tasks, int(jobs), progress, f"{spec.name}: {len(tasks)} recorded runs")
+    doc = nbv_document(spec, results, tuple(names), seed=m["seed"], world_path=facts["world_path"],
+                       objects=list(facts["objects"]), profile=profile)
+    doc.update(_config_keys(options, m["profile"]))
+    return doc

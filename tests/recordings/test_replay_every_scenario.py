@@ -1,11 +1,12 @@
-"""Every open-loop scenario, recorded in fast mode, replays to the committed baseline metrics.
+"""Every recordable scenario, recorded in fast mode, replays to the committed baseline metrics.
 
 For each fast case of ``tests/test_recorded_metrics.py`` (the results of ``compare`` at
 fixed seeds, bit for bit) the scenario is recorded with the same runs and seed, and the
 recording is scored in a child process where pybullet and ``probrob.sim`` cannot be
 imported. The replayed document must equal the baseline, so the recording holds every
-input of every estimator exactly and the replay needs no simulator. The closed-loop
-scenarios (a ``run`` hook) are refused by both commands.
+input of every estimator exactly and the replay needs no simulator. ``recovery_nbv`` is
+recorded with the view of every candidate move (its strategies decide once per run); the
+other closed-loop scenario, ``recovery``, is refused by both commands.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import pytest
 
 from probrob.experiments import diff_results, metrics_equal
 from probrob.experiments.registry import get_scenario, list_scenarios
+from probrob.experiments.results import to_jsonable
 from probrob.recordings import compare_recorded, record
 
 HERE = Path(__file__).resolve().parent
@@ -27,9 +29,10 @@ _spec = importlib.util.spec_from_file_location("recorded_metrics", HERE.parent /
 recorded_metrics = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(recorded_metrics)
 
-OPEN_LOOP = sorted(s.name for s in list_scenarios() if s.run is None and s.name in
-                   {sc for sc, kw in recorded_metrics.CASES.values() if kw.get("fast")})
-CLOSED_LOOP = sorted(s.name for s in list_scenarios() if s.run is not None)
+#: recovery_nbv decides once per run among a few candidate moves: recorded with every view
+RECORDABLE = sorted(s.name for s in list_scenarios() if (s.run is None or s.name == "recovery_nbv")
+                    and s.name in {sc for sc, kw in recorded_metrics.CASES.values() if kw.get("fast")})
+CLOSED_LOOP = sorted(s.name for s in list_scenarios() if s.run is not None and s.name not in RECORDABLE)
 
 
 def _case(scenario: str) -> tuple[str, dict]:
@@ -39,8 +42,8 @@ def _case(scenario: str) -> tuple[str, dict]:
 
 def test_every_built_in_scenario_is_covered():
     built_in = {s.name for s in list_scenarios()}
-    assert set(OPEN_LOOP) | set(CLOSED_LOOP) == built_in
-    assert len(OPEN_LOOP) >= 11 and set(CLOSED_LOOP) == {"recovery", "recovery_nbv"}
+    assert set(RECORDABLE) | set(CLOSED_LOOP) == built_in
+    assert len(RECORDABLE) >= 12 and CLOSED_LOOP == ["recovery"]
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +51,7 @@ def replayed(tmp_path_factory):
     """Record every open-loop scenario, replay all of them in one simulator-free process."""
     root = tmp_path_factory.mktemp("recordings")
     folders = {}
-    for scenario in OPEN_LOOP:
+    for scenario in RECORDABLE:
         _, kw = _case(scenario)
         folders[scenario] = root / scenario
         record(scenario, folders[scenario], runs=kw["runs"], seed=kw["seed"], fast=True)
@@ -62,7 +65,7 @@ def test_the_replay_imports_no_simulator(replayed):
     assert replayed[1]["__modules__"] == []
 
 
-@pytest.mark.parametrize("scenario", OPEN_LOOP)
+@pytest.mark.parametrize("scenario", RECORDABLE)
 def test_replayed_metrics_equal_the_live_baseline(replayed, scenario):
     case, _ = _case(scenario)
     baseline = json.loads((recorded_metrics.BASELINE / f"{case}.json").read_text(encoding="utf-8"))
@@ -84,6 +87,17 @@ def test_an_estimator_whose_models_were_not_recorded_is_one_line(replayed):
     folders, _ = replayed
     with pytest.raises(ValueError, match=r"holds scenario\.codebook for other arguments only"):
         compare_recorded("tracking", folders["tracking"], ["multi_view_dae"])
+
+
+def test_a_next_best_view_strategy_subset_replays(replayed):
+    """Two of the five strategies, replayed: the same metrics as in the full replay."""
+    folders, docs = replayed
+    doc = to_jsonable(compare_recorded("recovery_nbv", folders["recovery_nbv"], ["random", "nbv"]))
+    assert list(doc["estimators"]) == ["random", "nbv"]
+    for name in ("random", "nbv"):
+        assert doc["estimators"][name]["metrics"] == docs["recovery_nbv"]["estimators"][name]["metrics"]
+    with pytest.raises(ValueError, match="unknown estimator 'greedy'"):
+        compare_recorded("recovery_nbv", folders["recovery_nbv"], ["greedy"])
 
 
 @pytest.mark.parametrize("scenario", CLOSED_LOOP)
