@@ -28,7 +28,7 @@ import numpy as np
 from probrob.recordings.codec import ArrayWriter, NotRecordable, RecordingError, encode
 
 #: Attributes never served by a replay (the runner's own, or the simulator's life cycle).
-_NOT_MODELS = frozenset({"reset", "step", "close", "n_steps"})
+_NOT_MODELS = frozenset({"reset", "step", "close"})
 
 
 def call_key(args: tuple, kwargs: Mapping[str, Any]) -> str:
@@ -41,18 +41,16 @@ def call_key(args: tuple, kwargs: Mapping[str, Any]) -> str:
 class ModelRecorder:
     """Stands in for a live scenario while a factory runs; logs what the factory reads.
 
-    ``values`` maps a dotted path (``"corridor_map"``, ``"config.crop_size_m"``) to the
-    value read; ``calls`` maps a dotted path to ``{call_key: result}``.
+    :func:`recorded_reads` gives what was read: ``values`` maps a dotted path
+    (``"corridor_map"``, ``"config.crop_size_m"``) to the value read; ``calls`` maps a
+    dotted path to ``{call_key: result}``. (A function, not an attribute, so that no name
+    of the scenario's is shadowed.)
     """
 
     def __init__(self, target: Any, path: str = "", log: dict | None = None):
         object.__setattr__(self, "_target", target)
         object.__setattr__(self, "_path", path)
         object.__setattr__(self, "_log", log if log is not None else {"values": {}, "calls": {}})
-
-    @property
-    def log(self) -> dict:
-        return self._log
 
     def __getattr__(self, name: str) -> Any:
         if name.startswith("__") or name in _NOT_MODELS:
@@ -68,6 +66,11 @@ class ModelRecorder:
 
     def __setattr__(self, name: str, value: Any) -> None:
         raise AttributeError(f"scenario: a factory may read the scenario's models, not set {name!r}")
+
+
+def recorded_reads(recorder: ModelRecorder) -> dict:
+    """``{"values": ..., "calls": ...}``: what the factories read through ``recorder``."""
+    return object.__getattribute__(recorder, "_log")
 
 
 class _RecordedMethod:
@@ -124,7 +127,7 @@ class ReplayScenario:
     scenario : str
         The scenario's name (for messages).
     values : mapping of str to object
-        Dotted path -> value (:attr:`ModelRecorder.log` ``["values"]``, decoded).
+        Dotted path -> value (:func:`recorded_reads` ``["values"]``, decoded).
     calls : mapping of str to mapping of str to object
         Dotted path -> ``{call_key: result}``.
     """

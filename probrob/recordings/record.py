@@ -22,7 +22,7 @@ from probrob.experiments.registry import ScenarioSpec, get_scenario
 from probrob.experiments.runner import live_scenario, record_episode, versions
 from probrob.recordings.codec import NotRecordable
 from probrob.recordings.layout import FORMAT, MANIFEST, VERSION, write_episode, write_json_file
-from probrob.recordings.models import ModelRecorder
+from probrob.recordings.models import ModelRecorder, recorded_reads
 
 
 def refuse_closed_loop(spec: ScenarioSpec, verb: str) -> bool:
@@ -69,7 +69,7 @@ def record_run(spec: ScenarioSpec, run: int, run_seed: np.random.SeedSequence,
         describe = spec.describe(scenario) if spec.describe is not None else None
         world_path = None if scenario.world_path is None else str(scenario.world_path)
     try:
-        written = write_episode(out, run, seed, world_path, episode, recorder.log, prior, context,
+        written = write_episode(out, run, seed, world_path, episode, recorded_reads(recorder), prior, context,
                                 describe, list(factories))
     except NotRecordable as exc:
         raise ValueError(f"record: scenario {spec.name!r}: {exc}") from None

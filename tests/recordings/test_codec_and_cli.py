@@ -124,3 +124,53 @@ def test_command_line_errors_are_one_line_and_leave_no_report(tmp_path):
     code, out = _run("compare", "corridor", "--episodes", str(tmp_path / "nowhere"), "--no-figures",
                      "--out", str(tmp_path / "r"))
     assert code == 1 and "no such recording folder" in out
+
+
+class _Config:
+    crop_size_m = 0.3
+    camera = object()          # not recordable: a factory that reads it whole is refused
+
+
+class _Live:
+    """A scenario-like object: a dataclass model, a nested config, a method with arguments."""
+
+    corridor_map = CorridorMap(25.0, (2.5, 5.0), 0.9)
+    config = _Config()
+
+    def codebook(self, kind, n_train=None):
+        return {"kind": kind, "n_train": n_train, "codes": np.arange(6.0).reshape(2, 3)}
+
+
+def test_the_recorder_keeps_what_a_factory_reads_and_the_replay_serves_only_that(tmp_path):
+    from probrob.recordings import ModelRecorder, ReplayScenario
+    from probrob.recordings.models import MissingModel, recorded_reads
+
+    def factory(scenario):
+        return (scenario.corridor_map.length, scenario.config.crop_size_m,
+                scenario.codebook("pca", n_train=3)["codes"].sum())
+
+    recorder = ModelRecorder(_Live())
+    live = factory(recorder)
+    reads = recorded_reads(recorder)
+    assert set(reads["values"]) == {"corridor_map", "config.crop_size_m"}
+    assert list(reads["calls"]) == ["codebook"]
+    replay = ReplayScenario("toy", reads["values"], reads["calls"])
+    assert factory(replay) == live
+    assert not hasattr(replay, "odometry_noise")                  # hasattr sees False
+    with pytest.raises(MissingModel, match=r"holds no scenario\.config\.camera"):
+        replay.config.camera
+    with pytest.raises(ValueError, match=r"scenario\.codebook for other arguments only"):
+        replay.codebook("dae")
+    with pytest.raises(AttributeError, match="not set"):
+        recorder.corridor_map = None
+    with pytest.raises(NotRecordable, match=r"scenario\.codebook\(\.\.\.\)"):
+        ModelRecorder(type("L", (), {"codebook": lambda self: object()})()).codebook()
+
+
+def test_a_recordings_scenario_offers_the_models_of_its_episode(tmp_path):
+    from probrob.recordings import Recording, record
+
+    record("corridor", tmp_path / "rec", runs=1, fast=True)
+    scenario = Recording(tmp_path / "rec").scenario(0)
+    assert scenario.corridor_map == CorridorMap(25.0, (2.5, 5.0, 10.5, 16.0, 18.5, 22.8), 0.9)
+    assert scenario.odometry_noise.std_m == 0.02
