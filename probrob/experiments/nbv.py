@@ -157,8 +157,8 @@ class LiveViews:
     :mod:`probrob.recordings.nbv`, answers the same questions from files): ``first_observation``,
     ``prior``, :meth:`approach` (the steps' ``(control, observation)``; ``last_info`` after
     it), :meth:`models`, :meth:`calibrate`, :meth:`candidates`, :meth:`execute` and
-    :meth:`model_points`, and the facts ``object_name``, ``object_index``, ``robot_camera``,
-    ``crop_size_m`` and ``min_object_pixels``.
+    :meth:`model_points`, and the facts ``objects`` (the world's), ``object_name``,
+    ``object_index``, ``robot_camera``, ``crop_size_m`` and ``min_object_pixels``.
     """
 
     def __init__(self, run: int, run_seed: np.random.SeedSequence, world: str | None,
@@ -169,6 +169,7 @@ class LiveViews:
         world_name = world or "tracking_table"
         config = _world_config(world_name)
         pool = options.objects or profile.objects or config.objects
+        self.objects = tuple(config.objects)
         self.object_name = pool[run % len(pool)]
         self.object_index = config.objects.index(self.object_name)
         self.robot_camera = config.robot_camera

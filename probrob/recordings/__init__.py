@@ -5,7 +5,9 @@
 >>> doc = compare_recorded("corridor", "rec/corridor")               # doctest: +SKIP
 
 The layout (JSON and ``.npz`` / PNG, no pickles) is in :mod:`probrob.recordings.layout`
-and ``docs/your_own_data.md``. Replaying imports neither pybullet nor matplotlib.
+and ``docs/your_own_data.md``. Replaying imports neither pybullet nor ``probrob.sim``. The
+next-best-view comparison, closed-loop but with one choice among a few moves per run, is
+recorded with every candidate move's view (:mod:`probrob.recordings.nbv`).
 """
 
 from probrob.recordings.codec import RecordingError

@@ -181,24 +181,17 @@ def record_nbv_run(spec: Any, run: int, run_seed: np.random.SeedSequence, world:
             live.close()
     written["seconds"] = time.perf_counter() - start
     written["world_path"] = str(live.sc.world_path)
+    written["objects"] = list(live.objects)
     return written
 
 
-def replay_nbv_run(root: Path, run: int, profile: Any, strategies: tuple) -> dict[str, Any]:
-    """Run ``run`` of the recording in ``root``: :func:`score_nbv` on its views."""
+def replay_nbv_run(episode: dict, label: str, run: int, run_seed: np.random.SeedSequence,
+                   profile: Any, strategies: tuple) -> dict[str, Any]:
+    """Run ``run`` of a recording (its decoded ``episode``): :func:`score_nbv` on its views."""
     from threadpoolctl import threadpool_limits
 
     from probrob.experiments.nbv import score_nbv
-    from probrob.recordings.replay import Recording
 
-    recording = Recording(root)
-    views = RecordedViews(recording.episode(run), str(Path(root) / recording.manifest["episodes"][run]))
+    views = RecordedViews(episode, label)
     with threadpool_limits(1):
-        return score_nbv(run, recording.run_seed(run), views, profile, strategies)
-
-
-def world_objects(world: str | None) -> list[str]:
-    """The objects of the world's ``[tracking]`` table (for the results document)."""
-    from probrob.experiments.nbv import _world_config
-
-    return list(_world_config(world or "tracking_table").objects)
+        return score_nbv(run, run_seed, views, profile, strategies)

@@ -5,7 +5,8 @@ Run ``i`` of ``record(scenario, runs=N, seed=S)`` is the episode run ``i`` of
 what the selected estimators' factories, the spec's ``prior``, ``metrics_context`` and
 ``describe`` read off the scenario after it, as :func:`~probrob.experiments.runner.run_episode`
 calls them. :func:`probrob.recordings.compare_recorded` scores them later without the
-simulator, with the same metrics.
+simulator, with the same metrics. ``recovery_nbv`` is recorded by
+:mod:`probrob.recordings.nbv`; the other scenarios with a ``run`` hook are refused.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from probrob.recordings.layout import FORMAT, MANIFEST, VERSION, write_episode, 
 from probrob.recordings.models import ModelRecorder, recorded_reads
 
 
-def refuse_closed_loop(spec: ScenarioSpec, verb: str) -> bool:
+def check_recordable(spec: ScenarioSpec, verb: str) -> bool:
     """Whether ``spec`` is the next-best-view comparison (recorded by
     :mod:`probrob.recordings.nbv`); any other scenario compared by a ``run`` hook acts on its
     world, and no recording replays it (ValueError)."""
@@ -113,7 +114,7 @@ def record(scenario: str | ScenarioSpec, out: str | Path, runs: int | None = Non
     from probrob.experiments.runner import _check_int, _execute
 
     spec = get_scenario(scenario)
-    nbv = refuse_closed_loop(spec, "record")
+    nbv = check_recordable(spec, "record")
     factories = check_strategies(spec, estimators) if nbv else spec.resolve_estimators(estimators)
     runs = spec.default_runs if runs is None else _check_int("runs", runs, 1)
     seed = _check_int("seed", seed, 0)
@@ -142,8 +143,6 @@ def record(scenario: str | ScenarioSpec, out: str | Path, runs: int | None = Non
                 "estimators": list(factories), "versions": versions(),
                 "episodes": [w["folder"] for w in written]}
     if nbv:
-        from probrob.recordings.nbv import world_objects
-
-        manifest["facts"] = {"world_path": written[0]["world_path"], "objects": world_objects(world)}
+        manifest["facts"] = {"world_path": written[0]["world_path"], "objects": written[0]["objects"]}
     write_json_file(out / MANIFEST, manifest)
     return {**manifest, "seconds": [w["seconds"] for w in written]}

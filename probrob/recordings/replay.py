@@ -20,7 +20,7 @@ from probrob.experiments.runner import _made, build_document, scenario_seed, sco
 from probrob.recordings.codec import RecordingError
 from probrob.recordings.layout import MANIFEST, read_episode, read_manifest
 from probrob.recordings.models import ReplayScenario
-from probrob.recordings.record import check_strategies, refuse_closed_loop
+from probrob.recordings.record import check_recordable, check_strategies
 
 
 class Recording:
@@ -104,7 +104,7 @@ def compare_recorded(scenario: str | ScenarioSpec, episodes: str | Path,
     from probrob.experiments.runner import _check_int, _execute
 
     spec = get_scenario(scenario)
-    nbv = refuse_closed_loop(spec, "compare --episodes")
+    nbv = check_recordable(spec, "compare --episodes")
     recording = Recording(episodes)
     m = recording.manifest
     if m["scenario"] != spec.name:
@@ -131,17 +131,25 @@ def _compare_nbv(spec: ScenarioSpec, recording: Recording, names: list[str], opt
 
     from probrob.experiments.nbv import nbv_document
     from probrob.experiments.runner import _config_keys, _execute
-    from probrob.recordings.nbv import replay_nbv_run
 
     m = recording.manifest
     facts = m.get("facts")
     if not isinstance(facts, dict) or not {"world_path", "objects"} <= set(facts):
         raise RecordingError(f"{recording.root / MANIFEST}: field facts: a recovery_nbv recording "
                              "needs world_path and objects")
-    tasks = [delayed(replay_nbv_run)(recording.root, i, profile, tuple(names))
+    tasks = [delayed(_replay_nbv_run)(recording.root, i, profile, tuple(names))
              for i in range(len(recording))]
     results = _execute(tasks, int(jobs), progress, f"{spec.name}: {len(tasks)} recorded runs")
     doc = nbv_document(spec, results, tuple(names), seed=m["seed"], world_path=facts["world_path"],
                        objects=list(facts["objects"]), profile=profile)
     doc.update(_config_keys(options, m["profile"]))
     return doc
+
+
+def _replay_nbv_run(root: Path, run: int, profile: Any, strategies: tuple) -> dict[str, Any]:
+    from probrob.recordings.nbv import replay_nbv_run
+
+    recording = Recording(root)
+    label = str(recording.root / recording.manifest["episodes"][run] / "episode.json")
+    return replay_nbv_run(recording.episode(run), label, run, recording.run_seed(run), profile,
+                          strategies)
