@@ -24,7 +24,7 @@ Conventions
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import cv2
 import numpy as np
@@ -32,12 +32,11 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from probrob.core.se3 import as_rotation
+from probrob.tracking.grid_lookup import (LookupTables, build_tables, nearest_of_products,
+                                          nearest_of_rows)
 
 __all__ = ["RotationGrid", "FULL_GRID", "COARSE_GRID", "rotate_crop"]
 
-#: Rotations per block of :meth:`RotationGrid.nearest_of_products` (its temporaries, 64 kB
-#: each, stay in cache: the whole grid at once was 2x slower, mostly page faults).
-_CHUNK = 16384
 _B = np.array([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])   # camera on +x
 
 
@@ -53,17 +52,6 @@ def _ry(angle: NDArray[np.float64]) -> NDArray[np.float64]:
     z, o = np.zeros_like(c), np.ones_like(c)
     return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1),
                      np.stack([-s, z, c], -1)], -2)
-
-
-def _combine(a, x, b, y, c, z) -> NDArray[np.float32]:
-    """``a x + b y + c z`` of float32 arrays (scalars a, b, c), rounded as numpy rounds the
-    expression, with one temporary."""
-    out = np.multiply(x, a)
-    tmp = np.multiply(y, b)
-    out += tmp
-    np.multiply(z, c, out=tmp)
-    out += tmp
-    return out
 
 
 @dataclass(frozen=True)
@@ -200,21 +188,23 @@ class RotationGrid:
         return Rotation.from_matrix(np.array(self.matrices(index)))
 
     def nearest(self, rotation) -> NDArray[np.intp]:
-        """Flat index of the grid rotation nearest to ``rotation`` (``R_co``).
+        """Flat index of the grid rotation nearest to ``rotation`` (``R_co``) by the geodesic
+        angle, the true nearest (:mod:`~probrob.tracking.grid_lookup`: the viewpoints
+        around the viewing ray, bounded by dot products, then exact traces; no
+        trigonometry per rotation).
 
-        The viewpoint bin is rounded from the viewing ray ``v = -R_oc e_z``, then the
-        in-plane bin from ``Rz(theta) = (Rz(a) Ry(-e) B)' R_oc`` at the rounded viewpoint,
-        so the result is within half a bin per angle (the true nearest up to the grid's
-        uneven spacing near the poles). Elementwise (no batched matrix products): the
-        camera axes of viewpoint (a, e) at in-plane 0 are, in the object frame,
-
-            x_c = (-sin a, cos a, 0),   y_c = (sin e cos a, sin e sin a, -cos e)
-
-        and ``theta = atan2(y_c . x', x_c . x')`` with ``x' = R_oc e_x`` (row 0 of R_co).
+        Ties: equal traces (in float64) go to the lower flat index. On the poles the
+        ``n_azimuth`` bins of a pole elevation are one viewpoint, and they repeat the same
+        ``n_inplane`` rotations, so a rotation nearest a pole rotation gets azimuth bin 0
+        (the lowest of the repeats); every other grid rotation is its own nearest bin.
 
         Parameters
         ----------
-        rotation : Rotation, or matrices of shape (3, 3) / (n, 3, 3)
+        rotation : Rotation, or matrices of shape (3, 3) / (..., 3, 3)
+
+        Returns
+        -------
+        ndarray of intp, shape (...,) (0-d for one rotation)
         """
         if isinstance(rotation, np.ndarray) and rotation.shape[-2:] == (3, 3):
             R_co = rotation
@@ -222,56 +212,7 @@ class RotationGrid:
                 raise ValueError("rotation: expected finite rotation matrices, got NaN or inf")
         else:
             R_co = as_rotation(rotation).as_matrix()
-        return self._nearest_from_rows(R_co[..., 0, :], R_co[..., 2, :])
-
-    def _nearest_from_rows(self, row0: NDArray[np.float64], row2: NDArray[np.float64]
-                           ) -> NDArray[np.intp]:
-        """:meth:`nearest` from rows 0 and 2 of R_co (shape (..., 3) each); shape (...,)
-        (a single matrix gives a 0-d index: ``np.ascontiguousarray`` makes it 1-d, so the
-        result is reshaped back)."""
-        flat = self._nearest_from_entries(tuple(np.ascontiguousarray(row0[..., j])
-                                                for j in range(3)),
-                                          tuple(np.ascontiguousarray(row2[..., j])
-                                                for j in range(3)))
-        return flat.reshape(np.shape(row2)[:-1])
-
-    @staticmethod
-    def _wrap(x: NDArray, n: int) -> NDArray:
-        """``np.mod(x, n)`` of integer-valued floats in (-n, n) in place, as ``x + n [x < 0]``
-        (exact, -0 becomes +0 as with ``np.mod``; numpy's float mod is a scalar loop, 5 ms
-        per 191,808 values here). Rounded ``atan2 / step`` lies in [-n / 2, n / 2]."""
-        x += np.float32(n) * (x < 0) if x.dtype == np.float32 else float(n) * (x < 0)
-        return x
-
-    def _nearest_from_entries(self, row0: tuple, row2: tuple) -> NDArray[np.intp]:
-        """:meth:`nearest` from the entries of rows 0 and 2 of R_co, three contiguous arrays
-        of one shape each (they may be overwritten). The same float operations in the same
-        order as the direct formulas (so the same bins), without strided views, float
-        ``mod`` or a validating :meth:`index`: the bins are in range by construction."""
-        dtype = row2[0].dtype
-        step = np.float32(self.step_rad) if dtype == np.float32 else self.step_rad
-        vx, vy, vz = (np.negative(c) for c in row2)                        # v = -R_oc e_z
-        quarter_turn = np.asarray(np.pi / 2, dtype=dtype)
-        e = np.arcsin(np.clip(vz, -1, 1, out=vz), out=vz)
-        e += quarter_turn
-        e /= step
-        e = np.clip(np.rint(e, out=e), 0, self.n_elevation - 1, out=e)    # elevation bin
-        a = np.arctan2(vy, vx, out=vx)
-        a /= step
-        a = self._wrap(np.rint(a, out=a), self.n_azimuth)                 # azimuth bin
-        az, el = a * step, e * step - np.pi / 2
-        ca, sa, ce, se = np.cos(az), np.sin(az), np.cos(el), np.sin(el)
-        x0, x1, x2 = row0                                                   # x' = R_oc e_x
-        cos_t = -sa * x0 + ca * x1                                          # x_c . x'
-        sin_t = se * ca * x0 + se * sa * x1 - ce * x2                       # y_c . x'
-        i = np.arctan2(sin_t, cos_t, out=sin_t)
-        i /= step
-        i = self._wrap(np.rint(i, out=i), self.n_inplane)                 # in-plane bin
-        flat = e * self.n_azimuth                                           # exact in float32:
-        flat += a                                                           # < 2^24 bins
-        flat *= self.n_inplane
-        flat += i                                  # (e * n_azimuth + a) * n_inplane + i
-        return flat.astype(np.intp)
+        return nearest_of_rows(self._lookup_tables, R_co).reshape(np.shape(R_co)[:-2])
 
     def nearest_of_products(self, left: ArrayLike, right: ArrayLike | None = None, *,
                             start: int = 0, stop: int | None = None) -> NDArray[np.intp]:
@@ -279,44 +220,28 @@ class RotationGrid:
         k in ``start .. stop - 1`` only (shape (stop - start,); the same bins as the slice
         of the whole: each k's bin depends on R_k alone).
 
-        Only rows 0 and 2 of the products are formed, elementwise in float32 over the stored
-        matrix entries (no batched 3x3 products); a rotation within 1e-5 rad of a bin border
-        may round to either neighbour. ``right`` of ``None`` (or exactly the identity) skips
-        the second product (multiplying by the identity is exact, so the bins are the same).
+        The true nearest bins of the products (formed in float64 from per-call tables of
+        ``left Rz(theta)'`` and ``R_k(in-plane 0) right``; ties as in :meth:`nearest`).
+        ``right`` of ``None`` (or exactly the identity) skips the second product.
         """
-        Lm = np.asarray(left, dtype=np.float32)             # float32: bins of >= 1 degree
-        Rm = None if right is None else np.asarray(right, dtype=np.float32)
+        Lm = np.asarray(left, dtype=np.float64)
+        Rm = None if right is None else np.asarray(right, dtype=np.float64)
         for name, X in (("left", Lm), ("right", Rm)):
             if X is not None and (X.shape != (3, 3) or not np.all(np.isfinite(X))):
                 raise ValueError(f"{name}: expected a finite (3, 3) rotation matrix, got "
                                  f"shape {X.shape}")
-        if Rm is not None and np.array_equal(Rm, np.eye(3, dtype=np.float32)):
+        if Rm is not None and np.array_equal(Rm, np.eye(3)):
             Rm = None
         stop = self.n_rotations if stop is None else stop
         if not (isinstance(start, (int, np.integer)) and isinstance(stop, (int, np.integer))
                 and 0 <= start <= stop <= self.n_rotations):
             raise ValueError(f"start, stop: expected 0 <= start <= stop <= "
                              f"{self.n_rotations}, got {start!r}, {stop!r}")
-        out = np.empty(stop - start, np.intp)
-        for a in range(start, stop, _CHUNK):                    # blocks in cache
-            s = slice(a, min(a + _CHUNK, stop))
-            m = [[col[s] for col in row] for row in self._matrix_entries]   # M[s, k, l]
-            rows = []
-            for r in (0, 2):                                  # rows 0 and 2 of left M right
-                u = [_combine(Lm[r, 0], m[0][l], Lm[r, 1], m[1][l], Lm[r, 2], m[2][l])
-                     for l in range(3)]                       # (left M)[r, l]
-                if Rm is not None:                            # (left M right)[r, j]
-                    u = [_combine(Rm[0, j], u[0], Rm[1, j], u[1], Rm[2, j], u[2])
-                         for j in range(3)]
-                rows.append(tuple(u))
-            out[s.start - start:s.stop - start] = self._nearest_from_entries(rows[0], rows[1])
-        return out
+        return nearest_of_products(self._lookup_tables, Lm, Rm, int(start), int(stop))
 
-    @cached_property
-    def _matrix_entries(self) -> tuple[tuple[NDArray[np.float32], ...], ...]:
-        M = self.matrices()
-        return tuple(tuple(np.ascontiguousarray(M[:, k, l], dtype=np.float32) for l in range(3))
-                     for k in range(3))
+    @property
+    def _lookup_tables(self) -> LookupTables:
+        return _tables(self.step_deg)
 
     def crop_angle_deg(self, inplane_bin: ArrayLike) -> NDArray[np.float64]:
         """The :func:`rotate_crop` angle that turns a viewpoint's crop (in-plane 0) into the
@@ -328,6 +253,15 @@ class RotationGrid:
         """
         i = np.asarray(inplane_bin)
         return self.step_deg * np.mod(i, self.n_inplane).astype(np.float64)
+
+
+@lru_cache(maxsize=4)
+def _tables(step_deg: float) -> LookupTables:
+    """The lookup tables of the grid of ``step_deg`` (one per bin size, however many
+    ``RotationGrid`` instances there are)."""
+    g = RotationGrid(step_deg)
+    view0 = g.matrices(np.arange(g.n_views) * g.n_inplane)
+    return build_tables(view0, g.elevations(), g.azimuths(), g.inplanes())
 
 
 FULL_GRID = RotationGrid(5.0)

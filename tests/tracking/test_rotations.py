@@ -71,16 +71,6 @@ def test_nearest_recovers_grid_rotations(rng):
     np.testing.assert_array_equal(got[off_pole], k[off_pole])
 
 
-def test_nearest_is_within_a_bin_and_close_to_brute_force(rng):
-    g = RotationGrid(30.0)
-    R = Rotation.random(200, rng=rng)
-    k = g.nearest(R)
-    err = (g.rotations(k).inv() * R).magnitude()
-    brute = np.array([(g.rotations().inv() * r).magnitude().min() for r in R])
-    assert np.all(err <= brute + np.deg2rad(g.step_deg))   # within a bin of the true nearest
-    assert np.median(err - brute) < 1e-9                     # mostly the true nearest
-
-
 def test_inplane_bin_is_a_rotation_of_the_crop(rng):
     """Points seen at in-plane bin i project where the in-plane-0 projection, turned by
     crop_angle_deg(i) with OpenCV's rotation about the principal point, puts them."""
@@ -107,13 +97,3 @@ def test_rotate_crop_agrees_with_numpy_rotation():
     np.testing.assert_allclose(rotate_crop(rgb, 90.0)[:, :, 1], out)
     with pytest.raises(ValueError, match="crop"):
         rotate_crop(np.zeros((4, 4, 2)), 10.0)
-
-
-def test_nearest_of_products_equals_nearest_of_batched_products(rng):
-    g = COARSE_GRID
-    L, R = Rotation.random(2, rng=rng).as_matrix()
-    direct = g.nearest(np.einsum("ij,njk,kl->nil", L, g.matrices(), R))
-    np.testing.assert_array_equal(g.nearest_of_products(L, R), direct)
-    got = g.nearest_of_products(L)
-    err = (g.rotations(got).inv() * (Rotation.from_matrix(L) * g.rotations())).magnitude()
-    assert err.max() < np.deg2rad(g.step_deg)

@@ -1,11 +1,12 @@
-"""The fast rotation lookup (RotationGrid.nearest_of_products, blocked, no float mod, no
-validating index) against the direct formulas it replaced and a brute-force nearest."""
+"""The rotation lookup (RotationGrid.nearest, nearest_of_products) against brute force over
+every grid rotation: the true nearest by the geodesic angle, with the poles' repeats and
+ties resolved to the lower flat index."""
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from probrob.tracking.rotations import COARSE_GRID, RotationGrid
+from probrob.tracking.rotations import COARSE_GRID, FULL_GRID, RotationGrid
 
 
 @pytest.fixture
@@ -13,71 +14,85 @@ def rng():
     return np.random.default_rng(5)
 
 
-def _reference_lookup(g: RotationGrid, left, right=None) -> np.ndarray:
-    """The previous implementation, verbatim in its float32 operations: rows 0 and 2 of
-    left M right as two-step sums, strided views, float ``np.mod`` and ``index``."""
-    Lm = np.asarray(left, dtype=np.float32)
-    Rm = np.eye(3, dtype=np.float32) if right is None else np.asarray(right, np.float32)
-    M = g.matrices()
-    m = [[np.ascontiguousarray(M[:, k, l], dtype=np.float32) for l in range(3)]
-         for k in range(3)]
-    rows = []
-    for r in (0, 2):
-        u = [Lm[r, 0] * m[0][l] + Lm[r, 1] * m[1][l] + Lm[r, 2] * m[2][l] for l in range(3)]
-        rows.append(np.stack([u[0] * Rm[0, j] + u[1] * Rm[1, j] + u[2] * Rm[2, j]
-                              for j in range(3)], -1))
-    row0, row2 = rows
-    step = np.float32(g.step_rad)
-    vx, vy, vz = -row2[..., 0], -row2[..., 1], -row2[..., 2]
-    q = np.asarray(np.pi / 2, dtype=np.float32)
-    e = np.clip(np.rint((np.arcsin(np.clip(vz, -1, 1)) + q) / step), 0, g.n_elevation - 1)
-    a = np.mod(np.rint(np.arctan2(vy, vx) / step), g.n_azimuth)
-    az, el = a * step, e * step - np.pi / 2
-    ca, sa, ce, se = np.cos(az), np.sin(az), np.cos(el), np.sin(el)
-    x0, x1, x2 = row0[..., 0], row0[..., 1], row0[..., 2]
-    cos_t = -sa * x0 + ca * x1
-    sin_t = se * ca * x0 + se * sa * x1 - ce * x2
-    i = np.mod(np.rint(np.arctan2(sin_t, cos_t) / step), g.n_inplane)
-    return g.index(e.astype(np.intp), a.astype(np.intp), i.astype(np.intp))
+def _brute_cosines(g: RotationGrid, R: Rotation) -> np.ndarray:
+    """max_k |q . g_k| for each query (cos of half the geodesic angle to the nearest grid
+    rotation), by a chunked matmul over all of the grid's quaternions."""
+    G = g.rotations().as_quat()
+    q = R.as_quat().reshape(-1, 4)
+    best = np.empty(len(q))
+    for a in range(0, len(q), 32):
+        best[a:a + 32] = np.abs(q[a:a + 32] @ G.T).max(axis=1)
+    return best
 
 
-@pytest.mark.parametrize("step", [15.0, 30.0])
-def test_lookup_equals_previous_implementation_exactly(rng, step):
+def _cosines(g: RotationGrid, R: Rotation, k: np.ndarray) -> np.ndarray:
+    return np.abs(np.sum(R.as_quat().reshape(-1, 4) * g.rotations(k).as_quat(), axis=1))
+
+
+def _queries(g: RotationGrid, rng, n: int) -> Rotation:
+    """Uniform rotations, rotations near the poles and grid rotations moved by about half
+    a bin (near the borders between bins, where rounding each angle goes wrong)."""
+    uniform = Rotation.random(n, rng=rng)
+    e = rng.choice([0, 1, g.n_elevation - 2, g.n_elevation - 1], n // 4)
+    pole = g.rotations(g.index(e, rng.integers(0, g.n_azimuth, e.size),
+                               rng.integers(0, g.n_inplane, e.size)))
+    pole = Rotation.from_rotvec(rng.normal(0, 0.5 * g.step_rad, (e.size, 3))) * pole
+    k = rng.integers(0, g.n_rotations, n // 4)
+    half = rng.choice([-0.5, 0.5], (k.size, 3)) * g.step_rad + rng.normal(0, 1e-3, (k.size, 3))
+    border = g.rotations(k) * Rotation.from_rotvec(half)
+    return Rotation.concatenate([uniform, pole, border])
+
+
+@pytest.mark.parametrize("step", [5.0, 15.0])
+def test_nearest_is_the_brute_force_nearest(rng, step):
+    """Every query's bin is at the smallest geodesic angle of all grid rotations (to float
+    rounding); per-angle rounding misses for about 9 % of uniform rotations."""
     g = RotationGrid(step)
-    R = Rotation.random(60, rng=rng).as_matrix()
-    for k in range(0, 60, 3):
-        for right in (None, R[k + 1], np.eye(3)):
-            np.testing.assert_array_equal(g.nearest_of_products(R[k], right),
-                                          _reference_lookup(g, R[k], right))
-    # small rotations (the filter's steps) and exact grid rotations
-    small = Rotation.from_rotvec(rng.normal(0, 0.03, (10, 3))).as_matrix()
-    for S in list(small) + list(g.matrices(rng.integers(0, g.n_rotations, 5))):
-        np.testing.assert_array_equal(g.nearest_of_products(S, S.T),
-                                      _reference_lookup(g, S, S.T))
-        np.testing.assert_array_equal(g.nearest_of_products(S), _reference_lookup(g, S))
+    R = _queries(g, rng, 3000 if step == 5.0 else 1000)
+    k = g.nearest(R)
+    deficit = _brute_cosines(g, R) - _cosines(g, R, k)
+    assert deficit.max() < 1e-12, f"{np.sum(deficit >= 1e-12)} queries not at the nearest bin"
 
 
-def test_lookup_equals_previous_on_the_full_grid(rng):
-    """The 5 degree grid spans several blocks of the blocked loop."""
-    g = RotationGrid(5.0)
+def test_poles_answer_azimuth_bin_zero():
+    """A pole's bins repeat n_inplane rotations n_azimuth times; the lookup gives the lowest
+    flat index of the repeats (azimuth bin 0), and off the poles every grid rotation is its
+    own bin."""
+    for g in (COARSE_GRID, FULL_GRID):
+        e, a, i = g.unravel(np.arange(g.n_rotations))
+        k = g.nearest(g.matrices())
+        pole = (e == 0) | (e == g.n_elevation - 1)
+        np.testing.assert_array_equal(k[~pole], np.flatnonzero(~pole))
+        ke, ka, _ = g.unravel(k[pole])
+        assert np.all(ka == 0) and np.all(ke == e[pole])
+        err = (g.rotations(k[pole]).inv() * g.rotations(np.flatnonzero(pole))).magnitude()
+        assert err.max() < 1e-9
+        assert np.unique(k[pole]).size == 2 * g.n_inplane
+
+
+def test_nearest_of_products_is_nearest_of_the_products(rng):
+    """On the full grid, with and without the right factor, also by slices."""
+    g = FULL_GRID
     L, R = Rotation.random(2, rng=rng).as_matrix()
-    np.testing.assert_array_equal(g.nearest_of_products(L, R), _reference_lookup(g, L, R))
-    np.testing.assert_array_equal(g.nearest_of_products(L), _reference_lookup(g, L))
+    M = g.matrices()
+    np.testing.assert_array_equal(g.nearest_of_products(L, R),
+                                  g.nearest(np.einsum("ij,njk,kl->nil", L, M, R)))
+    np.testing.assert_array_equal(g.nearest_of_products(L), g.nearest(L @ M))
+    np.testing.assert_array_equal(g.nearest_of_products(L, np.eye(3)), g.nearest(L @ M))
 
 
-def test_lookup_is_the_brute_force_nearest_by_geodesic_angle(rng):
-    """On the 30 degree grid: the bin found is within a bin of the true nearest grid rotation
-    (geodesic angle, every one tried), and the true nearest for most rotations."""
-    g = RotationGrid(30.0)
-    L, R = Rotation.random(2, rng=rng).as_matrix()
-    got = g.nearest_of_products(L, R)
-    products = np.einsum("ij,njk,kl->nil", L, g.matrices(), R)
-    all_R = g.rotations()
-    err = (g.rotations(got).inv() * Rotation.from_matrix(products)).magnitude()
-    brute = np.array([(all_R.inv() * Rotation.from_matrix(P)).magnitude().min()
-                      for P in products])
-    assert np.all(err <= brute + g.step_rad)
-    assert np.mean(err - brute < 1e-6) > 0.7
+def test_nearest_of_products_of_small_rotations_is_brute_force_nearest(rng):
+    """The filter's lookups: small camera moves (quarter-bin lattice and random) on the
+    15 degree grid, checked against every grid rotation."""
+    g = COARSE_GRID
+    for _ in range(3):
+        S = Rotation.from_rotvec(rng.normal(0, 0.03, 3))
+        T = Rotation.from_rotvec(np.rint(rng.normal(0, 2, 3)) * g.step_rad / 4)
+        got = g.nearest_of_products(S.as_matrix(), T.as_matrix())
+        products = S * g.rotations() * T
+        idx = rng.choice(g.n_rotations, 1500, replace=False)
+        deficit = _brute_cosines(g, products[idx]) - _cosines(g, products[idx], got[idx])
+        assert deficit.max() < 1e-12
 
 
 def test_nearest_of_products_rejects_bad_matrices():
@@ -93,11 +108,7 @@ def test_nearest_of_products_rejects_bad_matrices():
 def test_nearest_keeps_the_input_shape():
     """One matrix (or one Rotation) gives a 0-d index, a stack one index per matrix, and
     the single answers equal the stacked ones (a 1-d result broke ``int(grid.nearest(R))``)."""
-    from scipy.spatial.transform import Rotation
-
-    from probrob.tracking import COARSE_GRID
-
-    Rs = Rotation.random(6, random_state=np.random.default_rng(4))
+    Rs = Rotation.random(6, rng=np.random.default_rng(4))
     stacked = COARSE_GRID.nearest(Rs.as_matrix())
     assert stacked.shape == (6,)
     for k in range(6):
@@ -109,7 +120,7 @@ def test_nearest_keeps_the_input_shape():
 
 def test_lookup_of_a_range_of_bins_is_the_slice_of_the_whole(rng):
     """start / stop (the scoring threads look up chunk by chunk): the same bins as the slice
-    of the whole lookup, chunk edges inside and across the blocked loop's blocks."""
+    of the whole lookup, ranges starting and ending inside a viewpoint's in-plane bins."""
     g = RotationGrid(5.0)
     L, R = Rotation.random(2, rng=rng).as_matrix()
     whole = g.nearest_of_products(L, R)
