@@ -4,10 +4,12 @@
 One filter step (predict + update + estimate) with M = 100 particles on the full
 191,808-rotation codebook (5 degree grid, d = 64 PCA embedding, 32 x 32 crops), beside the
 machine's own float32 matrix product for the same scoring (100 x 64 by 64 x 191,808 per
-camera), measured interleaved in the same run. Target of the issue: >= 10 steps/s.
+camera), measured interleaved in the same run. Targets on a 2-core x86 machine without
+AVX-512: >= 25 steps/s with the robot camera alone, >= 10 with all three cameras.
 
-* ``rbpf_step_single_view`` / ``rbpf_step_multi_view`` -- the step (robot camera only /
-  robot + one external camera) against the scoring matmul (x1 / x2); the description gives
+* ``rbpf_step_single_view`` / ``rbpf_step_multi_view`` / ``rbpf_step_three_views`` -- the
+  step (robot camera only / robot + one external camera / robot + both external cameras,
+  the comparison's set-up) against the scoring matmul (x1 / x2 / x3); the description gives
   steps/s, the matmul's GFLOP/s, the load average and the breakdown.
 * ``rbpf_stage_<stage>`` -- the breakdown of the single-view step (median over the timed
   steps, from :attr:`MultiViewRBPF.timings_`): ``resample``, ``blur`` (orientation motion
@@ -49,7 +51,8 @@ from probrob.tracking.rbpf import KernelPath, MultiViewRBPF
 from probrob.tracking.rotations import COARSE_GRID, FULL_GRID, RotationGrid
 from probrob.tracking.synthetic import approach_sequence, codebook_crops, molecule
 
-__all__ = ["BENCHMARKS", "STAGES", "bench_step_single_view", "bench_step_multi_view",
+__all__ = ["BENCHMARKS", "STAGES", "EXTERNAL_EYES", "bench_step_single_view",
+           "bench_step_multi_view", "bench_step_three_views",
            "bench_step_vs_reference", "bench_histogram_blur", "bench_histogram_blur_vs_opencv",
            "bench_codebook_build",
            "bench_codebook_memory", "codebook_memory_mb", "measure_step"]
@@ -62,6 +65,9 @@ CROP_SIZE_M = 0.25
 #: The stages of :attr:`MultiViewRBPF.timings_` (plus ``estimate``), in step order.
 STAGES = ("resample", "blur", "crop_encode", "lookup", "scoring", "update", "expectation",
           "estimate")
+#: Where the external cameras of the synthetic approach stand (both watch the object at the
+#: origin, from two sides, as the tracking table's two external cameras do).
+EXTERNAL_EYES = ((0.5, 0.4, 0.3), (0.3, -0.5, 0.35))
 
 
 @lru_cache(maxsize=1)
@@ -89,10 +95,10 @@ def codebook_memory_mb(grid: RotationGrid = FULL_GRID, embedding_dim: int = EMBE
     return grid.n_rotations * embedding_dim * 4 / 1e6
 
 
-def _filters(quick: bool, cameras, paths=(KernelPath.IN_CACHE,)):
-    """Filters on the benchmark codebook, two steps into a synthetic approach, and the
-    control and observation of the timed step."""
-    seq = approach_sequence(molecule(), 3, rng=0)
+def _filters(quick: bool, cameras, paths=(KernelPath.IN_CACHE,), n_external: int = 1):
+    """Filters on the benchmark codebook, two steps into a synthetic approach watched by
+    ``n_external`` external cameras, and the control and observation of the timed step."""
+    seq = approach_sequence(molecule(), 3, rng=0, external_eyes=EXTERNAL_EYES[:n_external])
     prior = TranslationPrior.from_detections([seq.truths[0][:3, 3]], [0.01], ("robot",))
     out = []
     for path in paths:
@@ -127,9 +133,11 @@ def _stepper(f: MultiViewRBPF, control, observation, record: list | None = None)
     return step
 
 
-@lru_cache(maxsize=4)
-def measure_step(quick: bool = False, multi_view: bool = False) -> dict:
-    """Time one filter step against the scoring matmul (interleaved, best of the repeats).
+@lru_cache(maxsize=6)
+def measure_step(quick: bool = False, n_cameras: int = 1) -> dict:
+    """Time one filter step with ``n_cameras`` cameras (1: the robot camera; 2, 3: and one or
+    both external cameras) against the scoring matmul for as many cameras (interleaved,
+    best of the repeats).
 
     Returns
     -------
@@ -139,9 +147,11 @@ def measure_step(quick: bool = False, multi_view: bool = False) -> dict:
         stage of :data:`STAGES`), ``n_particles``, ``n_rotations``, ``n_views``,
         ``load_average`` (1 minute, at the end).
     """
-    cameras = None if multi_view else ("robot",)
-    (f,), control, observation = _filters(quick, cameras)
-    n_views = 2 if multi_view else 1
+    if n_cameras not in (1, 2, 3):
+        raise ValueError(f"n_cameras: expected 1, 2 or 3, got {n_cameras!r}")
+    cameras = ("robot",) if n_cameras == 1 else None
+    (f,), control, observation = _filters(quick, cameras, n_external=max(n_cameras - 1, 1))
+    n_views = n_cameras
     book = f.codebook.embeddings
     codes = K.normalize_rows(np.random.default_rng(1).normal(size=(f.n_particles, book.shape[1])))
     out = np.empty((f.n_particles, book.shape[0]), dtype=np.float32)
@@ -163,34 +173,41 @@ def measure_step(quick: bool = False, multi_view: bool = False) -> dict:
             "load_average": os.getloadavg()[0]}
 
 
-def _step_result(quick: bool, multi_view: bool) -> BenchmarkResult:
-    m = measure_step(quick, multi_view)
+def _step_result(quick: bool, n_cameras: int) -> BenchmarkResult:
+    m = measure_step(quick, n_cameras)
     M, N, d, c = m["n_particles"], m["n_rotations"], m["embedding_dim"], m["n_views"]
     gflops = 2.0 * M * d * N * c / (m["matmul_ms"] * 1e6)
     stages = ", ".join(f"{s} {v:.1f}" for s, v in m["stages_ms"].items())
-    label = "robot + 1 external camera" if multi_view else "robot camera only"
+    label = {1: "robot camera only", 2: "robot + 1 external camera",
+             3: "robot + 2 external cameras"}[n_cameras]
+    target = 25 if n_cameras == 1 else 10
     return BenchmarkResult(
         m["step_ms"], "ms", f"float32 matmul {M} x {d} by {d} x {N} (x{c}, the scoring alone)",
         m["matmul_ms"],
         f"one MultiViewRBPF step ({label}), M = {M}, {N} rotations, d = {d}: "
         f"{1e3 / m['step_ms']:.1f} steps/s best, {1e3 / m['step_median_ms']:.1f} median "
-        f"(target >= 10 on the full grid), CPU {m['cpu_median_ms']:.0f} ms a step (all "
+        f"(target >= {target} on the full grid), CPU {m['cpu_median_ms']:.0f} ms a step (all "
         f"threads); matmul {1e3 / m['matmul_ms']:.1f}/s = "
         f"{gflops:.1f} GFLOP/s; breakdown (median ms): {stages}; load average "
         f"{m['load_average']:.2f}")
 
 
 def bench_step_single_view(quick: bool = False) -> BenchmarkResult:
-    return _step_result(quick, False)
+    return _step_result(quick, 1)
 
 
 def bench_step_multi_view(quick: bool = False) -> BenchmarkResult:
-    return _step_result(quick, True)
+    return _step_result(quick, 2)
+
+
+def bench_step_three_views(quick: bool = False) -> BenchmarkResult:
+    """The comparison's set-up: the robot camera and both external cameras."""
+    return _step_result(quick, 3)
 
 
 def _stage_bench(stage: str):
     def bench(quick: bool = False) -> BenchmarkResult:
-        m = measure_step(quick, False)
+        m = measure_step(quick, 1)
         return BenchmarkResult(m["stages_ms"][stage], "ms", "the whole single-view step (median)",
                                m["step_median_ms"],
                                f"stage {stage!r} of one single-view step (median ms), "
@@ -281,6 +298,7 @@ def bench_codebook_memory(quick: bool = False) -> BenchmarkResult:
 BENCHMARKS = {
     "rbpf_step_single_view": bench_step_single_view,
     "rbpf_step_multi_view": bench_step_multi_view,
+    "rbpf_step_three_views": bench_step_three_views,
     **{f"rbpf_stage_{s}": _stage_bench(s) for s in STAGES},
     "rbpf_step_vs_reference": bench_step_vs_reference,
     "histogram_blur": bench_histogram_blur,

@@ -10,6 +10,7 @@ def test_tracking_quick_document_shape():
     doc = run_benchmarks("tracking", quick=True)
     names = set(doc["benchmarks"])
     assert {"tracking.rbpf_step_single_view", "tracking.rbpf_step_multi_view",
+            "tracking.rbpf_step_three_views",
             "tracking.rbpf_step_vs_reference", "tracking.histogram_blur",
             "tracking.histogram_blur_vs_opencv",
             "tracking.codebook_build", "tracking.codebook_memory"} <= names

@@ -10,7 +10,8 @@ from probrob.tracking.rotations import COARSE_GRID, FULL_GRID
 
 
 def test_benchmarks_are_listed():
-    assert {"rbpf_step_single_view", "rbpf_step_multi_view", "rbpf_step_vs_reference",
+    assert {"rbpf_step_single_view", "rbpf_step_multi_view", "rbpf_step_three_views",
+            "rbpf_step_vs_reference",
             "histogram_blur", "codebook_build", "codebook_memory"} <= set(BENCHMARKS)
     assert {f"rbpf_stage_{s}" for s in STAGES} <= set(BENCHMARKS)
     assert all(callable(fn) for fn in BENCHMARKS.values())
@@ -28,12 +29,26 @@ def test_quick_codebook_build_returns_a_result():
     assert r.value > 0 and r.baseline_value > 0 and "7488 rotations" in r.description
 
 
-def test_quick_step_measurement_has_every_stage():
-    m = measure_step(quick=True, multi_view=True)
-    assert m["n_views"] == 2 and m["n_rotations"] == COARSE_GRID.n_rotations
+@pytest.mark.parametrize("n_cameras", [2, 3])
+def test_quick_step_measurement_has_every_stage(n_cameras):
+    m = measure_step(quick=True, n_cameras=n_cameras)
+    assert m["n_views"] == n_cameras and m["n_rotations"] == COARSE_GRID.n_rotations
     assert set(m["stages_ms"]) == set(STAGES)
     assert all(v >= 0 for v in m["stages_ms"].values()) and m["stages_ms"]["blur"] > 0
     assert m["step_ms"] > 0 and m["matmul_ms"] > 0 and np.isfinite(m["load_average"])
+
+
+def test_three_camera_bench_uses_three_views():
+    """The comparison's set-up: the robot camera and both external cameras see the object,
+    so every step's update fuses three cameras."""
+    from probrob.tracking.bench import _filters
+
+    (f,), _, observation = _filters(True, None, n_external=2)
+    assert [v.name for v in observation.views] == ["robot", "external_1", "external_2"]
+    f.update(observation)
+    assert f.estimate().info["cameras_used"] == ("robot", "external_1", "external_2")
+    with pytest.raises(ValueError, match="n_cameras"):
+        measure_step(quick=True, n_cameras=4)
 
 
 def test_time_pair_settle_sleeps_outside_the_timed_batches():
