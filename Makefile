@@ -1,9 +1,12 @@
 # Two commands do all the set-up on a fresh machine:
 #   make demo   -- the corridor comparison (table, figures, JSON in results/corridor)
 #   make test   -- the whole test suite (exercises, notebooks and docs included)
-# Both create .venv (Python 3.11: pybullet 3.2.7 ships wheels for CPython 3.11 only) when missing.
+# Both create .venv when missing, with the first of python3.11, python3.10, python3.12,
+# python3.13, python3 on PATH (or PYTHON=/path/to/python). probrob runs on CPython 3.10-3.13;
+# PyBullet 3.2.7 (the `sim` extra) has wheels for 3.10 and 3.11 and is built from source
+# (a C++ compiler, about 10 minutes) on 3.12 and 3.13.
 
-PYTHON ?= $(shell command -v python3.11 || command -v python3)
+PYTHON ?= $(shell command -v python3.11 || command -v python3.10 || command -v python3.12 || command -v python3.13 || command -v python3)
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.probrob-installed
@@ -13,10 +16,10 @@ OUT    ?= results/corridor
 .PHONY: demo test docs bench clean
 
 $(STAMP): pyproject.toml
-	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info[:2] == (3, 11) else "probrob needs Python 3.11 (pybullet 3.2.7 wheels); set PYTHON=/path/to/python3.11")'
+	@$(PYTHON) -c 'import sys; sys.exit(0 if (3, 10) <= sys.version_info[:2] <= (3, 13) else "probrob needs CPython 3.10 to 3.13; set PYTHON=/path/to/python3.11")'
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e ".[test,docs,notebooks,dask]"
+	$(BIN)/python -m pip install -q -e ".[sim,test,docs,notebooks,dask]"
 	touch $(STAMP)
 
 demo: $(STAMP)

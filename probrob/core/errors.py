@@ -40,3 +40,30 @@ class LikelihoodUnderflowError(ProbrobError, ValueError):
     A filter may answer by widening its likelihood and trying again, or by skipping the
     update; a caller tells this case from bad input by its type, not by its message.
     """
+
+
+class MissingExtraError(ProbrobError, ModuleNotFoundError):
+    """A feature needs an optional dependency that is not installed.
+
+    ``extra`` names the ``pip install "probrob[EXTRA]"`` that brings it (``"sim"`` for
+    PyBullet's worlds). A :class:`ModuleNotFoundError`, so ``pytest.importorskip`` and
+    ``except ImportError`` treat it as the missing module it is.
+    """
+
+    def __init__(self, message: str, *, extra: str, name: str | None = None) -> None:
+        super().__init__(message, name=name)
+        self.extra = extra
+
+
+def require_pybullet(what: str = "rendering a world"):
+    """Import and return :mod:`pybullet`, or raise :class:`MissingExtraError` in one line."""
+    try:
+        import pybullet
+    except ModuleNotFoundError as exc:
+        if exc.name != "pybullet":
+            raise
+        raise MissingExtraError(
+            f"{what} needs PyBullet, which is not installed: "
+            "pip install 'probrob[sim]' (wheels for CPython 3.10 and 3.11; on 3.12 and 3.13 "
+            "pip builds it from source with a C++ compiler)", extra="sim", name="pybullet") from None
+    return pybullet

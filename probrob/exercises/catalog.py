@@ -27,7 +27,10 @@ from __future__ import annotations
 import ast
 import functools
 import importlib
-import tomllib
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10: the same parser as the tomli package
+    import tomli as tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable

@@ -12,9 +12,16 @@ Each capability has a subpackage with its scenario: :mod:`probrob.sim.corridor`,
 :mod:`probrob.sim.localization`, :mod:`probrob.sim.tracking`, :mod:`probrob.sim.arm`,
 :mod:`probrob.sim.recovery`, :mod:`probrob.sim.cooperative`; it imports only the kernel,
 :mod:`probrob.core` and its own lecture package.
+
+PyBullet is the optional extra ``probrob[sim]``: without it, importing this package raises
+:class:`~probrob.core.errors.MissingExtraError`, one line that says what to install.
 """
 
-from probrob.sim.camera import (
+from probrob.core.errors import require_pybullet
+
+require_pybullet("probrob.sim (the simulated worlds and their scenarios)")
+
+from probrob.sim.camera import (  # noqa: E402  (after the check above, on purpose)
     Camera, Frame, apply_noise, decode_segmentation, depth_from_zbuffer, projection_matrix_from_K,
     view_matrix_from_pose,
 )

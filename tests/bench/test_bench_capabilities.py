@@ -1,3 +1,5 @@
+import importlib.util
+
 import numpy as np
 from scipy.special import logsumexp
 
@@ -36,6 +38,9 @@ def test_cooperative_quick_document_shape():
 
 def test_arm_quick_document_shape():
     doc = run_benchmarks("arm", quick=True)
-    assert len(doc["benchmarks"]) == 5 and not doc["skipped"]
+    if importlib.util.find_spec("pybullet") is None:   # its IK is the baseline of one entry
+        assert len(doc["benchmarks"]) == 4 and list(doc["skipped"]) == ["arm.ik_warm_vs_pybullet"]
+    else:
+        assert len(doc["benchmarks"]) == 5 and not doc["skipped"]
     for entry in doc["benchmarks"].values():
         assert entry["unit"] == "ms" and entry["value"] > 0 and entry["baseline_value"] > 0

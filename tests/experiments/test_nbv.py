@@ -13,7 +13,9 @@ from probrob.experiments import compare
 from probrob.experiments.nbv import RECOVERY_NBV, STRATEGIES, nbv_table
 from probrob.experiments.runner import CUSTOM_DOC_KEYS
 from probrob.experiments.tables import results_table
-from probrob.sim.tracking.nbv import CLOSER_MOVE, FIXED_MOVE
+
+pytest.importorskip("pybullet", reason="recovery_nbv renders its views: needs probrob[sim]")
+from probrob.sim.tracking.nbv import CLOSER_MOVE, FIXED_MOVE  # noqa: E402
 
 
 @pytest.fixture(scope="module")
