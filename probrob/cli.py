@@ -184,6 +184,9 @@ def list_cmd() -> None:
               help="The size of the run, one of the scenario's profiles (default: full).")
 @click.option("--fast", is_flag=True, help="The same as --profile fast (a quick look, CI).")
 @click.option("--no-figures", is_flag=True, help="Write results.json and table.md only.")
+@click.option("--episodes", type=click.Path(file_okay=False), default=None, metavar="DIR",
+              help="Score the estimators on the episodes recorded in DIR (probrob record), "
+                   "without the simulator.")
 @click.option("--resume", is_flag=True,
               help="Continue the comparison saved in --out DIR (DIR/runs): run only the runs "
                    "it had not finished.")
@@ -192,7 +195,7 @@ def list_cmd() -> None:
 def compare_cmd(scenario: str, estimators: tuple[str, ...], runs: int | None, seed: int, jobs: int,
                 dask_scheduler: str | None, json_path: str | None, out_dir: str | None,
                 world: str | None, option_texts: tuple[str, ...], profile: str | None, fast: bool,
-                no_figures: bool, resume: bool) -> None:
+                no_figures: bool, episodes: str | None, resume: bool) -> None:
     """Run estimators side by side on SCENARIO; write the report and print the table.
 
     Each run is saved into the report folder (DIR/runs) as it finishes; after an
@@ -204,8 +207,9 @@ def compare_cmd(scenario: str, estimators: tuple[str, ...], runs: int | None, se
     from probrob.experiments.registry import get_scenario
     from probrob.experiments.tables import results_table
 
-    if resume and out_dir is None:
-        raise ValueError("--resume: needs --out DIR, the report folder of the comparison to resume")
+    if resume and (out_dir is None or episodes is not None):
+        raise ValueError("--resume: needs --out DIR, the report folder of the comparison to resume "
+                         "(and no --episodes: a replay saves no runs)")
     out = check_output_dir(Path(out_dir) if out_dir is not None else Path("results") / scenario, "--out")
     if json_path is not None:
         check_output_file(json_path, "--json")
@@ -216,9 +220,14 @@ def compare_cmd(scenario: str, estimators: tuple[str, ...], runs: int | None, se
     spec.resolve_profile(profile_name(profile, fast))
     check_world(spec.name, spec.options, world)
     _check_world(world)
-    doc = compare(spec, names, runs=runs, seed=seed, jobs=jobs, dask_scheduler=dask_scheduler,
-                  world=world, options=options, profile=profile, fast=fast, progress=_interactive(),
-                  runs_dir=out / "runs", resume=resume)
+    if episodes is not None:
+        from probrob.recordings.command import compare_episodes
+
+        doc = compare_episodes(spec, names, episodes, jobs, click.get_current_context())
+    else:
+        doc = compare(spec, names, runs=runs, seed=seed, jobs=jobs, dask_scheduler=dask_scheduler,
+                      world=world, options=options, profile=profile, fast=fast,
+                      progress=_interactive(), runs_dir=out / "runs", resume=resume)
     if no_figures:
         write_json(doc, out / "results.json")
         write_text_atomic(out / "table.md", f"{summary_line(doc)}\n\n{results_table(doc)}")
@@ -232,6 +241,16 @@ def compare_cmd(scenario: str, estimators: tuple[str, ...], runs: int | None, se
     click.echo("")
     click.echo(results_table(doc), nl=False)
     click.echo(f"\nreport written to {out}/")
+
+
+def _register_record() -> None:
+    from probrob.recordings.command import record_cmd
+
+    record_cmd.callback = _one_line_errors(record_cmd.callback)
+    main.add_command(record_cmd)
+
+
+_register_record()
 
 
 @main.command("bench", short_help="Time hot paths against same-run baselines.")
@@ -308,6 +327,11 @@ def exercise_check(timeout_s: float, exercise_id: str, student_dir: str,
                               timeout_s=timeout_s))
     if code:
         sys.exit(code)
+
+
+from probrob.formats.commands import register as _register_formats  # noqa: E402
+
+_register_formats(main, _one_line_errors)
 
 
 if __name__ == "__main__":  # pragma: no cover
