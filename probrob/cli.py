@@ -171,9 +171,9 @@ def list_cmd() -> None:
               help="Parallel runs with joblib (-1: all cores).")
 @click.option("--dask-scheduler", metavar="ADDRESS", default=None,
               help="Send the runs to this Dask scheduler (tcp://host:8786).")
-@click.option("--json", "json_path", type=click.Path(), default=None,      # checked by check_output_file
+@click.option("--json", "json_path", type=click.Path(), default=None, metavar="FILE",   # checked first
               help="Also write the results document to this file.")
-@click.option("--out", "out_dir", type=click.Path(), default=None,         # checked by check_output_dir
+@click.option("--out", "out_dir", type=click.Path(), default=None, metavar="DIR",       # checked first
               help="Report folder (default: results/SCENARIO).")
 @click.option("--world", default=None, help="One world file (or packaged world name).")
 @click.option("--option", "-o", "option_texts", multiple=True, metavar="KEY=VALUE",

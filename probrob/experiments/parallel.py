@@ -53,8 +53,10 @@ def execute(tasks: list, jobs: int, progress: bool, desc: str, local_pool: bool 
     bar = tqdm(total=len(tasks), initial=len(done), desc=desc, unit="run", disable=not progress,
                file=sys.stderr)
     with signals_interrupt():       # a signal during the clean-up below is ignored, not fatal
-        results = Parallel(n_jobs=jobs, return_as="generator_unordered")(todo) if todo else iter(())
+        results: Any = iter(())
         try:
+            if todo:                # joblib starts dispatching here: inside the try
+                results = Parallel(n_jobs=jobs, return_as="generator_unordered")(todo)
             for index, result in results:
                 done[index] = result if store is None else store.save(prefix, index, names[index], result)
                 bar.update()
