@@ -222,7 +222,7 @@ def bench_cmd(capability: str | None, json_path: str | None, quick: bool) -> Non
 
 @main.group("exercise")
 def exercise_group() -> None:
-    """Student exercises: list, start, check."""
+    """Student exercises: list, start, check; for instructors: grade, new, gradescope-bundle."""
 
 
 @exercise_group.command("list")
@@ -273,6 +273,11 @@ def exercise_check(timeout_s: float, exercise_id: str, student_dir: str,
                               timeout_s=timeout_s))
     if code:
         sys.exit(code)
+
+
+from probrob.exercises.grading.cli import add_commands as _add_grading_commands  # noqa: E402
+
+_add_grading_commands(exercise_group, _one_line_errors)   # grade, new, gradescope-bundle
 
 
 if __name__ == "__main__":  # pragma: no cover

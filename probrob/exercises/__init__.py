@@ -27,6 +27,7 @@ from __future__ import annotations
 import os
 import shutil
 import sys
+import tempfile
 from pathlib import Path
 from typing import Sequence
 
@@ -103,7 +104,9 @@ def check_exercise(exercise_id: str, student_dir: str | os.PathLike, *,
     Runs pytest in a child process (:func:`~probrob.exercises.runner.run_pytest`) on the
     exercise's test file with ``--probrob-impl=student --probrob-student-dir=student_dir``
     and returns its exit code (0 when every test passes, 1 when some fail; see
-    ``pytest.ExitCode``); its report is copied to ``sys.stdout`` as it comes.
+    ``pytest.ExitCode``); its report is copied to ``sys.stdout`` as it comes, followed by a
+    line with the points ``probrob exercise grade`` gives this file (the same tests, the
+    same seeds, the same probe plugin), the digest of the tests and probrob's version.
 
     Parameters
     ----------
@@ -142,9 +145,16 @@ def check_exercise(exercise_id: str, student_dir: str | os.PathLike, *,
         # the plugin normally comes in through its pytest11 entry point; registering it a
         # second time with -p would raise, so only name it when autoloading is off
         args[:0] = ["-p", "probrob.testing.plugin"]
-    run = run_pytest(args, timeout_s=timeout_s, echo=sys.stdout)
-    if run.timed_out:
-        raise ExerciseTimeout(f"exercise {exercise_id}: the tests of {student_file} did not "
-                              f"finish within {timeout_s:g} s and were stopped (does the "
-                              "solution loop forever?)")
+    from probrob.exercises.grading import sandbox
+
+    with tempfile.TemporaryDirectory(prefix="probrob-check-") as tmp:
+        log = Path(tmp) / "log.jsonl"
+        args += ["-p", sandbox.PROBE, f"--probrob-grade-log={log}"]
+        run = run_pytest(args, timeout_s=timeout_s, echo=sys.stdout,
+                         env={**os.environ, "PYTHONHASHSEED": sandbox.RUN_ENV["PYTHONHASHSEED"]})
+        if run.timed_out:
+            raise ExerciseTimeout(f"exercise {exercise_id}: the tests of {student_file} did not "
+                                  f"finish within {timeout_s:g} s and were stopped (does the "
+                                  "solution loop forever?)")
+        sys.stdout.write(sandbox.points_line(exercise, student_dir, log, run) + "\n")
     return run.exit_code

@@ -27,10 +27,11 @@ from __future__ import annotations
 import ast
 import functools
 import importlib
+import sys
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 from probrob.core import plugins
 
@@ -93,8 +94,17 @@ class Exercise:
         return ast.get_docstring(tree) or self.title
 
     def reference_function(self) -> Callable[..., Any]:
-        """Import and return the library's reference kernel."""
+        """Import and return the library's reference kernel.
+
+        A reference ``file.py:function`` is a file of the exercise's folder (an instructor's
+        own reference solution), executed once per process.
+        """
         module_name, attr = self.reference.split(":")
+        if module_name.endswith(".py"):
+            path = self.folder / module_name
+            name = plugins.file_module_name(path)
+            module = sys.modules.get(name) or plugins.exec_file_module(path, name)
+            return getattr(module, attr)
         return getattr(importlib.import_module(module_name), attr)
 
 
@@ -133,7 +143,10 @@ def read_exercise(folder: str | Path, origin: str = plugins.BUILTIN) -> Exercise
         raise _key_error(file, "function", f"expected a Python function name, got {table['function']!r}")
     module, _, attr = table["reference"].partition(":")
     if not module or not attr.isidentifier():
-        raise _key_error(file, "reference", f"expected 'module:attribute', got {table['reference']!r}")
+        raise _key_error(file, "reference", f"expected 'module:attribute' or 'file.py:function', "
+                                            f"got {table['reference']!r}")
+    if module.endswith(".py") and not (folder / module).is_file():
+        raise _key_error(file, "reference", f"the file {module} is not in the exercise's folder")
     order = table.get("order")
     if order is not None and (isinstance(order, bool) or not isinstance(order, int)):
         raise _key_error(file, "order", f"expected an integer, got {order!r}")
@@ -218,11 +231,50 @@ def exercise_errors() -> tuple[ValueError, ...]:
     return catalog().errors
 
 
+#: The origin of the exercises of an instructor's folder (``--exercises-dir``).
+FOLDER_ORIGIN = "folder"
+
+
 def exercise_at(path: str | Path) -> Exercise | None:
-    """The exercise whose folder holds ``path`` (a test file or folder), or None."""
+    """The exercise whose folder holds ``path`` (a test file or folder), or None.
+
+    A listed exercise (built in or a plug-in's) first; else the nearest folder above
+    ``path`` with an ``exercise.toml`` (an instructor's own exercise, ``--exercises-dir``),
+    read as it is now.
+    """
     path = Path(path).resolve()
     by_folder = {ex.folder: ex for ex in catalog().exercises}
     for folder in (path, *path.parents):
         if folder in by_folder:
             return by_folder[folder]
+    for folder in (path, *path.parents):
+        if (folder / METADATA_FILE).is_file():
+            return read_exercise(folder, FOLDER_ORIGIN)
     return None
+
+
+def exercises_with(folders: Sequence[str | Path] = ()) -> tuple[Exercise, ...]:
+    """The listed exercises, then those of ``folders`` (each a folder of exercise folders).
+
+    Raises
+    ------
+    ValueError
+        If a folder does not exist, holds a malformed exercise, or an exercise whose id is
+        already taken.
+    """
+    exercises = list(catalog().exercises)
+    taken = {ex.id: ex.origin for ex in exercises}
+    for folder in folders:
+        folder = Path(folder)
+        if not folder.is_dir():
+            raise ValueError(f"exercises_dir: expected a folder of exercise folders, got {folder}")
+        found, bad = scan_exercises(folder, f"{FOLDER_ORIGIN} {folder}")
+        if bad:
+            raise next(iter(bad.values()))
+        for ex in found:
+            if ex.id in taken:
+                raise ValueError(f"exercises_dir: the exercise {ex.id!r} ({ex.folder}) is already "
+                                 f"taken ({taken[ex.id]})")
+            taken[ex.id] = ex.origin
+            exercises.append(ex)
+    return tuple(exercises)

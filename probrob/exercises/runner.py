@@ -41,13 +41,18 @@ class PytestRun:
     elapsed_s : float
         Wall-clock seconds from start to end (or kill).
     output : str
-        The session's standard output and error, interleaved.
+        The session's standard output and error, interleaved (its first ``output_limit``
+        characters, when a limit was given).
+    output_bytes : int
+        How much the session wrote (characters for :func:`run_pytest`, bytes for a fork
+        server's run), kept or not.
     """
 
     exit_code: int
     timed_out: bool
     elapsed_s: float
     output: str = ""
+    output_bytes: int = 0
 
 
 def check_timeout(timeout_s: float | None, name: str = "timeout_s") -> float | None:
@@ -82,7 +87,8 @@ def _child_env(env: Mapping[str, str] | None) -> dict[str, str]:
 
 def run_pytest(args: Sequence[str], *, timeout_s: float | None = DEFAULT_TIMEOUT_S,
                echo: TextIO | None = None, cwd: str | os.PathLike | None = None,
-               env: Mapping[str, str] | None = None) -> PytestRun:
+               env: Mapping[str, str] | None = None,
+               output_limit: int | None = None) -> PytestRun:
     """``python -m pytest args`` in a child process, killed with its process group at the limit.
 
     Parameters
@@ -96,6 +102,9 @@ def run_pytest(args: Sequence[str], *, timeout_s: float | None = DEFAULT_TIMEOUT
         a terminal or a notebook); it is in :attr:`PytestRun.output` either way.
     cwd, env : optional
         Working directory and environment of the child (default: this process's).
+    output_limit : int, optional
+        Characters of the report kept (and echoed); the rest is read, counted and dropped,
+        so a session that prints without end cannot fill the caller's memory.
 
     Returns
     -------
@@ -112,12 +121,19 @@ def run_pytest(args: Sequence[str], *, timeout_s: float | None = DEFAULT_TIMEOUT
                             env=_child_env(env), stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, start_new_session=True)
     lines: list[str] = []
+    room = [math.inf if output_limit is None else int(output_limit)]
+    written = [0]
 
     def pump() -> None:                                        # the report, as it comes
-        for line in proc.stdout:
-            lines.append(line)
+        while chunk := proc.stdout.read(1 << 14) if output_limit is not None else proc.stdout.readline():
+            written[0] += len(chunk)
+            if room[0] <= 0:
+                continue
+            kept = chunk if len(chunk) <= room[0] else chunk[:int(room[0])]
+            room[0] -= len(kept)
+            lines.append(kept)
             if echo is not None:
-                echo.write(line)
+                echo.write(kept)
                 echo.flush()
 
     reader = threading.Thread(target=pump, daemon=True)
@@ -136,4 +152,5 @@ def run_pytest(args: Sequence[str], *, timeout_s: float | None = DEFAULT_TIMEOUT
     reader.join(timeout=5.0)                                   # the pipe closes with the group
     if timed_out and echo is not None and lines and not lines[-1].endswith("\n"):
         echo.write("\n")                                      # end the report's last line
-    return PytestRun(proc.returncode, timed_out, time.monotonic() - start, "".join(lines))
+    return PytestRun(proc.returncode, timed_out, time.monotonic() - start, "".join(lines),
+                     written[0])

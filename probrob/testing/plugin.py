@@ -54,6 +54,8 @@ def pytest_addoption(parser: pytest.Parser) -> None:
 
 def pytest_configure(config: pytest.Config) -> None:
     config.stash[_cache_key] = {}
+    config.addinivalue_line("markers", "points(n): the test is worth n points (default 1) when "
+                                       "probrob grades the exercise")
 
 
 def pytest_report_header(config: pytest.Config) -> str | None:
@@ -66,7 +68,7 @@ def pytest_report_header(config: pytest.Config) -> str | None:
 
 def _exercise(request: pytest.FixtureRequest) -> Any:
     """The exercise whose folder holds the requesting test file."""
-    from probrob.exercises import exercise_at  # lazy: keep plugin loading cheap
+    from probrob.exercises.catalog import exercise_at  # lazy: keep plugin loading cheap
 
     path = Path(request.module.__file__)
     exercise = exercise_at(path)
@@ -76,6 +78,10 @@ def _exercise(request: pytest.FixtureRequest) -> Any:
     return exercise
 
 
+class MissingFunctionError(AttributeError):
+    """The student's file runs but defines no function of the exercise's name."""
+
+
 def load_student_function(path: Path, function: str, module_name: str) -> Callable[..., Any]:
     """Import ``function`` from the Python file at ``path`` (not from ``sys.path``).
 
@@ -83,8 +89,8 @@ def load_student_function(path: Path, function: str, module_name: str) -> Callab
     ------
     FileNotFoundError
         If ``path`` does not exist.
-    AttributeError
-        If the file defines no callable of that name.
+    MissingFunctionError
+        If the file defines no callable of that name (an ``AttributeError``).
     """
     from probrob.core.plugins import exec_file_module  # lazy: keep plugin loading cheap
 
@@ -94,7 +100,7 @@ def load_student_function(path: Path, function: str, module_name: str) -> Callab
     module = exec_file_module(path, module_name)
     fn = getattr(module, function, None)
     if not callable(fn):
-        raise AttributeError(f"{path} defines no function {function}()")
+        raise MissingFunctionError(f"{path} defines no function {function}()")
     return fn
 
 

@@ -1,0 +1,1 @@
+"""Grading a class: ``probrob exercise grade``, ``new`` and ``gradescope-bundle``."""
