@@ -109,6 +109,9 @@ WRITES_OUTSIDE = BAYES_OK.replace("    post = lp + ll\n", '''    import pathlib
 ''')
 
 BAYES, SPLIT, WMEAN = "bayes_update", "error_split", "weighted_mean"
+EXERCISES = [BAYES, SPLIT, WMEAN]
+TIMEOUT_S = 15.0       # the looping student costs this much
+MEMORY_MB = 1024.0
 
 
 def students(escape_path: str) -> dict[str, dict[str, str]]:

@@ -129,9 +129,12 @@ def serve(preload: Sequence[str]) -> None:
             importlib.import_module(name)
         except Exception:                                  # a module a test file names; the
             pass                                           # test run will report it
+    import gc
+
     from probrob.exercises.catalog import catalog
 
     catalog()
+    gc.freeze()               # what is loaded now is never collected: cheap gc in the children
     out = sys.stdout
     sys.stdout = sys.stderr                                # stray prints never reach the channel
     for line in sys.stdin:

@@ -121,9 +121,13 @@ def write_report(grades: Any, figure: bool = True) -> Path:
         lines.append("")
     lines += ["## Score distribution", "", "| total score | students |", "| --- | ---: |"]
     lines += [f"| {10 * k}-{10 * (k + 1)}% | {n} |" for k, n in enumerate(counts)]
-    stopped = [o for o in grades.outcomes if o.status not in ("passed", "partial", "failed")]
-    lines += ["", "## Timeouts, crashes and other statuses", ""]
+    stopped = [o for o in grades.outcomes
+               if o.status not in ("passed", "partial", "failed", "missing_file")]
+    lines += ["", "## Timeouts, crashes, shortcuts and other statuses", ""]
     lines += [f"- {o.student} / {o.exercise}: **{o.status}** {o.message}" for o in stopped] or ["none"]
+    missing = Counter(o.exercise for o in grades.outcomes if o.status == "missing_file")
+    if missing:
+        lines += ["", "Not submitted: " + ", ".join(f"{ex} {n}" for ex, n in missing.items()) + "."]
     runs = [o for o in grades.outcomes if o.elapsed_s > 0]
     if runs:
         wall = sum(o.elapsed_s for o in runs) / len(runs)

@@ -30,6 +30,11 @@ __all__ = ["GradeTask", "pytest_args", "run_in_child", "grade_one", "read_log", 
            "preload_modules"]
 
 PROBE = "probrob.exercises.grading.probe"
+#: pytest's own plugins a graded run does not use (each costs start-up time).
+_UNUSED_PLUGINS = tuple(arg for name in ("doctest", "junitxml", "pastebin", "nose", "stepwise",
+                                         "legacypath", "unraisableexception", "threadexception",
+                                         "setuponly", "setupplan", "debugging", "logging")
+                        for arg in ("-p", f"no:{name}"))
 
 
 def pytest_args(exercise: Exercise, student_dir: Path | None, log: Path,
@@ -37,20 +42,20 @@ def pytest_args(exercise: Exercise, student_dir: Path | None, log: Path,
     """pytest's arguments for a graded run of ``exercise`` (``check`` uses the same)."""
     args = [*map(str, exercise.test_paths), f"--probrob-impl={impl}", "-p", PROBE,
             f"--probrob-grade-log={log}", "-p", "no:cacheprovider", f"--rootdir={exercise.folder}",
-            "-q", "--tb=short", "--show-capture=no",
+            "-q", "--tb=short", "--show-capture=no", *_UNUSED_PLUGINS,
             "-W", "ignore:Module already imported:pytest.PytestAssertRewriteWarning"]
     if student_dir is not None:
         args.append(f"--probrob-student-dir={student_dir}")
     if memory_mb is not None:
         args.append(f"--probrob-memory-mb={memory_mb:g}")
-    if os.environ.get("PYTEST_DISABLE_PLUGIN_AUTOLOAD"):
-        args[:0] = ["-p", "probrob.testing.plugin"]
-    return args
+    return ["-p", "probrob.testing.plugin", *args]     # RUN_ENV turns plugin autoloading off
 
 
-#: The environment of every graded run (``check`` too): one hash seed, one BLAS thread.
+#: The environment of every graded run: one hash seed (``check`` uses it too), one BLAS
+#: thread, and no pytest plugins but probrob's (an installed plugin changes nothing in a
+#: grade, and some cost seconds to load: hypothesis's imports its whole package).
 RUN_ENV = {"PYTHONHASHSEED": "0", "PYTHONDONTWRITEBYTECODE": "1", "OPENBLAS_NUM_THREADS": "1",
-           "OMP_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
+           "OMP_NUM_THREADS": "1", "MPLBACKEND": "Agg", "PYTEST_DISABLE_PLUGIN_AUTOLOAD": "1"}
 
 
 @dataclass(frozen=True)
@@ -100,8 +105,16 @@ def _signal_name(code: int) -> str:
 
 
 def outcome_from_log(task: GradeTask, events: list[dict], *, exit_code: int, timed_out: bool,
-                     elapsed_s: float, output: str, output_bytes: int) -> Outcome:
-    """Classify a finished (or stopped) run from its probe events and exit status."""
+                     elapsed_s: float, output: str, output_bytes: int,
+                     scratch: Path | None = None) -> Outcome:
+    """Classify a finished (or stopped) run from its probe events and exit status.
+
+    ``scratch``, the folder the run's copy of the student's files was in, is cut from the
+    messages (they name the student's file, not the grader's copy).
+    """
+    if scratch is not None:
+        prefix = str(scratch) + os.sep
+        events = json.loads(json.dumps(events).replace(json.dumps(prefix)[1:-1], ""))
     collected = next((e["tests"] for e in events if e["event"] == "collected"), list(task.tests))
     outcomes = {e["id"]: e for e in events if e["event"] == "outcome"}
     started = [e["id"] for e in events if e["event"] == "start"]
@@ -187,7 +200,7 @@ def grade_one(task: GradeTask) -> Outcome:
         run = run_in_child(task, args, work)
         return outcome_from_log(task, read_log(log), exit_code=run.exit_code,
                                 timed_out=run.timed_out, elapsed_s=run.elapsed_s,
-                                output=run.output, output_bytes=run.output_bytes)
+                                output=run.output, output_bytes=run.output_bytes, scratch=work)
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
 
