@@ -31,6 +31,7 @@ BENCHMARK_MODULES: dict[str, str] = {
     "cooperative": "probrob.bench.cooperative",
     "arm": "probrob.bench.arm",
     "tracking": "probrob.bench.tracking",
+    "exercises": "probrob.bench.exercises",
 }
 
 _REGISTRY: dict[str, dict[str, Callable[[bool], "BenchmarkResult"]]] = {}

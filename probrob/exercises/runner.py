@@ -46,6 +46,8 @@ class PytestRun:
     output_bytes : int
         How much the session wrote (characters for :func:`run_pytest`, bytes for a fork
         server's run), kept or not.
+    cpu_s : float
+        CPU seconds (user and system) of the child, where known (a fork server's run), else NaN.
     """
 
     exit_code: int
@@ -53,6 +55,7 @@ class PytestRun:
     elapsed_s: float
     output: str = ""
     output_bytes: int = 0
+    cpu_s: float = math.nan
 
 
 def check_timeout(timeout_s: float | None, name: str = "timeout_s") -> float | None:

@@ -12,7 +12,7 @@ exercises' tests and references import and then, for every request, forks a chil
 * runs ``pytest.main(args)`` in the request's working directory and environment.
 
 The server enforces the wall-clock limit and answers with the child's exit status (negative:
-the signal that ended it, e.g. -11 for a segmentation fault). The result is a
+the signal that ended it, e.g. -11 for a segmentation fault) and its CPU time. The result is a
 :class:`~probrob.exercises.runner.PytestRun`, the same as the cold
 :func:`~probrob.exercises.runner.run_pytest` gives.
 """
@@ -103,12 +103,13 @@ def _serve_one(request: dict) -> dict:
                 kept += data[:keep - len(kept)]
         elif eof:
             time.sleep(wait)
-        done, raw = os.waitpid(pid, os.WNOHANG)
+        done, raw, usage = os.wait4(pid, os.WNOHANG)
         if done:
             status = os.waitstatus_to_exitcode(raw)
         elif deadline is not None and time.monotonic() >= deadline:
             _kill_group(pid)
-            status = os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1])
+            _, raw, usage = os.wait4(pid, 0)
+            status = os.waitstatus_to_exitcode(raw)
             timed_out = True
     _kill_group(pid)                                       # what the tests left running
     while not eof and select.select([read_fd], [], [], 0)[0]:
@@ -119,7 +120,8 @@ def _serve_one(request: dict) -> dict:
             kept += data[:keep - len(kept)]
     os.close(read_fd)
     return {"exit_code": status, "timed_out": timed_out, "elapsed_s": time.monotonic() - start,
-            "output": kept.decode("utf-8", "replace"), "output_bytes": total}
+            "output": kept.decode("utf-8", "replace"), "output_bytes": total,
+            "cpu_s": usage.ru_utime + usage.ru_stime}
 
 
 def serve(preload: Sequence[str]) -> None:
@@ -180,7 +182,8 @@ class ForkServer:
             raise RuntimeError("the grading fork server ended unexpectedly")
         answer: dict[str, Any] = json.loads(line)
         return PytestRun(int(answer["exit_code"]), bool(answer["timed_out"]),
-                         float(answer["elapsed_s"]), answer["output"], int(answer["output_bytes"]))
+                         float(answer["elapsed_s"]), answer["output"], int(answer["output_bytes"]),
+                         float(answer["cpu_s"]))
 
     @property
     def alive(self) -> bool:

@@ -21,6 +21,7 @@ function, or on one case of a parametrized test (``pytest.param(..., marks=pytes
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 from typing import Any
 
@@ -86,6 +87,7 @@ class GradeLog:
         self._file = open(path, "a", encoding="utf-8")
         self._exercise: Any = None
         self._seconds = 0.0
+        self._cpu = 0.0
 
     def write(self, **event: Any) -> None:
         self._file.write(json.dumps(event) + "\n")
@@ -140,6 +142,12 @@ class GradeLog:
         self.write(event="start", id=nodeid)
 
     @pytest.hookimpl(hookwrapper=True)
+    def pytest_runtest_protocol(self, item: pytest.Item) -> Any:
+        start = time.process_time()
+        yield
+        self._cpu += time.process_time() - start
+
+    @pytest.hookimpl(hookwrapper=True)
     def pytest_runtest_makereport(self, item: pytest.Item, call: pytest.CallInfo) -> Any:
         yield
         if call.excinfo is not None and call.excinfo.errisinstance(MemoryError):
@@ -156,7 +164,8 @@ class GradeLog:
                        duration=report.duration, message=short_message(report))
 
     def pytest_sessionfinish(self, session: pytest.Session, exitstatus: int) -> None:
-        self.write(event="finished", exit_code=int(exitstatus), tests_s=self._seconds)
+        self.write(event="finished", exit_code=int(exitstatus), tests_s=self._seconds,
+                   tests_cpu_s=self._cpu)
         self._file.close()
 
 

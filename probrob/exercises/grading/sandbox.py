@@ -14,6 +14,7 @@ included) is an exit status, a memory bomb meets the address-space limit, output
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 import signal
@@ -106,7 +107,7 @@ def _signal_name(code: int) -> str:
 
 def outcome_from_log(task: GradeTask, events: list[dict], *, exit_code: int, timed_out: bool,
                      elapsed_s: float, output: str, output_bytes: int,
-                     scratch: Path | None = None) -> Outcome:
+                     scratch: Path | None = None, cpu_s: float = math.nan) -> Outcome:
     """Classify a finished (or stopped) run from its probe events and exit status.
 
     ``scratch``, the folder the run's copy of the student's files was in, is cut from the
@@ -159,7 +160,9 @@ def outcome_from_log(task: GradeTask, events: list[dict], *, exit_code: int, tim
     return Outcome(student=task.student, exercise=task.exercise.id, status=status, points=points,
                    max_points=max_points, message=message, tests=tuple(tests),
                    elapsed_s=elapsed_s, tests_s=tests_s, digest=task.digest,
-                   output=output[-4000:])
+                   output=output[-4000:],
+                   meta={} if math.isnan(cpu_s) or finished is None else
+                   {"cpu_s": cpu_s, "tests_cpu_s": float(finished.get("tests_cpu_s", math.nan))})
 
 
 def _copy_submission(source: Path, target: Path) -> None:
@@ -200,7 +203,8 @@ def grade_one(task: GradeTask) -> Outcome:
         run = run_in_child(task, args, work)
         return outcome_from_log(task, read_log(log), exit_code=run.exit_code,
                                 timed_out=run.timed_out, elapsed_s=run.elapsed_s,
-                                output=run.output, output_bytes=run.output_bytes, scratch=work)
+                                output=run.output, output_bytes=run.output_bytes, scratch=work,
+                                cpu_s=run.cpu_s)
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
 
