@@ -149,7 +149,7 @@ def check_exercise(exercise_id: str, student_dir: str | os.PathLike, *,
 
     with tempfile.TemporaryDirectory(prefix="probrob-check-") as tmp:
         log = Path(tmp) / "log.jsonl"
-        args += ["-p", sandbox.PROBE, f"--probrob-grade-log={log}"]
+        args += ["-p", sandbox.PROBE, f"--probrob-grade-log={log}", "--probrob-shortcuts=report"]
         run = run_pytest(args, timeout_s=timeout_s, echo=sys.stdout,
                          env={**os.environ, "PYTHONHASHSEED": sandbox.RUN_ENV["PYTHONHASHSEED"]})
         if run.timed_out:

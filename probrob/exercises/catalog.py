@@ -9,6 +9,8 @@ An exercise is a folder holding
       reference = "probrob.corridor.kernels:discrete_bayes_update"  # what the tests compare with
       order = 10                                                    # optional: place in the list
 
+  ``reference`` may also be ``"file.py:function"``, a file of the exercise's own folder
+  (an instructor's solution, as ``probrob exercise new`` writes it);
 * ``stub.py`` -- the student's starting file, and one or more ``test_*.py`` grading it.
 
 The folder's name is the exercise's id (a Python identifier: the student's file is
@@ -19,7 +21,8 @@ exercises; see :mod:`probrob.core.plugins`). Each package's exercises come by ``
 then by id (those without an ``order`` last). A malformed ``exercise.toml`` is a one-line
 error naming the file and the key; a plug-in's error also names the plug-in and its entry
 point, and an id already taken is an error. A broken exercise is left out of the list
-(:func:`exercise_errors`); asking for it raises its error.
+(:func:`exercise_errors`); asking for it raises its error. An instructor's folder of
+exercise folders (``--exercises-dir``) comes after them all (:func:`exercises_with`).
 """
 
 from __future__ import annotations

@@ -164,3 +164,18 @@ def test_bad_arguments_are_value_errors_before_any_work(tmp_path, kwargs, match)
     with pytest.raises(ValueError, match=match):
         grade_class(tmp_path / "class", tmp_path / "out", **kwargs)
     assert not (tmp_path / "out" / "results.jsonl").exists()
+
+
+def test_grading_on_a_dask_cluster_gives_the_local_grades(tmp_path, course):
+    distributed = pytest.importorskip("distributed")
+    from probrob.exercises.grading.grader import grade_class
+
+    classroom.write_class(tmp_path / "class", str(course["escape"]),
+                          only=["s01_correct", "s06_wmean_unnormalised"])
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  dashboard_address=None) as cluster:
+        grades = grade_class(tmp_path / "class", tmp_path / "out", exercises=["weighted_mean"],
+                             exercises_dirs=[course["exercises_dir"]],
+                             dask_scheduler=cluster.scheduler_address, timeout_s=classroom.TIMEOUT_S)
+    assert [(o.student, o.status, o.points) for o in grades.outcomes] == [
+        ("s01_correct", "passed", 8), ("s06_wmean_unnormalised", "partial", 3)]

@@ -19,6 +19,7 @@ the signal that ended it, e.g. -11 for a segmentation fault) and its CPU time. T
 
 from __future__ import annotations
 
+import atexit
 import importlib
 import json
 import os
@@ -218,11 +219,14 @@ def server_for_thread(preload: Sequence[str]) -> ForkServer:
 
 
 def close_all() -> None:
-    """Stop every server this process started."""
+    """Stop every server this process started (also at exit: a Dask worker's threads)."""
     with _ALL_LOCK:
         servers, _ALL[:] = list(_ALL), []
     for server in servers:
         server.close()
+
+
+atexit.register(close_all)
 
 
 if __name__ == "__main__":                                 # pragma: no cover - the server

@@ -51,8 +51,10 @@ def _inside(path: str, folder: str) -> bool:
 class Guard:
     """The guards of one student's run of one exercise (see the module docstring)."""
 
-    def __init__(self, exercise: Any, student_dir: Path, report: Callable[[str], None]) -> None:
+    def __init__(self, exercise: Any, student_dir: Path, report: Callable[[str], None],
+                 refuse: bool = True) -> None:
         self.exercise = exercise
+        self.refuse = refuse
         self.student_dir = os.path.realpath(student_dir)
         self.exercise_dir = os.path.realpath(exercise.folder)
         self.report = report
@@ -71,11 +73,13 @@ class Guard:
             frame = frame.f_back
         return False
 
-    def shortcut(self, what: str) -> ShortcutError:
+    def shortcut(self, what: str) -> None:
+        """Record ``what``; raise :class:`ShortcutError` when refusing (else let it happen)."""
         if what not in self.found:
             self.found.append(what)
             self.report(what)
-        return ShortcutError(f"shortcut: {what}")
+        if self.refuse:
+            raise ShortcutError(f"shortcut: {what}")
 
     # -- the audit hook -----------------------------------------------------------------
     def audit(self, event: str, args: tuple) -> None:
@@ -93,9 +97,9 @@ class Guard:
                 return
             real = os.path.realpath(os.fsdecode(path))
             if writing and not _inside(real, self.student_dir):
-                raise self.shortcut(f"wrote outside its folder ({real})")
+                self.shortcut(f"wrote outside its folder ({real})")
             if _inside(real, self.exercise_dir) and os.path.basename(real) not in _ALLOWED_FILES:
-                raise self.shortcut(f"read the exercise's tests ({real})")
+                self.shortcut(f"read the exercise's tests ({real})")
         finally:
             self._busy.on = False
 
@@ -109,7 +113,7 @@ class Guard:
         @functools.wraps(original)
         def guarded(*args: Any, **kwargs: Any) -> Any:
             if guard.student_on_stack():
-                raise guard.shortcut(what)
+                guard.shortcut(what)
             return original(*args, **kwargs)
 
         guarded.__probrob_reference__ = original  # type: ignore[attr-defined]
@@ -140,11 +144,11 @@ class Guard:
         for node in ast.walk(tree):
             if isinstance(node, ast.ImportFrom) and node.module == module and \
                     any(alias.name in (attr, "*") for alias in node.names):
-                raise self.shortcut(f"imports the reference kernel {self.exercise.reference} "
+                self.shortcut(f"imports the reference kernel {self.exercise.reference} "
                                     f"(line {node.lineno})")
             if isinstance(node, ast.Attribute) and node.attr == attr and \
                     _dotted(node.value) in (module, last):
-                raise self.shortcut(f"uses the reference kernel {self.exercise.reference} "
+                self.shortcut(f"uses the reference kernel {self.exercise.reference} "
                                     f"(line {node.lineno})")
 
     def check_module(self, exercise: Any) -> None:
@@ -152,7 +156,7 @@ class Guard:
         module = sys.modules.get(f"probrob_student_{exercise.id}")
         for value in vars(module).values() if module is not None else ():
             if value is self.original or getattr(value, "__probrob_reference__", None) is self.original:
-                raise self.shortcut(f"imports the reference kernel {self.exercise.reference}")
+                self.shortcut(f"imports the reference kernel {self.exercise.reference}")
 
 
 def _dotted(node: ast.AST) -> str:
@@ -167,9 +171,14 @@ def _dotted(node: ast.AST) -> str:
     return ""
 
 
-def install(exercise: Any, student_dir: Path, report: Callable[[str], None]) -> Guard:
-    """Install the guards for ``exercise`` graded from ``student_dir``, in this process."""
-    guard = Guard(exercise, student_dir, report)
+def install(exercise: Any, student_dir: Path, report: Callable[[str], None],
+            refuse: bool = True) -> Guard:
+    """Install the guards for ``exercise`` graded from ``student_dir``, in this process.
+
+    ``refuse=False`` (``probrob exercise check``) reports a shortcut and lets it happen, so
+    the student's tests run as pytest runs them and the last line says what the grade is.
+    """
+    guard = Guard(exercise, student_dir, report, refuse)
     guard.wrap_reference()
     sys.addaudithook(guard.audit)
     return guard

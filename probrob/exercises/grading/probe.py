@@ -38,6 +38,8 @@ def pytest_addoption(parser: pytest.Parser) -> None:
                     help="write the run's tests, points and outcomes to FILE (JSON lines)")
     group.addoption("--probrob-memory-mb", type=float, default=None, metavar="MB",
                     help="address-space limit of this process (RLIMIT_AS), megabytes")
+    group.addoption("--probrob-shortcuts", choices=("refuse", "report"), default="refuse",
+                    help="refuse a shortcut (grade) or only report it (check)")
 
 
 def test_points(item: pytest.Item) -> float:
@@ -115,8 +117,9 @@ class GradeLog:
         if folder is None:
             return "not_loaded", ""
         student_dir = Path(folder).resolve()
-        guard = guards.install(exercise, student_dir, lambda what: self.write(event="shortcut",
-                                                                            message=what))
+        refuse = self.config.getoption("--probrob-shortcuts") == "refuse"
+        guard = guards.install(exercise, student_dir,
+                               lambda what: self.write(event="shortcut", message=what), refuse)
         path = student_dir / exercise.student_filename
         status, message = "ok", ""
         try:
