@@ -154,7 +154,7 @@ def test_fork_server_caps_output_and_reports_signals(tmp_path):
 
 
 @pytest.mark.parametrize("kwargs, match", [({"jobs": 0}, "jobs: expected"),
-                                           ({"memory_mb": 10}, "memory_mb: expected at least"),
+                                           ({"memory_mb": 10}, "memory_mb: expected at least 100 MB"),
                                            ({"timeout_s": -1}, "timeout_s: expected"),
                                            ({"exercises": ["nope"]}, "exercises: unknown nope")])
 def test_bad_arguments_are_value_errors_before_any_work(tmp_path, kwargs, match):

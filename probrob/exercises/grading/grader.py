@@ -29,8 +29,9 @@ from probrob.exercises.runner import DEFAULT_TIMEOUT_S, check_timeout
 __all__ = ["ExerciseInfo", "ClassGrades", "reference_info", "select_exercises", "grade_class",
            "DEFAULT_MEMORY_MB"]
 
-#: The default address-space limit of one graded run, megabytes (a pytest process with
-#: numpy and scipy maps about 350 MB).
+#: The default memory limit of one graded run: megabytes of address space beyond what the
+#: process maps when pytest starts (with numpy and scipy about 350 MB; with every built-in
+#: exercise's imports, as a fork server has them, about 1 GB).
 DEFAULT_MEMORY_MB = 2048.0
 
 
@@ -189,9 +190,9 @@ def grade_class(submissions: str | os.PathLike, out_dir: str | os.PathLike, *,
         ``resume``, or an exercise whose tests fail on its reference.
     """
     check_timeout(timeout_s)
-    if memory_mb is not None and not (isinstance(memory_mb, (int, float)) and memory_mb >= 400):
-        raise ValueError(f"memory_mb: expected at least 400 MB (pytest with numpy maps about "
-                         f"350 MB) or None, got {memory_mb!r}")
+    if memory_mb is not None and not (isinstance(memory_mb, (int, float)) and memory_mb >= 100):
+        raise ValueError(f"memory_mb: expected at least 100 MB (beyond what pytest maps) or None, "
+                         f"got {memory_mb!r}")
     jobs = _check_jobs(jobs)
     out = Path(out_dir)
     results = ResultsFile(out)

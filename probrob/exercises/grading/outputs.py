@@ -108,7 +108,10 @@ def feedback_markdown(name: str, outcomes: list[Outcome], infos: dict[str, Any])
             lines.append("")
         if o.message:
             lines += [f"**{o.status}**: {o.message}", ""]
-        failed = [t for t in o.tests if t.outcome != "passed"]
+        failed = [t for t in o.tests if t.outcome not in ("passed", "not_run")]
+        not_run = sum(1 for t in o.tests if t.outcome == "not_run")
+        if not_run:
+            lines += [f"{not_run} of {len(o.tests)} tests did not run.", ""]
         if not failed:
             lines.append("Every test passed." if o.status == "passed" else "")
             continue

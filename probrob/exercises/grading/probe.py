@@ -4,8 +4,9 @@
 probrob.exercises.grading.probe``) in the child process that runs an exercise's tests. With
 ``--probrob-grade-log=FILE`` it
 
-* sets the child's memory limit (``--probrob-memory-mb``, :func:`resource.setrlimit` on
-  ``RLIMIT_AS``: an allocation past it raises ``MemoryError`` in the test);
+* sets the child's memory limit (``--probrob-memory-mb`` beyond what the process maps when
+  pytest starts, :func:`resource.setrlimit` on ``RLIMIT_AS``: an allocation past it raises
+  ``MemoryError`` in the test);
 * writes one JSON object per line to FILE, flushed at once, so that what a run did before it
   hung or crashed is on disk: the collected tests and their points, the loading of the
   student's file, the start and the outcome of every test, every shortcut;
@@ -21,6 +22,7 @@ function, or on one case of a parametrized test (``pytest.param(..., marks=pytes
 from __future__ import annotations
 
 import json
+import os
 import time
 from pathlib import Path
 from typing import Any
@@ -37,7 +39,7 @@ def pytest_addoption(parser: pytest.Parser) -> None:
     group.addoption("--probrob-grade-log", default=None, metavar="FILE",
                     help="write the run's tests, points and outcomes to FILE (JSON lines)")
     group.addoption("--probrob-memory-mb", type=float, default=None, metavar="MB",
-                    help="address-space limit of this process (RLIMIT_AS), megabytes")
+                    help="address space this process may add (RLIMIT_AS), megabytes")
     group.addoption("--probrob-shortcuts", choices=("refuse", "report"), default="refuse",
                     help="refuse a shortcut (grade) or only report it (check)")
 
@@ -66,12 +68,24 @@ def _hint(item: pytest.Item) -> str:
     return " ".join(doc.strip().split("\n\n")[0].split())
 
 
+def _mapped_bytes() -> int:
+    """This process's address space now (Linux ``/proc/self/statm``; 0 where unknown)."""
+    try:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, IndexError):
+        return 0
+
+
 def _set_memory_limit(megabytes: float | None) -> None:
+    """Limit the address space to what is mapped now plus ``megabytes``: the solution gets
+    the same room whatever pytest and the exercise's imports took (a fork server's child
+    inherits all of them)."""
     if megabytes is None:
         return
     import resource
 
-    limit = int(megabytes * 1024 * 1024)
+    limit = _mapped_bytes() + int(megabytes * 1024 * 1024)
     resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
 
 

@@ -36,8 +36,11 @@ def failure_key(message: str) -> str:
     """The line a failure is known by: its last ``E`` line (or last line), numbers masked."""
     lines = [ln.strip() for ln in message.strip().splitlines() if ln.strip()]
     errors = [ln[1:].strip() for ln in lines if ln.startswith("E ")]
-    line = (errors[0] if errors else lines[-1] if lines else "(no message)")[:160]
-    return _NUMBER.sub("#", line)
+    if len(errors) > 1 and errors[0].endswith(":"):       # "AssertionError:" says too little
+        errors[0] = f"{errors[0]} {errors[1]}"
+    line = (errors[0] if errors else lines[-1] if lines else "(no message)")
+    line = re.sub(r"^(?:[A-Za-z_]\w*\.)+(?=\w+(?:Error|Exception)\b)", "", line)  # a.b.Error
+    return _NUMBER.sub("#", line[:160])
 
 
 def failure_groups(grades: Any, top: int = 3) -> dict[str, dict[str, list[tuple[str, int]]]]:

@@ -99,16 +99,22 @@ class Outcome:
 def versions() -> dict[str, str]:
     """The versions a grade depends on: probrob, pytest, numpy, scipy and Python."""
     import platform
+
+    installed = {d.metadata["Name"].lower(): d.version for d in map(_distribution, _GRADED_WITH) if d}
+    return {**{n: installed.get(n, "not installed") for n in _GRADED_WITH},
+            "python": platform.python_version()}
+
+
+_GRADED_WITH = ("probrob", "pytest", "numpy", "scipy")
+
+
+def _distribution(name: str) -> Any:
     from importlib import metadata
 
-    out = {}
-    for name in ("probrob", "pytest", "numpy", "scipy"):
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = "not installed"
-    out["python"] = platform.python_version()
-    return out
+    try:
+        return metadata.distribution(name)
+    except metadata.PackageNotFoundError:
+        return None
 
 
 def tests_digest(exercise: Any) -> str:
