@@ -13,6 +13,8 @@ Each exercise is a folder ``probrob/exercises/<id>/`` (the folder's name is the 
   never one random stream.
 
 The folders ship inside the package, so ``probrob exercise check`` works from a pip install.
+Instructors grade a whole class with :mod:`probrob.exercises.grading` (``probrob exercise
+grade``), which runs the same tests with the same plugin as ``check``.
 Installed plug-ins add exercises the same way (entry-point group ``probrob.exercises``, a
 package whose sub-folders are exercises); they come after the built-ins.
 

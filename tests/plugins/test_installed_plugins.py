@@ -8,6 +8,7 @@ Every test runs ``python -m probrob`` in a subprocess against the packages that 
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 import textwrap
@@ -140,6 +141,8 @@ def test_exercise_check_grades_the_plugin_exercise(run_probrob, tmp_path):
     good = run_probrob("exercise", "check", "metropolis_resampling", str(hw), "--", "-q")
     assert good.returncode == 0, good.stdout[-2000:]
     assert " passed" in good.stdout and "failed" not in good.stdout
+    # ... but the class grader gives no points for re-exporting the reference, and says so
+    assert "probrob: 0/" in good.stdout and "(shortcut: imports the reference kernel" in good.stdout
     (hw / "metropolis_resampling.py").write_text(textwrap.dedent("""
         import numpy as np
         from probrob.core import check_weights
@@ -153,6 +156,18 @@ def test_exercise_check_grades_the_plugin_exercise(run_probrob, tmp_path):
     wrong = run_probrob("exercise", "check", "metropolis_resampling", str(hw), "--", "-q")
     assert wrong.returncode == 1
     assert "test_counts_follow_the_weights" in wrong.stdout and "test_zero_weight_is_never_chosen" in wrong.stdout
+
+    # the plug-in's exercise graded as a class of one: the points check printed
+    points = re.search(r"probrob: (\S+) points \(partial\)", wrong.stdout)
+    assert points, wrong.stdout[-500:]
+    (tmp_path / "class").mkdir()
+    hw.rename(tmp_path / "class" / "ann")
+    graded = run_probrob("exercise", "grade", str(tmp_path / "class"), "--out", str(tmp_path / "out"),
+                         "--timeout", "120", "-q")
+    assert graded.returncode == 0, graded.stderr
+    rows = (tmp_path / "out" / "grades.csv").read_text().splitlines()
+    got, possible = points[1].split("/")
+    assert rows[1].startswith(f"ann,ann,metropolis_resampling,{got},{possible},partial")
 
 
 def test_using_a_broken_entry_is_one_line_and_exit_1(run_probrob, tmp_path):
