@@ -179,3 +179,25 @@ def test_grading_on_a_dask_cluster_gives_the_local_grades(tmp_path, course):
                              dask_scheduler=cluster.scheduler_address, timeout_s=classroom.TIMEOUT_S)
     assert [(o.student, o.status, o.points) for o in grades.outcomes] == [
         ("s01_correct", "passed", 8), ("s06_wmean_unnormalised", "partial", 3)]
+
+
+def test_cli_grades_a_canvas_zip_into_a_relative_folder(tmp_path, monkeypatch):
+    down = tmp_path / "download"
+    down.mkdir()
+    (down / "smithjane_12345_67890_error_split.py").write_text(classroom.SPLIT_CORRECT)
+    (down / "doejohn_LATE_555_777_error_split-1.py").write_text(classroom.SPLIT_POPULATION)
+    with zipfile.ZipFile(tmp_path / "submissions.zip", "w") as zf:
+        for p in down.iterdir():
+            zf.write(p, p.name)
+    monkeypatch.chdir(tmp_path)
+    result = CliRunner().invoke(main, ["exercise", "grade", "submissions.zip", "--out", "out", "-q",
+                                       "--timeout", str(classroom.TIMEOUT_S)])
+    assert result.exit_code == 0, result.output
+    assert "graded 2 students x 1 exercises" in result.stdout
+    import csv
+
+    with open(tmp_path / "out" / "canvas_gradebook.csv", newline="") as f:
+        rows = list(csv.reader(f))
+    assert rows[2:] == [["smithjane", "12345", "", "", "", "15"], ["doejohn", "555", "", "", "", "11"]]
+    again = CliRunner().invoke(main, ["exercise", "grade", "submissions.zip", "--out", "out"])
+    assert again.exit_code == 1 and "pass --resume" in again.stderr

@@ -194,7 +194,9 @@ def grade_class(submissions: str | os.PathLike, out_dir: str | os.PathLike, *,
         raise ValueError(f"memory_mb: expected at least 100 MB (beyond what pytest maps) or None, "
                          f"got {memory_mb!r}")
     jobs = _check_jobs(jobs)
-    out = Path(out_dir)
+    out = Path(out_dir).resolve()               # the children run in their scratch folders
+    submissions = Path(submissions).resolve()
+    exercises_dirs = [Path(d).resolve() for d in exercises_dirs]
     results = ResultsFile(out)
     if results.path.is_file() and not resume:
         results.start(resume=False)                         # raises: never overwrite grades

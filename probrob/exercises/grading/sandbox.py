@@ -195,7 +195,7 @@ def grade_one(task: GradeTask) -> Outcome:
                        points=0.0, max_points=sum(t.max_points for t in tests),
                        message=f"no {exercise.student_filename} in the submission", tests=tests,
                        elapsed_s=0.0, tests_s=0.0, digest=task.digest, output="")
-    scratch = Path(tempfile.mkdtemp(prefix=f"grade-{exercise.id}-", dir=task.scratch_root))
+    scratch = Path(tempfile.mkdtemp(prefix=f"grade-{exercise.id}-", dir=task.scratch_root)).resolve()
     try:
         work, log = scratch / "work", scratch / "log.jsonl"
         _copy_submission(task.submission, work)
