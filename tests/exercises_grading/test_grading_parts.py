@@ -201,3 +201,29 @@ def test_cli_grades_a_canvas_zip_into_a_relative_folder(tmp_path, monkeypatch):
     assert rows[2:] == [["smithjane", "12345", "", "", "", "15"], ["doejohn", "555", "", "", "", "11"]]
     again = CliRunner().invoke(main, ["exercise", "grade", "submissions.zip", "--out", "out"])
     assert again.exit_code == 1 and "pass --resume" in again.stderr
+
+
+def test_a_log_cut_by_a_crash_is_read_up_to_its_last_whole_line(tmp_path):
+    from probrob.exercises.catalog import exercises_with
+    from probrob.exercises.grading.sandbox import GradeTask, outcome_from_log, read_log
+
+    exercise = next(ex for ex in exercises_with() if ex.id == "error_split")
+    tests = [{"id": f"t.py::test_{i}", "name": f"test_{i}", "points": 1.0 + i, "hint": ""} for i in range(3)]
+    log = tmp_path / "log.jsonl"
+    log.write_text("\n".join(json.dumps(e) for e in [
+        {"event": "collected", "exercise": "error_split", "tests": tests},
+        {"event": "start", "id": "t.py::test_0"},
+        {"event": "outcome", "id": "t.py::test_0", "outcome": "passed", "duration": 0.1, "message": ""},
+        {"event": "start", "id": "t.py::test_1"},
+        {"event": "memory", "id": "t.py::test_1"}]) + '\n{"event": "outcome", "id": "t.py::te')
+    events = read_log(log)
+    assert len(events) == 5
+    task = GradeTask("ann", exercise, tmp_path, tuple(tests), "d", timeout_s=None, memory_mb=None)
+    crashed = outcome_from_log(task, events, exit_code=-9, timed_out=False, elapsed_s=1.0,
+                               output="", output_bytes=0)
+    assert (crashed.status, crashed.points, crashed.max_points) == ("crashed", 1.0, 6.0)
+    assert crashed.message == "the tests' process ended by SIGKILL (killed) during t.py::test_1"
+    assert [t.outcome for t in crashed.tests] == ["passed", "not_run", "not_run"]
+    shortcut = outcome_from_log(task, events + [{"event": "shortcut", "message": "read it"}],
+                                exit_code=1, timed_out=True, elapsed_s=1.0, output="", output_bytes=0)
+    assert (shortcut.status, shortcut.points, shortcut.message) == ("shortcut", 0.0, "read it")

@@ -140,12 +140,13 @@ def outcome_from_log(task: GradeTask, events: list[dict], *, exit_code: int, tim
         status, message = load["status"], load["message"]
     elif timed_out:
         status = "timeout"
-        message = f"the tests did not finish within {task.timeout_s:g} s{during} and were stopped"
+        message = f"the tests did not finish within {task.timeout_s or 0:g} s{during} and were stopped"
     elif exit_code < 0:
         status, message = "crashed", f"the tests' process ended by {_signal_name(exit_code)}{during}"
     elif memory:
         status = "memory"
-        message = f"MemoryError (limit {task.memory_mb:g} MB) in {', '.join(sorted(memory))}"
+        limit = f" (limit {task.memory_mb:g} MB)" if task.memory_mb is not None else ""
+        message = f"MemoryError{limit} in {', '.join(sorted(memory))}"
     elif finished is None or exit_code not in (0, 1):
         status = "error"
         message = f"pytest ended with exit status {exit_code}: " + output.strip()[-500:]
