@@ -105,6 +105,7 @@ def check_exercise(exercise_id: str, student_dir: str | os.PathLike, *,
 
     Runs pytest in a child process (:func:`~probrob.exercises.runner.run_pytest`) on the
     exercise's test file with ``--probrob-impl=student --probrob-student-dir=student_dir``
+    and, as the class grader does, no pytest plugin but probrob's
     and returns its exit code (0 when every test passes, 1 when some fail; see
     ``pytest.ExitCode``); its report is copied to ``sys.stdout`` as it comes, followed by a
     line with the points ``probrob exercise grade`` gives this file (the same tests, the
@@ -143,17 +144,17 @@ def check_exercise(exercise_id: str, student_dir: str | os.PathLike, *,
             # entry-point plugin's package cannot be assertion-rewritten (the test file is)
             "-W", "ignore:Module already imported:pytest.PytestAssertRewriteWarning",
             *pytest_args]
-    if os.environ.get("PYTEST_DISABLE_PLUGIN_AUTOLOAD"):
-        # the plugin normally comes in through its pytest11 entry point; registering it a
-        # second time with -p would raise, so only name it when autoloading is off
-        args[:0] = ["-p", "probrob.testing.plugin"]
     from probrob.exercises.grading import sandbox
 
+    # as a graded run: no pytest plugins but probrob's (autoloading off, so the plugin is
+    # named with -p; some installed plugins take seconds to load), the same hash seed
+    args[:0] = ["-p", "probrob.testing.plugin"]
+    env = {**os.environ, "PYTHONHASHSEED": sandbox.RUN_ENV["PYTHONHASHSEED"],
+           "PYTEST_DISABLE_PLUGIN_AUTOLOAD": "1"}
     with tempfile.TemporaryDirectory(prefix="probrob-check-") as tmp:
         log = Path(tmp) / "log.jsonl"
         args += ["-p", sandbox.PROBE, f"--probrob-grade-log={log}", "--probrob-shortcuts=report"]
-        run = run_pytest(args, timeout_s=timeout_s, echo=sys.stdout,
-                         env={**os.environ, "PYTHONHASHSEED": sandbox.RUN_ENV["PYTHONHASHSEED"]})
+        run = run_pytest(args, timeout_s=timeout_s, echo=sys.stdout, env=env)
         if run.timed_out:
             raise ExerciseTimeout(f"exercise {exercise_id}: the tests of {student_file} did not "
                                   f"finish within {timeout_s:g} s and were stopped (does the "
