@@ -25,7 +25,6 @@ Examples
 from __future__ import annotations
 
 import os
-import shutil
 import sys
 from pathlib import Path
 from typing import Sequence
@@ -65,7 +64,10 @@ def get_exercise(exercise_id: str) -> Exercise:
 def start_exercise(exercise_id: str, dest_dir: str | os.PathLike) -> Path:
     """Copy the exercise's stub to ``dest_dir/<id>.py`` for the student to edit.
 
-    ``dest_dir`` is created if it does not exist.
+    ``dest_dir`` is created if it does not exist; it may itself be a symbolic link to a
+    folder (the student's choice), but the file written inside it may not be a link,
+    dangling or not, nor resolve outside it: the copy never lands anywhere but in the
+    folder that was asked for.
 
     Returns
     -------
@@ -75,19 +77,29 @@ def start_exercise(exercise_id: str, dest_dir: str | os.PathLike) -> Path:
     Raises
     ------
     ValueError
-        If the id is unknown, if ``dest_dir`` is an existing file, or if
-        ``dest_dir/<id>.py`` already exists (a student's work is never overwritten).
+        If the id is unknown, if ``dest_dir`` is an existing file or a dangling link, if
+        ``dest_dir/<id>.py`` already exists (a student's work is never overwritten), is a
+        symbolic link or resolves outside ``dest_dir``.
     """
     exercise = get_exercise(exercise_id)
     dest_dir = Path(dest_dir)
+    if dest_dir.is_symlink() and not dest_dir.exists():
+        raise ValueError(f"dest_dir: {dest_dir} is a dangling symbolic link "
+                         f"(to {os.readlink(dest_dir)}); give a folder")
     if dest_dir.exists() and not dest_dir.is_dir():
         raise ValueError(f"dest_dir: expected a folder, got the file {dest_dir}")
     target = dest_dir / exercise.student_filename
+    if target.is_symlink():
+        raise ValueError(f"dest_dir: {target} is a symbolic link (to {os.readlink(target)}); "
+                         "not writing through it (remove it or choose another folder)")
     if target.exists():
         raise ValueError(f"dest_dir: {target} already exists; not overwriting a student's work "
                          "(move it away or choose another folder)")
     dest_dir.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(exercise.stub_path, target)
+    if target.resolve().parent != dest_dir.resolve():
+        raise ValueError(f"dest_dir: {target} resolves to {target.resolve()}, outside {dest_dir}")
+    with open(target, "xb") as out:  # O_EXCL: fails on a link or file made since the checks
+        out.write(exercise.stub_path.read_bytes())
     return target
 
 

@@ -92,6 +92,15 @@ def make_cooperative(world: str | None, options: CooperativeOptions,
         raise ValueError(f"world: {world!r} and the option datasets both name the data sets; "
                          "give --world for one data set or --option datasets=... for several")
     worlds = options.datasets if world is None else (world,)
+    if world is None:
+        from probrob.core.errors import WorldError
+        from probrob.sim.paths import resolve_world_path
+
+        for name in worlds:
+            try:
+                resolve_world_path(name)
+            except WorldError as err:
+                raise ValueError(f"option datasets: {err}") from None
     return CooperativeScenario(worlds, n_snapshots=profile.n_snapshots, max_robots=profile.max_robots)
 
 

@@ -21,6 +21,7 @@ import pybullet as p
 
 from probrob.core.errors import ClosedError
 from probrob.sim.camera import Camera, Mount
+from probrob.sim.loading import load_texture, load_urdf
 from probrob.sim.paths import resolve_world_path
 from probrob.sim.robots import BaseMount, LinkMount, Robot, WorldMount
 from probrob.sim.schema import world_error
@@ -87,15 +88,16 @@ class World:
         p.setTimeStep(spec.time_step_s, physicsClientId=c)
         self.bodies: dict[str, int] = {}
         self.groups: dict[str, list[str]] = {}
-        for body in spec.bodies:
-            self.bodies[body.name] = self._load_body(body)
+        for i, body in enumerate(spec.bodies):
+            self.bodies[body.name] = self._load_body(body, f"bodies[{i}]")
             if body.group:
                 self.groups.setdefault(body.group, []).append(body.name)
         self.robots: dict[str, Robot] = {}
-        for robot in spec.robots:
-            body_id = p.loadURDF(str(robot.urdf), robot.position, robot.orientation,
-                                 useFixedBase=robot.fixed_base, globalScaling=robot.scale,
-                                 physicsClientId=c)
+        for i, robot in enumerate(spec.robots):
+            key = f"robots[{i}].urdf" if len(spec.robots) > 1 else "robot.urdf"
+            body_id = load_urdf(robot.urdf, robot.position, robot.orientation,
+                                useFixedBase=robot.fixed_base, globalScaling=robot.scale,
+                                physicsClientId=c, file=spec.path, key=key)
             self.bodies[robot.name] = body_id
             self.robots[robot.name] = Robot(robot.name, body_id, self)
         self.cameras: dict[str, Camera] = {}
@@ -114,12 +116,12 @@ class World:
                 mount = LinkMount(robot, cam.link)
             self.cameras[cam.name] = Camera(cam, mount, self)
 
-    def _load_body(self, body: BodySpec) -> int:
+    def _load_body(self, body: BodySpec, where: str) -> int:
         c = self._client
         if body.kind == "urdf":
-            body_id = p.loadURDF(str(body.urdf), body.position, body.orientation,
-                                 useFixedBase=body.fixed_base, globalScaling=body.scale,
-                                 physicsClientId=c)
+            body_id = load_urdf(body.urdf, body.position, body.orientation,
+                                useFixedBase=body.fixed_base, globalScaling=body.scale,
+                                physicsClientId=c, file=self.spec.path, key=f"{where}.urdf")
             if body.color is not None:
                 for link in range(-1, p.getNumJoints(body_id, physicsClientId=c)):
                     p.changeVisualShape(body_id, link, rgbaColor=body.color, physicsClientId=c)
@@ -143,7 +145,8 @@ class World:
                                         baseVisualShapeIndex=vis, basePosition=body.position,
                                         baseOrientation=body.orientation, physicsClientId=c)
         if body.texture is not None:
-            texture = p.loadTexture(str(body.texture), physicsClientId=c)
+            texture = load_texture(body.texture, physicsClientId=c, file=self.spec.path,
+                                   key=f"{where}.texture")
             p.changeVisualShape(body_id, -1, textureUniqueId=texture, physicsClientId=c)
         return body_id
 

@@ -80,7 +80,7 @@ from scipy.spatial.transform import Rotation
 
 from probrob.core.errors import WorldError
 from probrob.geometry.camera import intrinsics_parts
-from probrob.sim.assets import check_file, check_urdf_assets
+from probrob.sim.assets import check_texture, check_urdf_assets
 from probrob.sim.paths import resolve_asset
 from probrob.sim.schema import Field, check_table, check_table_list, world_error
 from probrob.sim.transforms import pose_matrix, quaternion_from_rpy, rotation_look_at
@@ -328,7 +328,7 @@ def _read_body(values: dict, where: str, file: Path) -> BodySpec:
     texture = None
     if values["texture"] is not None:
         texture = resolve_asset(values["texture"], file.parent)
-        check_file(texture, file=file, key=f"{where}.texture")
+        check_texture(texture, file=file, key=f"{where}.texture")
     color = values["color"]
     if color is not None:
         if any(c > 1.0 for c in color):

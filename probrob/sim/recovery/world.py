@@ -54,6 +54,7 @@ from probrob.recovery.models import WORKPIECES, PolyhedralModel
 from probrob.recovery.planner import CameraSettings
 from probrob.sim.camera import depth_from_zbuffer, projection_matrix_from_K, view_matrix_from_pose
 from probrob.sim.cache import cache_folder
+from probrob.sim.loading import load_texture, mesh_visual_shape
 from probrob.sim.recovery.assets import write_grid_table, write_workpiece_obj
 from probrob.sim.recovery.camera import (LensModel, blinn_phong_specular, circle_of_confusion, defocus,
                                         exposure_image, normals_from_depth, render_intrinsics, sensor_maps)
@@ -176,10 +177,10 @@ class RecoveryWorld:
         centre = self.grid.object_points.mean(axis=0)
         self._T_platform_table = make_transform(R, np.asarray(cfg["calibration_table_centre"]) - R.apply(centre))
         obj = write_grid_table(self.grid, self._cache)
-        vis = p.createVisualShape(p.GEOM_MESH, fileName=str(obj), physicsClientId=c)
+        vis = mesh_visual_shape(obj, physicsClientId=c)
         pos, orn = pose_parts(self._T_platform_table)
         self.table_body = p.createMultiBody(0, -1, vis, pos, orn, physicsClientId=c)
-        tex = p.loadTexture(str(obj.with_suffix(".png")), physicsClientId=c)
+        tex = load_texture(obj.with_suffix(".png"), physicsClientId=c)
         p.changeVisualShape(self.table_body, -1, textureUniqueId=tex, rgbaColor=[1, 1, 1, 1], physicsClientId=c)
         self._platform_bodies[self.table_body] = self._T_platform_table
         self.lamp_body = w.bodies[cfg["lamp_body"]]
@@ -198,7 +199,7 @@ class RecoveryWorld:
     def _add_model(self, model: PolyhedralModel, T_world: NDArray[np.float64], color) -> int:
         c = self.world.client
         obj = write_workpiece_obj(model, self._cache)
-        vis = p.createVisualShape(p.GEOM_MESH, fileName=str(obj), rgbaColor=[*color, 1.0], physicsClientId=c)
+        vis = mesh_visual_shape(obj, rgbaColor=[*color, 1.0], physicsClientId=c)
         pos, orn = pose_parts(T_world)
         return p.createMultiBody(0, -1, vis, pos, orn, physicsClientId=c)
 

@@ -33,6 +33,7 @@ import pybullet as p
 from scipy.spatial.transform import Rotation
 
 from probrob.sim.assets import urdf_asset_paths
+from probrob.sim.loading import load_urdf
 from probrob.sim.camera import projection_matrix_from_K, view_matrix_from_pose
 from probrob.sim.cache import cache_folder, cached, digest
 from probrob.tracking import (COARSE_GRID, Codebook, CropAugmenter, DenoisingAutoencoder,
@@ -65,7 +66,7 @@ def _mesh_vertices(spec: Any, name: str) -> np.ndarray:
     body = _body(spec, name)
     c = p.connect(p.DIRECT)
     try:
-        b = p.loadURDF(str(body.urdf), globalScaling=body.scale, physicsClientId=c)
+        b = load_urdf(body.urdf, globalScaling=body.scale, physicsClientId=c)
         pts = []
         for shape in p.getVisualShapeData(b, physicsClientId=c):
             scale, mesh, pos, quat = shape[3], shape[4].decode(), shape[5], shape[6]
@@ -123,8 +124,8 @@ def render_view_crops(spec: Any, name: str, grid: RotationGrid, *, distance_m: f
     c = p.connect(p.DIRECT)
     out = np.empty((grid.n_views, crop_pixels, crop_pixels), dtype=np.float32)
     try:
-        b = p.loadURDF(str(body.urdf), (-center).tolist(), globalScaling=body.scale,
-                       useFixedBase=True, physicsClientId=c)     # object centre at the origin
+        b = load_urdf(body.urdf, (-center).tolist(), globalScaling=body.scale,
+                      useFixedBase=True, physicsClientId=c)     # object centre at the origin
         for v in range(grid.n_views):
             T_co = np.eye(4)
             T_co[:3, :3], T_co[:3, 3] = R_co[v], (0.0, 0.0, distance_m)

@@ -165,9 +165,10 @@ class TrackingScenario(ScenarioBase):
         self.spec = self._load(world)
         self.n_steps = check_count("n_steps", n_steps, 1)
         pool = self.config.objects if objects is None else tuple(objects)
-        for name in pool + (() if object is None else (object,)):
-            if name not in self.config.objects:
-                raise ValueError(f"object: expected one of {self.config.objects}, got {name!r}")
+        for arg, names in (("objects", pool), ("object", () if object is None else (object,))):
+            for name in names:
+                if name not in self.config.objects:
+                    raise ValueError(f"{arg}: expected names from {self.config.objects}, got {name!r}")
         self.objects, self._fixed_object = pool, object
         default = (self.config.robot_camera, *self.config.external_cameras)
         self.cameras = default if cameras is None else tuple(cameras)
