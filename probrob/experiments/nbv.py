@@ -267,6 +267,10 @@ def compare_nbv(spec: ScenarioSpec, *, runs: int, seed: int, jobs: int, world: s
     unknown = [n for n in names if n not in STRATEGIES]
     if unknown:
         raise ValueError(f"estimators: unknown strategies {unknown}; known: {list(STRATEGIES)}")
+    known = _world_config(world or spec.default_world).objects
+    for name in options.objects or profile.objects:
+        if name not in known:
+            raise ValueError(f"objects: expected names from {known}, got {name!r}")
     run_seeds = np.random.SeedSequence(int(seed)).spawn(int(runs))
     tasks = [delayed(run_nbv_episode)(i, ss, world, options, profile, names)
              for i, ss in enumerate(run_seeds)]

@@ -165,6 +165,9 @@ _LIGHT_FIELDS = {
 }
 
 _TOP_LEVEL = ("world", "bodies", "robot", "robots", "cameras", "lights")
+#: The keys of each table of a world file, by the table's name (``bodies`` for each entry).
+TABLE_FIELDS = {"world": _WORLD_FIELDS, "bodies": _BODY_FIELDS, "robot": _ROBOT_FIELDS,
+                "cameras": _CAMERA_FIELDS, "cameras.noise": _NOISE_FIELDS, "lights": _LIGHT_FIELDS}
 
 
 @dataclass(frozen=True)
@@ -443,6 +446,9 @@ def read_world_file(path: str | os.PathLike) -> WorldSpec:
             data = tomllib.load(fh)
     except tomllib.TOMLDecodeError as err:
         raise WorldError(f"{file}: not valid TOML: {err}") from None
+    except UnicodeDecodeError as err:
+        raise WorldError(f"{file}: not valid TOML: not UTF-8 text ({err.reason} at byte "
+                         f"{err.start})") from None
     if "world" not in data:
         raise world_error(file, "world", "missing required table [world]")
     world = check_table(data["world"], _WORLD_FIELDS, where="world", file=file)
