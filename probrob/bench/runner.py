@@ -31,6 +31,7 @@ BENCHMARK_MODULES: dict[str, str] = {
     "cooperative": "probrob.bench.cooperative",
     "arm": "probrob.bench.arm",
     "tracking": "probrob.bench.tracking",
+    "sim": "probrob.bench.sim",
 }
 
 _REGISTRY: dict[str, dict[str, Callable[[bool], "BenchmarkResult"]]] = {}
