@@ -391,7 +391,8 @@ def test_bad_input_is_one_error_line(name, tmp_path, monkeypatch):
 
 
 #: Cases run again in a real process: pybullet's loaders, TOML, click's own usage errors, a link.
-SUBPROCESS_CASES = ("urdf_no_links", "texture_not_image", "mesh_obj_garbage", "toml_not_utf8",
+SUBPROCESS_CASES = ("urdf_no_links", "texture_not_image", "texture_truncated_png", "mesh_obj_garbage",
+                    "toml_not_utf8",
                     "compare_runs_zero", "exercise_start_dangling_link")
 
 
@@ -402,6 +403,10 @@ def test_bad_input_in_a_real_process(name, tmp_path):
     proc = subprocess.run([sys.executable, "-m", "probrob.cli", *argv], cwd=tmp_path, env=env,
                           capture_output=True, text=True, timeout=120)
     _check(proc.returncode, proc.stderr, needles)
+    if "probrob: error:" in proc.stderr:              # nothing else on stderr but pybullet's banner
+        others = [ln for ln in proc.stderr.splitlines()
+                  if ln.strip() and not ln.startswith(("probrob: error:", "pybullet build time"))]
+        assert not others, proc.stderr
 
 
 def test_the_catalogue_covers_every_key_and_option():

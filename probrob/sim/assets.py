@@ -33,7 +33,7 @@ _IMAGE_MAGIC = {
     b"8BPS": "PSD", b"#?RADIANCE": "HDR", b"#?RGBE": "HDR",
     b"P5": "PGM", b"P6": "PPM",
 }
-_DECODED_BY_OPENCV = ("PNG", "JPEG", "BMP")
+_DECODED_BY_OPENCV = ("PNG", "JPEG", "BMP", "PGM", "PPM")
 _IMAGE_TEXT = "PNG, JPEG, BMP, TGA, GIF, PSD, HDR, PGM or PPM"
 _OBJ_VERTEX = re.compile(rb"^[ \t]*v[ \t]+[-+.\deE]+[ \t]+[-+.\deE]+[ \t]+[-+.\deE]+", re.M)
 _OBJ_FACE = re.compile(rb"^[ \t]*f[ \t]+\S+[ \t]+\S+[ \t]+\S+", re.M)
@@ -67,7 +67,13 @@ def _image_problem(stamp: tuple[str, int, int]) -> str | None:
         return f"not an image ({_IMAGE_TEXT} expected)"
     if kind in _DECODED_BY_OPENCV:
         data = np.fromfile(path, dtype=np.uint8)
-        if cv2.imdecode(data, cv2.IMREAD_UNCHANGED) is None:
+        level = cv2.utils.logging.getLogLevel()
+        cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)   # the error is ours to say
+        try:
+            image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED)
+        finally:
+            cv2.utils.logging.setLogLevel(level)
+        if image is None:
             return f"a {kind} file that does not decode (truncated or corrupt)"
     return None
 
