@@ -425,15 +425,14 @@ def test_exercise_start_never_writes_through_a_link(tmp_path):
     dest, outside = tmp_path / "student", tmp_path / "outside"
     dest.mkdir()
     outside.mkdir()
-    (dest / f"{EXERCISE}.py").symlink_to(outside / "evil.py")
-    (dest / "other.py").symlink_to(outside / "kept.py")
     (outside / "kept.py").write_text("mine")
-    for args in ([EXERCISE, str(dest)],):
-        result = CliRunner().invoke(main, ["exercise", "start", *args])
-        assert result.exit_code == 1
-    assert list(outside.iterdir()) == [outside / "kept.py"]
-    assert (outside / "kept.py").read_text() == "mine"
-    (dest / f"{EXERCISE}.py").unlink()                    # the link gone, the start works
+    for target in (outside / "evil.py", outside / "kept.py"):     # dangling, then to a file
+        (dest / f"{EXERCISE}.py").symlink_to(target)
+        result = CliRunner().invoke(main, ["exercise", "start", EXERCISE, str(dest)])
+        assert result.exit_code == 1 and "symbolic link" in result.stderr
+        assert list(outside.iterdir()) == [outside / "kept.py"]
+        assert (outside / "kept.py").read_text() == "mine"
+        (dest / f"{EXERCISE}.py").unlink()
     result = CliRunner().invoke(main, ["exercise", "start", EXERCISE, str(dest)])
     assert result.exit_code == 0, result.stderr
     written = dest / f"{EXERCISE}.py"
