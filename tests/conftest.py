@@ -20,6 +20,14 @@ if not HAVE_PYBULLET:
     collect_ignore.append("sim")
 
 
+def pytest_collection_modifyitems(config, items):
+    if not HAVE_PYBULLET:
+        skip = pytest.mark.skip(reason="renders a PyBullet world: needs probrob[sim] (not installed)")
+        for item in items:
+            if item.get_closest_marker("sim") is not None:
+                item.add_marker(skip)
+
+
 def _skip_without_extra():
     """Turn a :class:`MissingExtraError` of a test (or of its fixtures) into a skip."""
     try:

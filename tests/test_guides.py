@@ -199,7 +199,12 @@ def run_guide(name: str, base: Path, build_backend: Path) -> None:
                                 f"was:\n{proc.stdout[-3000:]}"
 
 
-@pytest.mark.parametrize("name", GUIDES)
+#: The guides whose commands render a world (probrob compare on a PyBullet scenario).
+RENDERING = ("guide_estimator", "guide_world", "guide_lecture")
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.sim) if n in RENDERING else n
+                                  for n in GUIDES])
 def test_guide_works_as_written(name, tmp_path, build_backend):
     run_guide(name, tmp_path, build_backend)
 

@@ -34,6 +34,7 @@ def test_wheel_ships_worlds_exercises_and_assets(wheel):
         assert f"probrob/exercises/{metadata.parent.name}/exercise.toml" in names
 
 
+@pytest.mark.sim
 def test_installed_wheel_runs_a_comparison_from_another_directory(wheel, tmp_path):
     site = tmp_path / "site"
     subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(site), str(wheel)],

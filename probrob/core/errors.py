@@ -54,16 +54,3 @@ class MissingExtraError(ProbrobError, ModuleNotFoundError):
         super().__init__(message, name=name)
         self.extra = extra
 
-
-def require_pybullet(what: str = "rendering a world"):
-    """Import and return :mod:`pybullet`, or raise :class:`MissingExtraError` in one line."""
-    try:
-        import pybullet
-    except ModuleNotFoundError as exc:
-        if exc.name != "pybullet":
-            raise
-        raise MissingExtraError(
-            f"{what} needs PyBullet, which is not installed: "
-            "pip install 'probrob[sim]' (wheels for CPython 3.10 and 3.11; on 3.12 and 3.13 "
-            "pip builds it from source with a C++ compiler)", extra="sim", name="pybullet") from None
-    return pybullet

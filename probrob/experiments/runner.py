@@ -31,7 +31,7 @@ from typing import Any, Callable, Iterator, Mapping, Sequence
 
 import numpy as np
 
-from probrob.core.scenario import SCENARIO_MEMBERS, Scenario
+from probrob.core.scenario import SCENARIO_MEMBERS
 from probrob.experiments.episode import EpisodeResult
 from probrob.experiments.options import FAST_PROFILE, check_world, options_json, profile_name
 from probrob.experiments.registry import ScenarioSpec, get_scenario
@@ -145,8 +145,10 @@ def run_estimator(estimator: Any, episode: Mapping[str, Any], rng: Any,
 
 def _check_scenario(spec: ScenarioSpec, scenario: Any) -> None:
     """The scenario contract (:class:`probrob.core.scenario.Scenario`), before the episode."""
-    if not isinstance(scenario, Scenario):
-        missing = [m for m in SCENARIO_MEMBERS if not hasattr(scenario, m)]
+    # hasattr, not isinstance(scenario, Scenario): from Python 3.12 a runtime protocol check
+    # looks attributes up statically, so a __getattr__ that raises would pass it
+    missing = [m for m in SCENARIO_MEMBERS if not hasattr(scenario, m)]
+    if missing:
         raise ValueError(f"scenario: make_scenario of {spec.name!r} returned a "
                          f"{type(scenario).__name__} without {', '.join(missing)} "
                          "(see probrob.core.scenario.Scenario)")

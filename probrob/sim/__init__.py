@@ -17,7 +17,22 @@ PyBullet is the optional extra ``probrob[sim]``: without it, importing this pack
 :class:`~probrob.core.errors.MissingExtraError`, one line that says what to install.
 """
 
-from probrob.core.errors import require_pybullet
+from probrob.core.errors import MissingExtraError
+
+
+def require_pybullet(what: str = "rendering a world"):
+    """Import and return :mod:`pybullet`, or raise :class:`MissingExtraError` in one line."""
+    try:
+        import pybullet
+    except ModuleNotFoundError as exc:
+        if exc.name != "pybullet":
+            raise
+        raise MissingExtraError(
+            f"{what} needs PyBullet, which is not installed: "
+            "pip install 'probrob[sim]' (wheels for CPython 3.10 and 3.11; on 3.12 and 3.13 "
+            "pip builds it from source with a C++ compiler)", extra="sim", name="pybullet") from None
+    return pybullet
+
 
 require_pybullet("probrob.sim (the simulated worlds and their scenarios)")
 

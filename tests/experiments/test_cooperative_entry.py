@@ -74,6 +74,7 @@ def test_figures_are_drawn_from_the_document(doc, tmp_path):
     assert all(p.stat().st_size > 1000 for p in paths)
 
 
+@pytest.mark.sim
 def test_cli_prints_the_table_of_one_data_set(tmp_path):
     from click.testing import CliRunner
 

@@ -110,6 +110,7 @@ def test_cli_runs_a_file_factory_beside_a_registered_one(walk_cli, tmp_path):
     assert "| kalman |" in result.stdout and "| mine |" in result.stdout
 
 
+@pytest.mark.sim
 def test_a_factory_that_makes_no_estimator_is_a_clear_error(tmp_path):
     """``-e file.py:factory`` whose factory returns something else: one line naming it."""
     from probrob.cli import main

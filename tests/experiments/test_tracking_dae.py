@@ -71,6 +71,7 @@ def test_single_view_better_lists_the_runs(rng):
         single_view_better(_doc({"multi_view": [1.0] * 3}), "multi_view", "single_view_dae")
 
 
+@pytest.mark.sim
 def test_cli_runs_the_dae_estimators_fast(tmp_path):
     from click.testing import CliRunner
 

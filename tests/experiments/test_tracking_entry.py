@@ -126,6 +126,7 @@ def test_single_view_is_the_multi_view_filter_on_the_robot_view(synthetic_setup)
                                                                      0.1, 0.2, 0.3]))
 
 
+@pytest.mark.sim
 def test_cli_prints_the_table(tmp_path):
     from click.testing import CliRunner
 

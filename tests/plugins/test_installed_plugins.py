@@ -14,6 +14,8 @@ import textwrap
 
 from pathlib import Path
 
+import pytest
+
 
 HERE = Path(__file__).resolve().parent
 
@@ -39,6 +41,7 @@ def _listing(stdout: str) -> dict[str, list[str]]:
     return out
 
 
+@pytest.mark.sim
 def test_list_says_where_each_entry_comes_from_and_reports_broken_plugins(run_probrob):
     proc = run_probrob("list")
     assert proc.returncode == 0, proc.stderr
@@ -65,6 +68,7 @@ def test_list_says_where_each_entry_comes_from_and_reports_broken_plugins(run_pr
     assert len(errors) == len(expected)
 
 
+@pytest.mark.sim
 def test_plugin_estimator_runs_beside_a_builtin_in_one_table(run_probrob, tmp_path):
     proc = run_probrob("compare", "corridor", "-e", "metropolis_pf,grid", "--fast", "--runs", "2",
                        "--no-figures", "--json", "doc.json")
@@ -76,6 +80,7 @@ def test_plugin_estimator_runs_beside_a_builtin_in_one_table(run_probrob, tmp_pa
     assert doc["estimators"]["grid"]["metrics"]["localized"]["mean"] == 1.0
 
 
+@pytest.mark.sim
 def test_plugin_scenario_runs_on_its_own_world_file(run_probrob, tmp_path, plugin_site):
     proc = run_probrob("compare", "short_corridor", "--fast", "--runs", "1", "-e", "grid,metropolis_pf",
                        "--no-figures", "--json", "doc.json")
@@ -173,6 +178,7 @@ def test_using_a_broken_entry_is_one_line_and_exit_1(run_probrob, tmp_path):
     assert not (tmp_path / "x").exists()
 
 
+@pytest.mark.sim
 def test_one_off_factories_from_a_file_and_a_module_in_worker_processes(run_probrob, tmp_path):
     file_ref = f"{HERE / 'one_off_filter.py'}:make_coarse_grid"
     metrics = {}

@@ -88,7 +88,7 @@ def test_the_belief_follows_the_images_and_the_moves(vm, sample):
     assert beliefs[1].request.viewpoint == 1 and beliefs[1].actions == (episode.controls[1].action,)
     # the black image: not recognised, the moved pose kept, a bad image suspected
     assert not dark.info["recognised"] and dark.info["faults"] == ("bad image",)
-    np.testing.assert_array_equal(dark.state, moved.state)
+    np.testing.assert_allclose(dark.state, moved.state, rtol=0, atol=1e-12)   # (numpy versions round the no-op move differently)
     assert dark.info["T_camera_object"] is None
     # the good overview image agrees with the pose moved from the first view
     assert last.info["recognised"] and last.info["reliable"] and last.info["n_images"] == 3
