@@ -10,16 +10,17 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3.10 || command -v p
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.probrob-installed
+EXTRAS ?= sim,test,docs,notebooks,dask
 RUNS   ?= 20
 OUT    ?= results/corridor
 
-.PHONY: demo test docs bench clean
+.PHONY: demo test test-quick docs bench clean
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; sys.exit(0 if (3, 10) <= sys.version_info[:2] <= (3, 13) else "probrob needs CPython 3.10 to 3.13; set PYTHON=/path/to/python3.11")'
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e ".[sim,test,docs,notebooks,dask]"
+	$(BIN)/python -m pip install -q -e ".[$(EXTRAS)]"
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -28,6 +29,13 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
+# The quick job on another Python, without PyBullet (CI runs it on 3.12):
+#   make test-quick PYTHON=python3.12 VENV=.venv-py3.12 EXTRAS=test
+QUICK_TESTS ?= tests/core tests/geometry tests/corridor tests/localization tests/tracking \
+	tests/arm tests/cooperative tests/recovery tests/testing tests/recordings tests/test_notebooks.py
+test-quick: $(STAMP)
+	$(BIN)/python -m pytest -q $(QUICK_TESTS)
+
 docs: $(STAMP)
 	$(BIN)/sphinx-build -W -b html docs docs/_build/html
 
@@ -35,4 +43,4 @@ bench: $(STAMP)
 	$(BIN)/probrob bench --json results/bench.json
 
 clean:
-	rm -rf $(VENV) results docs/_build
+	rm -rf $(VENV) .venv-py3.* results docs/_build
