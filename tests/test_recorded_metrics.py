@@ -61,6 +61,18 @@ def stripped(doc: dict) -> dict:
     return clean
 
 
+def record_versions() -> None:
+    """Write ``VERSIONS.json``: the libraries the fixtures are exact for."""
+    from importlib import metadata
+    import platform
+
+    versions = {pkg: metadata.version(pkg) for pkg in ("numpy", "scipy", "scikit-learn",
+                                                       "opencv-python-headless", "numba", "filterpy")}
+    versions["python"] = platform.python_version()
+    (BASELINE / "VERSIONS.json").write_text(json.dumps(versions, indent=1, sort_keys=True) + "\n",
+                                            encoding="utf-8")
+
+
 def record(case: str) -> Path:
     """Run ``case`` and write its fixture."""
     from probrob.experiments import compare
@@ -71,13 +83,33 @@ def record(case: str) -> Path:
     out = BASELINE / f"{case}.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(doc, indent=1, sort_keys=True, allow_nan=False) + "\n", encoding="utf-8")
+    record_versions()
     print(f"{case}: {time.perf_counter() - t0:.1f} s -> {out} ({out.stat().st_size} bytes)", flush=True)
     return out
+
+
+def library_change() -> str | None:
+    """Why exact equality cannot hold here, or None: the fixtures were recorded with the
+    libraries in ``VERSIONS.json``; another minor version of numpy, scipy, scikit-learn,
+    OpenCV, numba or filterpy (or of Python) rounds differently, and the metrics move in
+    their last digits."""
+    from importlib import metadata
+    import platform
+
+    recorded = json.loads((BASELINE / "VERSIONS.json").read_text(encoding="utf-8"))
+    for pkg, version in recorded.items():
+        here = platform.python_version() if pkg == "python" else metadata.version(pkg)
+        if here.split(".")[:2] != version.split(".")[:2]:
+            return f"the fixtures were recorded with {pkg} {version}; this is {here}"
+    return None
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_metrics_equal_the_recorded_ones(case):
     from probrob.experiments import compare, diff_results, metrics_equal
+
+    if (why := library_change()) is not None:
+        pytest.skip(why)
 
     path = BASELINE / f"{case}.json"
     recorded = json.loads(path.read_text(encoding="utf-8"))

@@ -67,6 +67,8 @@ def test_the_replay_imports_no_simulator(replayed):
 
 @pytest.mark.parametrize("scenario", RECORDABLE)
 def test_replayed_metrics_equal_the_live_baseline(replayed, scenario):
+    if (why := recorded_metrics.library_change()) is not None:
+        pytest.skip(why)
     case, _ = _case(scenario)
     baseline = json.loads((recorded_metrics.BASELINE / f"{case}.json").read_text(encoding="utf-8"))
     now = json.loads(json.dumps(recorded_metrics.stripped(replayed[1][scenario]), allow_nan=False))
