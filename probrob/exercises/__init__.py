@@ -13,6 +13,8 @@ Each exercise is a folder ``probrob/exercises/<id>/`` (the folder's name is the 
   never one random stream.
 
 The folders ship inside the package, so ``probrob exercise check`` works from a pip install.
+Instructors grade a whole class with :mod:`probrob.exercises.grading` (``probrob exercise
+grade``), which runs the same tests with the same plugin as ``check``.
 Installed plug-ins add exercises the same way (entry-point group ``probrob.exercises``, a
 package whose sub-folders are exercises); they come after the built-ins.
 
@@ -25,8 +27,8 @@ Examples
 from __future__ import annotations
 
 import os
-import shutil
 import sys
+import tempfile
 from pathlib import Path
 from typing import Sequence
 
@@ -65,7 +67,10 @@ def get_exercise(exercise_id: str) -> Exercise:
 def start_exercise(exercise_id: str, dest_dir: str | os.PathLike) -> Path:
     """Copy the exercise's stub to ``dest_dir/<id>.py`` for the student to edit.
 
-    ``dest_dir`` is created if it does not exist.
+    ``dest_dir`` is created if it does not exist; it may itself be a symbolic link to a
+    folder (the student's choice), but the file written inside it may not be a link,
+    dangling or not, nor resolve outside it: the copy never lands anywhere but in the
+    folder that was asked for.
 
     Returns
     -------
@@ -75,19 +80,29 @@ def start_exercise(exercise_id: str, dest_dir: str | os.PathLike) -> Path:
     Raises
     ------
     ValueError
-        If the id is unknown, if ``dest_dir`` is an existing file, or if
-        ``dest_dir/<id>.py`` already exists (a student's work is never overwritten).
+        If the id is unknown, if ``dest_dir`` is an existing file or a dangling link, if
+        ``dest_dir/<id>.py`` already exists (a student's work is never overwritten), is a
+        symbolic link or resolves outside ``dest_dir``.
     """
     exercise = get_exercise(exercise_id)
     dest_dir = Path(dest_dir)
+    if dest_dir.is_symlink() and not dest_dir.exists():
+        raise ValueError(f"dest_dir: {dest_dir} is a dangling symbolic link "
+                         f"(to {os.readlink(dest_dir)}); give a folder")
     if dest_dir.exists() and not dest_dir.is_dir():
         raise ValueError(f"dest_dir: expected a folder, got the file {dest_dir}")
     target = dest_dir / exercise.student_filename
+    if target.is_symlink():
+        raise ValueError(f"dest_dir: {target} is a symbolic link (to {os.readlink(target)}); "
+                         "not writing through it (remove it or choose another folder)")
     if target.exists():
         raise ValueError(f"dest_dir: {target} already exists; not overwriting a student's work "
                          "(move it away or choose another folder)")
     dest_dir.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(exercise.stub_path, target)
+    if target.resolve().parent != dest_dir.resolve():
+        raise ValueError(f"dest_dir: {target} resolves to {target.resolve()}, outside {dest_dir}")
+    with open(target, "xb") as out:  # O_EXCL: fails on a link or file made since the checks
+        out.write(exercise.stub_path.read_bytes())
     return target
 
 
@@ -102,8 +117,11 @@ def check_exercise(exercise_id: str, student_dir: str | os.PathLike, *,
 
     Runs pytest in a child process (:func:`~probrob.exercises.runner.run_pytest`) on the
     exercise's test file with ``--probrob-impl=student --probrob-student-dir=student_dir``
+    and, as the class grader does, no pytest plugin but probrob's
     and returns its exit code (0 when every test passes, 1 when some fail; see
-    ``pytest.ExitCode``); its report is copied to ``sys.stdout`` as it comes.
+    ``pytest.ExitCode``); its report is copied to ``sys.stdout`` as it comes, followed by a
+    line with the points ``probrob exercise grade`` gives this file (the same tests, the
+    same seeds, the same probe plugin), the digest of the tests and probrob's version.
 
     Parameters
     ----------
@@ -138,13 +156,20 @@ def check_exercise(exercise_id: str, student_dir: str | os.PathLike, *,
             # entry-point plugin's package cannot be assertion-rewritten (the test file is)
             "-W", "ignore:Module already imported:pytest.PytestAssertRewriteWarning",
             *pytest_args]
-    if os.environ.get("PYTEST_DISABLE_PLUGIN_AUTOLOAD"):
-        # the plugin normally comes in through its pytest11 entry point; registering it a
-        # second time with -p would raise, so only name it when autoloading is off
-        args[:0] = ["-p", "probrob.testing.plugin"]
-    run = run_pytest(args, timeout_s=timeout_s, echo=sys.stdout)
-    if run.timed_out:
-        raise ExerciseTimeout(f"exercise {exercise_id}: the tests of {student_file} did not "
-                              f"finish within {timeout_s:g} s and were stopped (does the "
-                              "solution loop forever?)")
+    from probrob.exercises.grading import sandbox
+
+    # as a graded run: no pytest plugins but probrob's (autoloading off, so the plugin is
+    # named with -p; some installed plugins take seconds to load), the same hash seed
+    args[:0] = ["-p", "probrob.testing.plugin"]
+    env = {**os.environ, "PYTHONHASHSEED": sandbox.RUN_ENV["PYTHONHASHSEED"],
+           "PYTEST_DISABLE_PLUGIN_AUTOLOAD": "1"}
+    with tempfile.TemporaryDirectory(prefix="probrob-check-") as tmp:
+        log = Path(tmp) / "log.jsonl"
+        args += ["-p", sandbox.PROBE, f"--probrob-grade-log={log}", "--probrob-shortcuts=report"]
+        run = run_pytest(args, timeout_s=timeout_s, echo=sys.stdout, env=env)
+        if run.timed_out:
+            raise ExerciseTimeout(f"exercise {exercise_id}: the tests of {student_file} did not "
+                                  f"finish within {timeout_s:g} s and were stopped (does the "
+                                  "solution loop forever?)")
+        sys.stdout.write(sandbox.points_line(exercise, student_dir, log, run) + "\n")
     return run.exit_code

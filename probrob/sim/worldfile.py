@@ -83,7 +83,7 @@ from scipy.spatial.transform import Rotation
 
 from probrob.core.errors import WorldError
 from probrob.geometry.camera import intrinsics_parts
-from probrob.sim.assets import check_file, check_urdf_assets
+from probrob.sim.assets import check_texture, check_urdf_assets
 from probrob.sim.paths import resolve_asset
 from probrob.sim.schema import Field, check_table, check_table_list, world_error
 from probrob.sim.transforms import pose_matrix, quaternion_from_rpy, rotation_look_at
@@ -168,6 +168,9 @@ _LIGHT_FIELDS = {
 }
 
 _TOP_LEVEL = ("world", "bodies", "robot", "robots", "cameras", "lights")
+#: The keys of each table of a world file, by the table's name (``bodies`` for each entry).
+TABLE_FIELDS = {"world": _WORLD_FIELDS, "bodies": _BODY_FIELDS, "robot": _ROBOT_FIELDS,
+                "cameras": _CAMERA_FIELDS, "cameras.noise": _NOISE_FIELDS, "lights": _LIGHT_FIELDS}
 
 
 @dataclass(frozen=True)
@@ -331,7 +334,7 @@ def _read_body(values: dict, where: str, file: Path) -> BodySpec:
     texture = None
     if values["texture"] is not None:
         texture = resolve_asset(values["texture"], file.parent)
-        check_file(texture, file=file, key=f"{where}.texture")
+        check_texture(texture, file=file, key=f"{where}.texture")
     color = values["color"]
     if color is not None:
         if any(c > 1.0 for c in color):
@@ -446,6 +449,9 @@ def read_world_file(path: str | os.PathLike) -> WorldSpec:
             data = tomllib.load(fh)
     except tomllib.TOMLDecodeError as err:
         raise WorldError(f"{file}: not valid TOML: {err}") from None
+    except UnicodeDecodeError as err:
+        raise WorldError(f"{file}: not valid TOML: not UTF-8 text ({err.reason} at byte "
+                         f"{err.start})") from None
     if "world" not in data:
         raise world_error(file, "world", "missing required table [world]")
     world = check_table(data["world"], _WORLD_FIELDS, where="world", file=file)
