@@ -52,9 +52,18 @@ print(f"FAST={FAST}: {N_STEPS} synthetic steps, {RUNS} PyBullet runs")
 # (`detector_model`). The true position is only ever in `info["truth"]`.
 
 # %%
-from probrob.sim.corridor import CorridorScenario
+from probrob.viz.notebook import have_sim
 
-scenario = CorridorScenario("corridor", keep_images=True)
+SIM = have_sim()   # PyBullet installed (probrob[sim])? Without it: the shipped recording
+if SIM:
+    from probrob.sim.corridor import CorridorScenario
+
+    scenario = CorridorScenario("corridor", keep_images=True)
+else:
+    from probrob.recordings import Recording, shipped
+
+    scenario = Recording(shipped("corridor")).scenario(0)    # its public models, recorded
+    print("PyBullet is not installed: the models come from the recording shipped with probrob")
 corridor_map = scenario.corridor_map
 odometry_noise = scenario.odometry_noise
 detector_model = scenario.detector_model
@@ -86,27 +95,30 @@ plt.show()
 # image with a door and one without.
 
 # %%
-observation, info = scenario.reset(seed=SEED)
-frames = [(observation, info)]
-while not ({o.door_visible for o, _ in frames} >= {True, False}) and len(frames) < 200:
-    control, observation, info = scenario.step()
-    frames.append((observation, info))
-with_door = next(f for f in frames if f[0].door_visible)
-without_door = next(f for f in frames if not f[0].door_visible)
+if SIM:
+    observation, info = scenario.reset(seed=SEED)
+    frames = [(observation, info)]
+    while not ({o.door_visible for o, _ in frames} >= {True, False}) and len(frames) < 200:
+        control, observation, info = scenario.step()
+        frames.append((observation, info))
+    with_door = next(f for f in frames if f[0].door_visible)
+    without_door = next(f for f in frames if not f[0].door_visible)
 
-fig, axes = plt.subplots(2, 2, figsize=(9, 5.6))
-for row, (obs, inf) in enumerate([with_door, without_door]):
-    image = inf["image"]
-    axes[row, 0].imshow(image)
-    axes[row, 0].axvline(scenario.detector.camera_K[0, 2], color="w", linestyle="--", linewidth=1)
-    axes[row, 0].set_title(f"step {inf['t']}: x = {inf['truth'][0]:.2f} m (truth)", fontsize=9)
-    axes[row, 1].imshow(scenario.detector.mask(image), cmap="gray")
-    axes[row, 1].set_title(f"door mask -> {obs}", fontsize=8)
-    for ax in axes[row]:
-        ax.set_xticks([]); ax.set_yticks([])
-fig.tight_layout()
-plt.show()
-scenario.close()
+    fig, axes = plt.subplots(2, 2, figsize=(9, 5.6))
+    for row, (obs, inf) in enumerate([with_door, without_door]):
+        image = inf["image"]
+        axes[row, 0].imshow(image)
+        axes[row, 0].axvline(scenario.detector.camera_K[0, 2], color="w", linestyle="--", linewidth=1)
+        axes[row, 0].set_title(f"step {inf['t']}: x = {inf['truth'][0]:.2f} m (truth)", fontsize=9)
+        axes[row, 1].imshow(scenario.detector.mask(image), cmap="gray")
+        axes[row, 1].set_title(f"door mask -> {obs}", fontsize=8)
+        for ax in axes[row]:
+            ax.set_xticks([]); ax.set_yticks([])
+    fig.tight_layout()
+    plt.show()
+    scenario.close()
+else:
+    print("PyBullet is not installed: no camera images to show (the recording holds the detector's output)")
 
 # %% [markdown]
 # ## 3. A synthetic episode first
@@ -233,9 +245,10 @@ print(f"Kalman from the uniform prior: final error {errors['kalman'][-1]:.3f} m"
 # command line the same is `probrob compare corridor --runs 20 --seed 3`.
 
 # %%
-from probrob.experiments import compare, metrics_table, summary_line
+from probrob.experiments import metrics_table, summary_line
+from probrob.viz.notebook import compare_or_replay
 
-doc = compare("corridor", runs=RUNS, seed=SEED, jobs=JOBS, profile=PROFILE)
+doc = compare_or_replay("corridor", runs=RUNS, seed=SEED, jobs=JOBS, profile=PROFILE)
 print(summary_line(doc))
 display(Markdown(metrics_table(doc)))
 

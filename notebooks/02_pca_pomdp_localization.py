@@ -311,9 +311,10 @@ plt.show()
 # than one, the static neighbourhood is very bad and the growing one acceptable.
 
 # %%
-from probrob.experiments import compare, metrics_table, summary_line
+from probrob.experiments import metrics_table, summary_line
+from probrob.viz.notebook import compare_or_replay
 
-doc = compare("localization", runs=RUNS, seed=0, jobs=JOBS, profile=PROFILE)
+doc = compare_or_replay("localization", runs=RUNS, seed=0, jobs=JOBS, profile=PROFILE)
 print(summary_line(doc))
 display(Markdown(metrics_table(doc)))
 
@@ -324,8 +325,8 @@ display(bad_estimation_bars(doc))
 display(recalibration_bars(doc))
 
 # %%
-kidnap = compare("localization-kidnap", estimators=["nearest", "growing", "pomdp", "pomdp_2cam"],
-                 runs=RUNS, seed=0, jobs=JOBS, profile=PROFILE)
+kidnap = compare_or_replay("localization-kidnap", estimators=["nearest", "growing", "pomdp", "pomdp_2cam"],
+                           runs=RUNS, seed=0, jobs=JOBS, profile=PROFILE)
 print(summary_line(kidnap))
 display(Markdown(metrics_table(kidnap, timing=False)))
 
@@ -380,8 +381,8 @@ assert rates["changed"] < rates["training"], rates
 changed.close()
 
 # %%
-dark = compare("localization-changed-light", estimators=["nearest", "growing", "pomdp", "pomdp_2cam"],
-               runs=RUNS, seed=0, jobs=JOBS, profile=PROFILE)
+dark = compare_or_replay("localization-changed-light", estimators=["nearest", "growing", "pomdp", "pomdp_2cam"],
+                         runs=RUNS, seed=0, jobs=JOBS, profile=PROFILE)
 print(summary_line(dark))
 display(Markdown(metrics_table(dark, timing=False)))
 scenario.close()

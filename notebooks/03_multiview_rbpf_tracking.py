@@ -443,11 +443,12 @@ plt.show()
 # machine.
 
 # %%
-from probrob.experiments import compare, summary_line
+from probrob.experiments import summary_line
 from probrob.experiments.tracking import tracking_table
+from probrob.viz.notebook import compare_or_replay
 from probrob.viz.tracking import add_bars, errors_over_time
 
-doc = compare("tracking", runs=RUNS, seed=0, jobs=1, profile=PROFILE)
+doc = compare_or_replay("tracking", runs=RUNS, seed=0, jobs=1, profile=PROFILE)
 print(summary_line(doc))
 display(Markdown(tracking_table(doc)))
 

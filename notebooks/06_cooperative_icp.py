@@ -392,12 +392,13 @@ assert paper.poses.disconnected == (4,)
 # its first three robots (one of which shares no view with the others).
 
 # %%
-from probrob.experiments import compare, summary_line
+from probrob.experiments import summary_line
 from probrob.experiments.cooperative import paper_table
+from probrob.viz.notebook import compare_or_replay
 from probrob.viz.cooperative import error_bars, team_poses
 
 datasets = ("coop_room",) if FAST else ("coop_room", "coop_lab", "coop_corridor", "coop_clutter", "coop_far")
-doc = compare("cooperative", runs=1, seed=SEED, options={"datasets": datasets}, profile=PROFILE)
+doc = compare_or_replay("cooperative", runs=1, seed=SEED, options={"datasets": datasets}, profile=PROFILE)
 print(summary_line(doc))
 display(Markdown(paper_table(doc)))
 
