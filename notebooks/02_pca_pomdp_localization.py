@@ -42,7 +42,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import Markdown, display
 
+from probrob.viz.notebook import have_sim
+
 FAST = os.environ.get("PROBROB_FAST", "0") == "1"
+SIM = have_sim()   # PyBullet installed (probrob[sim])? Without it: the shipped recordings
 PROFILE = "fast" if FAST else "full"   # the comparisons' size (`probrob list` shows each's)
 SEED = 3
 N_STEPS = 20 if FAST else 60        # steps of the episode of section 4
@@ -61,26 +64,32 @@ print(f"FAST={FAST}: episodes of {N_STEPS} steps, {RUNS} runs per comparison")
 # read them from the disk cache. The true pose is only ever in `info`.
 
 # %%
-from probrob.sim.localization import LocalizationScenario
+if SIM:
+    from probrob.sim.localization import LocalizationScenario
 
-scenario = LocalizationScenario("pca_room", n_steps=N_STEPS)
-space = scenario.state_space
-forward_model = scenario.space_model()              # the forward camera's eigenspace
-transitions = scenario.transition_model()           # T[s'|s, a] from executed moves
-floor_plan = scenario.map_description()
-print(scenario)
-print(f"{space.rows} x {space.cols} cells x {space.n_orientations} headings = {space.n_states} states")
-print(forward_model)
-print(transitions)
+    scenario = LocalizationScenario("pca_room", n_steps=N_STEPS)
+    space = scenario.state_space
+    forward_model = scenario.space_model()              # the forward camera's eigenspace
+    transitions = scenario.transition_model()           # T[s'|s, a] from executed moves
+    floor_plan = scenario.map_description()
+    print(scenario)
+    print(f"{space.rows} x {space.cols} cells x {space.n_orientations} headings = {space.n_states} states")
+    print(forward_model)
+    print(transitions)
+else:
+    print('PyBullet is not installed: sections 1-4 and 6 render the room live and are skipped; section 5 replays the shipped recordings')
+
 
 # %%
-from probrob.viz.localization import cell_grid, draw_pose, draw_room, draw_state_values
+if SIM:
+    from probrob.viz.localization import cell_grid, draw_pose, draw_room, draw_state_values
 
-fig, ax = plt.subplots(figsize=(8, 4.4))
-draw_room(ax, floor_plan)
-draw_state_values(ax, space, space.headings_of, cmap="twilight", vmin=0, vmax=8)
-ax.set_title("the 144 states: one wedge per (cell, heading); grey: walls and furniture")
-plt.show()
+    fig, ax = plt.subplots(figsize=(8, 4.4))
+    draw_room(ax, floor_plan)
+    draw_state_values(ax, space, space.headings_of, cmap="twilight", vmin=0, vmax=8)
+    ax.set_title("the 144 states: one wedge per (cell, heading); grey: walls and furniture")
+    plt.show()
+
 
 # %% [markdown]
 # ## 2. The eigenspace: mean image and eigen-images
@@ -95,42 +104,46 @@ plt.show()
 # $\hat x = m + w_{1:k} V_{1:k}$ (`EigenspaceModel.reconstruct`).
 
 # %%
-shape = forward_model.image_shape
-n_show = 7
-fig, axes = plt.subplots(2, 4, figsize=(11, 4.2))
-axes = axes.ravel()
-axes[0].imshow(forward_model.mean_image.reshape(shape), cmap="gray")
-axes[0].set_title("mean image m", fontsize=9)
-for i in range(n_show):
-    v = forward_model.components[i].reshape(shape)
-    lim = np.abs(v).max()
-    axes[i + 1].imshow(v, cmap="RdBu_r", vmin=-lim, vmax=lim)
-    axes[i + 1].set_title(f"eigenvector {i + 1}", fontsize=9)
-for ax in axes:
-    ax.set_xticks([]); ax.set_yticks([])
-fig.suptitle(f"forward camera: {forward_model.n_components} eigenvectors of {forward_model.n_states} "
-             f"database images ({shape[1]} x {shape[0]} pixels)")
-fig.tight_layout()
-plt.show()
+if SIM:
+    shape = forward_model.image_shape
+    n_show = 7
+    fig, axes = plt.subplots(2, 4, figsize=(11, 4.2))
+    axes = axes.ravel()
+    axes[0].imshow(forward_model.mean_image.reshape(shape), cmap="gray")
+    axes[0].set_title("mean image m", fontsize=9)
+    for i in range(n_show):
+        v = forward_model.components[i].reshape(shape)
+        lim = np.abs(v).max()
+        axes[i + 1].imshow(v, cmap="RdBu_r", vmin=-lim, vmax=lim)
+        axes[i + 1].set_title(f"eigenvector {i + 1}", fontsize=9)
+    for ax in axes:
+        ax.set_xticks([]); ax.set_yticks([])
+    fig.suptitle(f"forward camera: {forward_model.n_components} eigenvectors of {forward_model.n_states} "
+                 f"database images ({shape[1]} x {shape[0]} pixels)")
+    fig.tight_layout()
+    plt.show()
+
 
 # %%
-from probrob.sim.localization import render_database
+if SIM:
+    from probrob.sim.localization import render_database
 
-database = render_database(scenario.world, space, cameras=["forward"], rng=0)["forward"]
-state = space.index(1, 2, 0)                  # row 1, column 2, heading 0 (looking along +x)
-w = forward_model.weights[state]
-ks = [1, 3, 8, forward_model.n_components]
-fig, axes = plt.subplots(1, len(ks) + 1, figsize=(12, 2.4))
-axes[0].imshow(database[state], cmap="gray")
-axes[0].set_title(f"database image of state {state}", fontsize=9)
-for ax, k in zip(axes[1:], ks):
-    truncated = np.where(np.arange(w.size) < k, w, 0.0)
-    ax.imshow(forward_model.reconstruct(truncated), cmap="gray")
-    ax.set_title(f"m + first {k} weights", fontsize=9)
-for ax in axes:
-    ax.set_xticks([]); ax.set_yticks([])
-fig.tight_layout()
-plt.show()
+    database = render_database(scenario.world, space, cameras=["forward"], rng=0)["forward"]
+    state = space.index(1, 2, 0)                  # row 1, column 2, heading 0 (looking along +x)
+    w = forward_model.weights[state]
+    ks = [1, 3, 8, forward_model.n_components]
+    fig, axes = plt.subplots(1, len(ks) + 1, figsize=(12, 2.4))
+    axes[0].imshow(database[state], cmap="gray")
+    axes[0].set_title(f"database image of state {state}", fontsize=9)
+    for ax, k in zip(axes[1:], ks):
+        truncated = np.where(np.arange(w.size) < k, w, 0.0)
+        ax.imshow(forward_model.reconstruct(truncated), cmap="gray")
+        ax.set_title(f"m + first {k} weights", fontsize=9)
+    for ax in axes:
+        ax.set_xticks([]); ax.set_yticks([])
+    fig.tight_layout()
+    plt.show()
+
 
 # %% [markdown]
 # ## 3. Distance maps: how far is one image from every state?
@@ -148,38 +161,40 @@ plt.show()
 # *forward* database, rotated by 90° (the paper reuses it: "the database is still adapted").
 
 # %%
-from probrob.localization.kernels import observation_inverse, two_camera_log_likelihood
+if SIM:
+    from probrob.localization.kernels import observation_inverse, two_camera_log_likelihood
 
-observation, info = scenario.reset(seed=SEED)
-d_forward = forward_model.distances(observation.forward)
-d_side = forward_model.distances(observation.side)[space.rotated(scenario.side_heading_offset)]
-log_o = two_camera_log_likelihood(observation_inverse(d_forward), observation_inverse(d_side))
-o_one = np.exp(observation_inverse(d_forward)); o_one /= o_one.sum()
-o_two = np.exp(log_o - log_o.max()); o_two /= o_two.sum()
-true_state = info["state_index"]
-print(f"true state {true_state}; nearest image: state {int(np.argmin(d_forward))} (forward), "
-      f"rank of the truth: {int(np.sum(d_forward < d_forward[true_state]))} (forward), "
-      f"{int(np.sum(o_two > o_two[true_state]))} (both cameras)")
+    observation, info = scenario.reset(seed=SEED)
+    d_forward = forward_model.distances(observation.forward)
+    d_side = forward_model.distances(observation.side)[space.rotated(scenario.side_heading_offset)]
+    log_o = two_camera_log_likelihood(observation_inverse(d_forward), observation_inverse(d_side))
+    o_one = np.exp(observation_inverse(d_forward)); o_one /= o_one.sum()
+    o_two = np.exp(log_o - log_o.max()); o_two /= o_two.sum()
+    true_state = info["state_index"]
+    print(f"true state {true_state}; nearest image: state {int(np.argmin(d_forward))} (forward), "
+          f"rank of the truth: {int(np.sum(d_forward < d_forward[true_state]))} (forward), "
+          f"{int(np.sum(o_two > o_two[true_state]))} (both cameras)")
 
-fig, axes = plt.subplots(1, 3, figsize=(15, 3.6))
-panels = [(d_forward, "viridis", "forward camera: distance d(s)"),
-          (o_one, "magma_r", "O(s) ~ 1/d(s), forward, normalised"),
-          (o_two, "magma_r", "O_1(s) O_2(s), both cameras, normalised")]
-for ax, (values, cmap, title) in zip(axes, panels):
-    draw_room(ax, floor_plan)
-    mappable = draw_state_values(ax, space, values, cmap=cmap)
-    draw_pose(ax, info["truth"])
-    fig.colorbar(mappable, ax=ax, shrink=0.8)
-    ax.set_title(title, fontsize=10)
-axes[0].legend(loc="lower right", fontsize=8)
-fig.tight_layout()
-plt.show()
+    fig, axes = plt.subplots(1, 3, figsize=(15, 3.6))
+    panels = [(d_forward, "viridis", "forward camera: distance d(s)"),
+              (o_one, "magma_r", "O(s) ~ 1/d(s), forward, normalised"),
+              (o_two, "magma_r", "O_1(s) O_2(s), both cameras, normalised")]
+    for ax, (values, cmap, title) in zip(axes, panels):
+        draw_room(ax, floor_plan)
+        mappable = draw_state_values(ax, space, values, cmap=cmap)
+        draw_pose(ax, info["truth"])
+        fig.colorbar(mappable, ax=ax, shrink=0.8)
+        ax.set_title(title, fontsize=10)
+    axes[0].legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    plt.show()
 
-fig, axes = plt.subplots(1, 2, figsize=(6, 2.2))
-for ax, image, name in zip(axes, (observation.forward, observation.side), ("forward", "side")):
-    ax.imshow(image, cmap="gray"); ax.set_title(f"{name} camera", fontsize=9)
-    ax.set_xticks([]); ax.set_yticks([])
-plt.show()
+    fig, axes = plt.subplots(1, 2, figsize=(6, 2.2))
+    for ax, image, name in zip(axes, (observation.forward, observation.side), ("forward", "side")):
+        ax.imshow(image, cmap="gray"); ax.set_title(f"{name} camera", fontsize=9)
+        ax.set_xticks([]); ax.set_yticks([])
+    plt.show()
+
 
 # %% [markdown]
 # ## 4. The six methods on one episode
@@ -205,76 +220,80 @@ plt.show()
 # likelihood (`fit_temperature`). The registered comparison (section 5) fits them the same way.
 
 # %%
-from probrob.localization import (GrowingNeighbourhoodLocalizer, NearestImageLocalizer,
-                                  ObservationKernel, POMDPLocalizer, PseudoMDPLocalizer,
-                                  StaticNeighbourhoodLocalizer, TwoCameraPOMDPLocalizer,
-                                  episode_scores, fit_temperature)
+if SIM:
+    from probrob.localization import (GrowingNeighbourhoodLocalizer, NearestImageLocalizer,
+                                      ObservationKernel, POMDPLocalizer, PseudoMDPLocalizer,
+                                      StaticNeighbourhoodLocalizer, TwoCameraPOMDPLocalizer,
+                                      episode_scores, fit_temperature)
 
-calibration = scenario.calibration_distances(seed=123)      # (n_states, n_states)
-threshold = float(np.quantile(np.diag(calibration), 0.9))
-tau = fit_temperature(calibration, np.arange(space.n_states)).scale
-print(f"growing threshold {threshold:.3f}, softmax tau {tau:.4f}")
+    calibration = scenario.calibration_distances(seed=123)      # (n_states, n_states)
+    threshold = float(np.quantile(np.diag(calibration), 0.9))
+    tau = fit_temperature(calibration, np.arange(space.n_states)).scale
+    print(f"growing threshold {threshold:.3f}, softmax tau {tau:.4f}")
 
-methods = {
-    "nearest": NearestImageLocalizer(space, forward_model),
-    "static": StaticNeighbourhoodLocalizer(space, forward_model),
-    "growing": GrowingNeighbourhoodLocalizer(space, forward_model, threshold),
-    "pseudo_mdp": PseudoMDPLocalizer(space, transitions, forward_model),
-    "pomdp": POMDPLocalizer(space, transitions, forward_model),
-    "pomdp_2cam": TwoCameraPOMDPLocalizer(space, transitions, forward_model,
-                                          side_heading_offset=scenario.side_heading_offset),
-    "pomdp_softmax": POMDPLocalizer(space, transitions, forward_model,
-                                    kernel=ObservationKernel.SOFTMAX, kernel_scale=tau),
-}
+    methods = {
+        "nearest": NearestImageLocalizer(space, forward_model),
+        "static": StaticNeighbourhoodLocalizer(space, forward_model),
+        "growing": GrowingNeighbourhoodLocalizer(space, forward_model, threshold),
+        "pseudo_mdp": PseudoMDPLocalizer(space, transitions, forward_model),
+        "pomdp": POMDPLocalizer(space, transitions, forward_model),
+        "pomdp_2cam": TwoCameraPOMDPLocalizer(space, transitions, forward_model,
+                                              side_heading_offset=scenario.side_heading_offset),
+        "pomdp_softmax": POMDPLocalizer(space, transitions, forward_model,
+                                        kernel=ObservationKernel.SOFTMAX, kernel_scale=tau),
+    }
 
-observation, info = scenario.reset(seed=SEED)
-start = scenario.announced_start
-episode = [(None, observation, info)]
-for _ in range(scenario.n_steps):
-    episode.append(scenario.step())
-truth = np.array([inf["state_index"] for _, _, inf in episode])
+    observation, info = scenario.reset(seed=SEED)
+    start = scenario.announced_start
+    episode = [(None, observation, info)]
+    for _ in range(scenario.n_steps):
+        episode.append(scenario.step())
+    truth = np.array([inf["state_index"] for _, _, inf in episode])
 
-estimates, cell_mass = {}, {}
-for name, method in methods.items():
-    method.reset(prior=start)
-    est = [method.update(episode[0][1]).estimate()]
-    masses = [method.belief_.p.reshape(-1, space.n_orientations).sum(axis=1)]
-    for control, obs, _ in episode[1:]:
-        est.append(method.step(control, obs))
-        masses.append(method.belief_.p.reshape(-1, space.n_orientations).sum(axis=1))
-    estimates[name] = np.array([e.info["state_index"] for e in est])
-    cell_mass[name] = np.array(masses)
+    estimates, cell_mass = {}, {}
+    for name, method in methods.items():
+        method.reset(prior=start)
+        est = [method.update(episode[0][1]).estimate()]
+        masses = [method.belief_.p.reshape(-1, space.n_orientations).sum(axis=1)]
+        for control, obs, _ in episode[1:]:
+            est.append(method.step(control, obs))
+            masses.append(method.belief_.p.reshape(-1, space.n_orientations).sum(axis=1))
+        estimates[name] = np.array([e.info["state_index"] for e in est])
+        cell_mass[name] = np.array(masses)
 
-rows = ["| method | bad estimation rate | recalibrations | efficiency | teleports |",
-        "| --- | ---: | ---: | ---: | ---: |"]
-for name, est in estimates.items():
-    s = episode_scores(space, est, truth)
-    rows.append(f"| {name} | {s.bad_estimation_rate:.2f} | {s.recalibrations} | "
-                f"{s.efficiency:.2f} | {s.teleports} |")
-display(Markdown("\n".join(rows)))
+    rows = ["| method | bad estimation rate | recalibrations | efficiency | teleports |",
+            "| --- | ---: | ---: | ---: | ---: |"]
+    for name, est in estimates.items():
+        s = episode_scores(space, est, truth)
+        rows.append(f"| {name} | {s.bad_estimation_rate:.2f} | {s.recalibrations} | "
+                    f"{s.efficiency:.2f} | {s.teleports} |")
+    display(Markdown("\n".join(rows)))
+
 
 # %%
-names = list(methods)
-wrong = np.array([estimates[n] != truth for n in names])
-fig, (ax_raster, ax_cells) = plt.subplots(2, 1, figsize=(11, 5.6), sharex=True,
-                                          gridspec_kw={"height_ratios": [1, 1.4]})
-ax_raster.imshow(wrong, aspect="auto", cmap="Greys", interpolation="nearest")
-ax_raster.set_yticks(range(len(names)), names)
-ax_raster.set_title("wrong state estimates (black) per step")
-cell = space.rows_of * space.cols + space.cols_of          # the cell index of each state
-steps = np.arange(truth.size)
-ax_cells.plot(steps, cell[truth], "k-", lw=3, alpha=0.3, label="truth")
-for name, style in (("nearest", "C0."), ("pomdp", "C4-"), ("pomdp_2cam", "C5--")):
-    ax_cells.plot(steps, cell[estimates[name]], style, label=name)
-ax_cells.set_ylabel("cell index (row-major)")
-ax_cells.set_xlabel("step")
-ax_cells.legend(fontsize=8, ncol=4)
-ax_cells.set_title("estimated cell: the nearest image jumps across the room (teleportation)")
-fig.tight_layout()
-plt.show()
+if SIM:
+    names = list(methods)
+    wrong = np.array([estimates[n] != truth for n in names])
+    fig, (ax_raster, ax_cells) = plt.subplots(2, 1, figsize=(11, 5.6), sharex=True,
+                                              gridspec_kw={"height_ratios": [1, 1.4]})
+    ax_raster.imshow(wrong, aspect="auto", cmap="Greys", interpolation="nearest")
+    ax_raster.set_yticks(range(len(names)), names)
+    ax_raster.set_title("wrong state estimates (black) per step")
+    cell = space.rows_of * space.cols + space.cols_of          # the cell index of each state
+    steps = np.arange(truth.size)
+    ax_cells.plot(steps, cell[truth], "k-", lw=3, alpha=0.3, label="truth")
+    for name, style in (("nearest", "C0."), ("pomdp", "C4-"), ("pomdp_2cam", "C5--")):
+        ax_cells.plot(steps, cell[estimates[name]], style, label=name)
+    ax_cells.set_ylabel("cell index (row-major)")
+    ax_cells.set_xlabel("step")
+    ax_cells.legend(fontsize=8, ncol=4)
+    ax_cells.set_title("estimated cell: the nearest image jumps across the room (teleportation)")
+    fig.tight_layout()
+    plt.show()
 
-teleports = {n: episode_scores(space, estimates[n], truth).teleports for n in names}
-assert teleports["pomdp"] <= teleports["nearest"], teleports
+    teleports = {n: episode_scores(space, estimates[n], truth).teleports for n in names}
+    assert teleports["pomdp"] <= teleports["nearest"], teleports
+
 
 # %% [markdown]
 # ### The belief over the map
@@ -284,17 +303,19 @@ assert teleports["pomdp"] <= teleports["nearest"], teleports
 # POMDP (the red arrow is the true pose).
 
 # %%
-show_steps = sorted({0, 1, 3, N_STEPS // 2, N_STEPS})
-fig, axes = plt.subplots(2, len(show_steps), figsize=(3.2 * len(show_steps), 3.6))
-for row, name in enumerate(("pomdp", "pomdp_2cam")):
-    for ax, t in zip(axes[row], show_steps):
-        ax.imshow(cell_grid(floor_plan, cell_mass[name][t]), origin="lower", cmap="Blues", vmin=0, vmax=1,
-                  extent=(0, space.cols * space.cell_size, 0, space.rows * space.cell_size))
-        draw_pose(ax, episode[t][2]["truth"])
-        ax.set_xticks([]); ax.set_yticks([])
-        ax.set_title(f"{name}, step {t}", fontsize=9)
-fig.tight_layout()
-plt.show()
+if SIM:
+    show_steps = sorted({0, 1, 3, N_STEPS // 2, N_STEPS})
+    fig, axes = plt.subplots(2, len(show_steps), figsize=(3.2 * len(show_steps), 3.6))
+    for row, name in enumerate(("pomdp", "pomdp_2cam")):
+        for ax, t in zip(axes[row], show_steps):
+            ax.imshow(cell_grid(floor_plan, cell_mass[name][t]), origin="lower", cmap="Blues", vmin=0, vmax=1,
+                      extent=(0, space.cols * space.cell_size, 0, space.rows * space.cell_size))
+            draw_pose(ax, episode[t][2]["truth"])
+            ax.set_xticks([]); ax.set_yticks([])
+            ax.set_title(f"{name}, step {t}", fontsize=9)
+    fig.tight_layout()
+    plt.show()
+
 
 # %% [markdown]
 # ## 5. The comparison: `probrob compare localization`
@@ -363,29 +384,32 @@ plt.show()
 # global change of brightness, not shadows and a change of colour.
 
 # %%
-changed = LocalizationScenario("pca_room", n_steps=0, light="changed")
-view_training, _ = scenario.reset(seed=SEED)
-view_changed, _ = changed.reset(seed=SEED)          # same seed: same start, same pose
-fig, axes = plt.subplots(1, 2, figsize=(6.5, 2.4))
-for ax, view, light in zip(axes, (view_training, view_changed), ("training", "changed")):
-    ax.imshow(view.forward, cmap="gray", vmin=0, vmax=255)
-    ax.set_title(f"{light} light", fontsize=9); ax.set_xticks([]); ax.set_yticks([])
-plt.show()
+if SIM:
+    changed = LocalizationScenario("pca_room", n_steps=0, light="changed")
+    view_training, _ = scenario.reset(seed=SEED)
+    view_changed, _ = changed.reset(seed=SEED)          # same seed: same start, same pose
+    fig, axes = plt.subplots(1, 2, figsize=(6.5, 2.4))
+    for ax, view, light in zip(axes, (view_training, view_changed), ("training", "changed")):
+        ax.imshow(view.forward, cmap="gray", vmin=0, vmax=255)
+        ax.set_title(f"{light} light", fontsize=9); ax.set_xticks([]); ax.set_yticks([])
+    plt.show()
 
-rates = {light: scenario.recognition_rate(light) for light in ("training", "changed")}
-paper = {"training": 0.36, "changed": 0.10}
-for light, rate in rates.items():
-    print(f"PCA alone, {light:8s} light: {rate:6.1%} of {space.n_states} states "
-          f"(the paper: about {paper[light]:.0%})")
-assert rates["changed"] < rates["training"], rates
-changed.close()
+    rates = {light: scenario.recognition_rate(light) for light in ("training", "changed")}
+    paper = {"training": 0.36, "changed": 0.10}
+    for light, rate in rates.items():
+        print(f"PCA alone, {light:8s} light: {rate:6.1%} of {space.n_states} states "
+              f"(the paper: about {paper[light]:.0%})")
+    assert rates["changed"] < rates["training"], rates
+    changed.close()
+
 
 # %%
 dark = compare_or_replay("localization-changed-light", estimators=["nearest", "growing", "pomdp", "pomdp_2cam"],
                          runs=RUNS, seed=0, jobs=JOBS, profile=PROFILE)
 print(summary_line(dark))
 display(Markdown(metrics_table(dark, timing=False)))
-scenario.close()
+if SIM:
+    scenario.close()
 
 # %% [markdown]
 # ## 7. Where to go next

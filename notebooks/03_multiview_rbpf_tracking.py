@@ -48,7 +48,10 @@ import numpy as np
 from IPython.display import Markdown, display
 from scipy.spatial.transform import Rotation
 
+from probrob.viz.notebook import have_sim
+
 FAST = os.environ.get("PROBROB_FAST", "0") == "1"
+SIM = have_sim()   # PyBullet installed (probrob[sim])? Without it: the shipped recordings
 PROFILE = "fast" if FAST else "full"   # the comparisons' size (`probrob list` shows each's)
 SEED = 0
 OBJECT = "duck"                      # one of the eight objects of worlds/tracking_table.toml
@@ -72,33 +75,37 @@ print(f"FAST={FAST}: {STEP_DEG:g} degree grid, M = {N_PARTICLES}, {N_STEPS} step
 # camera that detects the object in the first frame, comes from the detections.
 
 # %%
-from probrob.sim.tracking import TrackingScenario
-from probrob.tracking import FULL_GRID, RotationGrid
+if SIM:
+    from probrob.sim.tracking import TrackingScenario
+    from probrob.tracking import FULL_GRID, RotationGrid
 
-grid = RotationGrid(STEP_DEG)
-scenario = TrackingScenario("tracking_table", OBJECT, n_steps=N_STEPS, grid=grid)
-observation, info = scenario.reset(seed=SEED)
-config = scenario.config
-prior = scenario.prior
-print(scenario)
-print("prior components (robot camera frame, m):")
-for name, mean, cov in zip(prior.names, prior.means, prior.covs):
-    print(f"  {name:10s} mean {np.round(mean, 3)}, std {np.round(np.sqrt(np.diag(cov)), 3)}")
+    grid = RotationGrid(STEP_DEG)
+    scenario = TrackingScenario("tracking_table", OBJECT, n_steps=N_STEPS, grid=grid)
+    observation, info = scenario.reset(seed=SEED)
+    config = scenario.config
+    prior = scenario.prior
+    print(scenario)
+    print("prior components (robot camera frame, m):")
+    for name, mean, cov in zip(prior.names, prior.means, prior.covs):
+        print(f"  {name:10s} mean {np.round(mean, 3)}, std {np.round(np.sqrt(np.diag(cov)), 3)}")
 
-truth_t = info["truth"][:3]          # for the pictures only: the filter never sees it
-fig, axes = plt.subplots(1, len(observation.views), figsize=(4.2 * len(observation.views), 3.4))
-for ax, view in zip(axes, observation.views):
-    ax.imshow(view.image, cmap="gray", vmin=0, vmax=1)
-    T_c_cr = np.linalg.inv(view.pose)                     # robot camera frame -> this camera
-    p = T_c_cr[:3, :3] @ truth_t + T_c_cr[:3, 3]
-    u, v = (view.intrinsics @ p)[:2] / p[2]
-    side = view.intrinsics[0, 0] * config.crop_size_m / p[2]
-    ax.add_patch(plt.Rectangle((u - side / 2, v - side / 2), side, side, fill=False, color="C1"))
-    ax.set_title(f"{view.name}: sees the object: {view.sees_object}", fontsize=9)
-    ax.set_xticks([]); ax.set_yticks([])
-fig.suptitle(f"step 0: the {OBJECT} from the three cameras (orange: the crop about the true position)")
-fig.tight_layout()
-plt.show()
+    truth_t = info["truth"][:3]          # for the pictures only: the filter never sees it
+    fig, axes = plt.subplots(1, len(observation.views), figsize=(4.2 * len(observation.views), 3.4))
+    for ax, view in zip(axes, observation.views):
+        ax.imshow(view.image, cmap="gray", vmin=0, vmax=1)
+        T_c_cr = np.linalg.inv(view.pose)                     # robot camera frame -> this camera
+        p = T_c_cr[:3, :3] @ truth_t + T_c_cr[:3, 3]
+        u, v = (view.intrinsics @ p)[:2] / p[2]
+        side = view.intrinsics[0, 0] * config.crop_size_m / p[2]
+        ax.add_patch(plt.Rectangle((u - side / 2, v - side / 2), side, side, fill=False, color="C1"))
+        ax.set_title(f"{view.name}: sees the object: {view.sees_object}", fontsize=9)
+        ax.set_xticks([]); ax.set_yticks([])
+    fig.suptitle(f"step 0: the {OBJECT} from the three cameras (orange: the crop about the true position)")
+    fig.tight_layout()
+    plt.show()
+else:
+    print('PyBullet is not installed: sections 0-4 render the scene live and are skipped; section 5 replays the shipped recording')
+
 
 # %% [markdown]
 # ## 1. The orientation grid and the codebook
@@ -116,32 +123,34 @@ plt.show()
 # encoder.
 
 # %%
-from probrob.sim.tracking import render_view_crops
+if SIM:
+    from probrob.sim.tracking import render_view_crops
 
-codebook, encoder = scenario.codebook()              # rendered once, then read from the cache
-print(f"this grid: {grid.shape} = {grid.n_rotations:,} rotations from {grid.n_views:,} renders")
-print(f"the paper's grid: {FULL_GRID.shape} = {FULL_GRID.n_rotations:,} rotations from "
-      f"{FULL_GRID.n_views:,} renders")
-print(f"codebook: {codebook.n_rotations:,} rows x {codebook.embedding_dim} dims, "
-      f"{codebook.nbytes / 1e6:.1f} MB (the 5 degree grid: "
-      f"{FULL_GRID.n_rotations * codebook.embedding_dim * 4 / 1e6:.1f} MB), key {codebook.key}")
+    codebook, encoder = scenario.codebook()              # rendered once, then read from the cache
+    print(f"this grid: {grid.shape} = {grid.n_rotations:,} rotations from {grid.n_views:,} renders")
+    print(f"the paper's grid: {FULL_GRID.shape} = {FULL_GRID.n_rotations:,} rotations from "
+          f"{FULL_GRID.n_views:,} renders")
+    print(f"codebook: {codebook.n_rotations:,} rows x {codebook.embedding_dim} dims, "
+          f"{codebook.nbytes / 1e6:.1f} MB (the 5 degree grid: "
+          f"{FULL_GRID.n_rotations * codebook.embedding_dim * 4 / 1e6:.1f} MB), key {codebook.key}")
 
-views = render_view_crops(scenario.spec, OBJECT, grid, distance_m=config.codebook_distance_m,
-                          crop_size_m=config.crop_size_m, crop_pixels=config.crop_pixels)
-elev_rows = np.linspace(0, grid.n_elevation - 1, 5).astype(int)
-az_cols = np.arange(0, grid.n_azimuth, max(1, grid.n_azimuth // 8))
-fig, axes = plt.subplots(len(elev_rows), len(az_cols), figsize=(1.3 * len(az_cols), 1.4 * len(elev_rows)))
-for r, e in enumerate(elev_rows):
-    for c_, a in enumerate(az_cols):
-        axes[r, c_].imshow(views[e * grid.n_azimuth + a], cmap="gray", vmin=0, vmax=1)
-        axes[r, c_].set_xticks([]); axes[r, c_].set_yticks([])
-        if c_ == 0:
-            axes[r, c_].set_ylabel(f"el {np.degrees(grid.elevations()[e]):.0f}", fontsize=8)
-        if r == 0:
-            axes[r, c_].set_title(f"az {np.degrees(grid.azimuths()[a]):.0f}", fontsize=8)
-fig.suptitle("rendered viewpoints (in-plane 0), the codebook's input")
-fig.tight_layout()
-plt.show()
+    views = render_view_crops(scenario.spec, OBJECT, grid, distance_m=config.codebook_distance_m,
+                              crop_size_m=config.crop_size_m, crop_pixels=config.crop_pixels)
+    elev_rows = np.linspace(0, grid.n_elevation - 1, 5).astype(int)
+    az_cols = np.arange(0, grid.n_azimuth, max(1, grid.n_azimuth // 8))
+    fig, axes = plt.subplots(len(elev_rows), len(az_cols), figsize=(1.3 * len(az_cols), 1.4 * len(elev_rows)))
+    for r, e in enumerate(elev_rows):
+        for c_, a in enumerate(az_cols):
+            axes[r, c_].imshow(views[e * grid.n_azimuth + a], cmap="gray", vmin=0, vmax=1)
+            axes[r, c_].set_xticks([]); axes[r, c_].set_yticks([])
+            if c_ == 0:
+                axes[r, c_].set_ylabel(f"el {np.degrees(grid.elevations()[e]):.0f}", fontsize=8)
+            if r == 0:
+                axes[r, c_].set_title(f"az {np.degrees(grid.azimuths()[a]):.0f}", fontsize=8)
+    fig.suptitle("rendered viewpoints (in-plane 0), the codebook's input")
+    fig.tight_layout()
+    plt.show()
+
 
 # %% [markdown]
 # One viewpoint's in-plane bins are rotations of its crop; the encoder's first principal
@@ -152,33 +161,35 @@ plt.show()
 # has to carry as several modes.
 
 # %%
-from probrob.tracking import rotate_crop
-from probrob.tracking.kernels import cosine_similarity
+if SIM:
+    from probrob.tracking import rotate_crop
+    from probrob.tracking.kernels import cosine_similarity
 
-view = (grid.n_elevation // 2 + 1) * grid.n_azimuth + grid.n_azimuth // 6
-fig, axes = plt.subplots(2, 6, figsize=(11, 4))
-for k, ax in enumerate(axes[0]):
-    i = k * grid.n_inplane // 6
-    ax.imshow(rotate_crop(views[view], grid.crop_angle_deg(i)), cmap="gray", vmin=0, vmax=1)
-    ax.set_title(f"in-plane bin {i}", fontsize=8)
-components = encoder.pca_.components_
-for k, ax in enumerate(axes[1]):
-    v = components[k].reshape(encoder.crop_shape)
-    ax.imshow(v, cmap="RdBu_r", vmin=-np.abs(v).max(), vmax=np.abs(v).max())
-    ax.set_title(f"component {k + 1}", fontsize=8)
-for ax in axes.ravel():
-    ax.set_xticks([]); ax.set_yticks([])
-fig.tight_layout()
-plt.show()
+    view = (grid.n_elevation // 2 + 1) * grid.n_azimuth + grid.n_azimuth // 6
+    fig, axes = plt.subplots(2, 6, figsize=(11, 4))
+    for k, ax in enumerate(axes[0]):
+        i = k * grid.n_inplane // 6
+        ax.imshow(rotate_crop(views[view], grid.crop_angle_deg(i)), cmap="gray", vmin=0, vmax=1)
+        ax.set_title(f"in-plane bin {i}", fontsize=8)
+    components = encoder.pca_.components_
+    for k, ax in enumerate(axes[1]):
+        v = components[k].reshape(encoder.crop_shape)
+        ax.imshow(v, cmap="RdBu_r", vmin=-np.abs(v).max(), vmax=np.abs(v).max())
+        ax.set_title(f"component {k + 1}", fontsize=8)
+    for ax in axes.ravel():
+        ax.set_xticks([]); ax.set_yticks([])
+    fig.tight_layout()
+    plt.show()
 
-ring = grid.index(grid.n_elevation // 2 + 1, np.arange(grid.n_azimuth), 0)   # one elevation, in-plane 0
-S_ring = cosine_similarity(codebook.embeddings[ring], codebook.embeddings[ring])
-fig, ax = plt.subplots(figsize=(4.4, 3.8))
-im = ax.imshow(S_ring, cmap="viridis", extent=(0, 360, 360, 0))
-ax.set_xlabel("azimuth (deg)"); ax.set_ylabel("azimuth (deg)")
-ax.set_title("cosine similarity of codebook rows, one elevation ring", fontsize=9)
-fig.colorbar(im, ax=ax)
-plt.show()
+    ring = grid.index(grid.n_elevation // 2 + 1, np.arange(grid.n_azimuth), 0)   # one elevation, in-plane 0
+    S_ring = cosine_similarity(codebook.embeddings[ring], codebook.embeddings[ring])
+    fig, ax = plt.subplots(figsize=(4.4, 3.8))
+    im = ax.imshow(S_ring, cmap="viridis", extent=(0, 360, 360, 0))
+    ax.set_xlabel("azimuth (deg)"); ax.set_ylabel("azimuth (deg)")
+    ax.set_title("cosine similarity of codebook rows, one elevation ring", fontsize=9)
+    fig.colorbar(im, ax=ax)
+    plt.show()
+
 
 # %% [markdown]
 # ## 2. The likelihood: cosine similarity, the mapping $\Phi$ and the sum over the codebook
@@ -209,44 +220,46 @@ plt.show()
 # (`DenoisingAutoencoder`, the `*_dae` estimators of the comparison).
 
 # %%
-from probrob.tracking import CropAugmenter
+if SIM:
+    from probrob.tracking import CropAugmenter
 
-rng = np.random.default_rng(SEED)
-picks = rng.integers(0, grid.n_rotations, 200)
-e_bin, a_bin, i_bin = grid.unravel(picks)
-clean = np.stack([rotate_crop(views[e * grid.n_azimuth + a], grid.crop_angle_deg(i))
-                  for e, a, i in zip(e_bin, a_bin, i_bin)])
-spoilers = {
-    "noise, misplaced crop": CropAugmenter(noise_std=0.03, gain_range=(1.0, 1.0), bias_range=(0.0, 0.0),
-                                           occlusion_prob=0.0, clutter_prob=0.0, shift_fraction=0.05,
-                                           scale_range=(0.95, 1.05)),
-    "+ light change, occluder": CropAugmenter(noise_std=0.03, gain_range=(0.7, 1.3), bias_range=(-0.1, 0.1),
-                                              occlusion_prob=0.5, clutter_prob=0.0, shift_fraction=0.05,
-                                              scale_range=(0.95, 1.05)),
-}
-fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(11, 3.2))
-for k, (label, spoil) in enumerate(spoilers.items()):
-    S = cosine_similarity(encoder.encode(spoil(clean, rng)), codebook.embeddings)   # (200, n_rotations)
-    own = S[np.arange(len(picks)), picks]
-    mask = np.ones(S.shape, dtype=bool)
-    mask[np.arange(len(picks)), picks] = False
-    best = np.argmax(S, axis=1)
-    angle = np.degrees((grid.rotations(best) * grid.rotations(picks).inv()).magnitude())
-    print(f"{label}: similarity to its own row, median {np.median(own):.3f}; to every other row, "
-          f"median {np.median(S[mask]):.3f}; the most similar row is the truth's bin or a neighbour "
-          f"(within {1.5 * grid.step_deg:g} deg) for {np.mean(angle <= 1.5 * grid.step_deg):.0%} of "
-          f"the crops, more than 120 deg off for {np.mean(angle > 120):.0%}")
-    if k == 0:
-        ax0.hist(S[mask], bins=80, density=True, color="0.7", label="other rows")
-    ax0.hist(own, bins=30, density=True, histtype="step", lw=2, color=f"C{k}", label=f"own row: {label}")
-    ax1.hist(angle, bins=np.arange(0, 181, grid.step_deg / 2), histtype="step", lw=2, color=f"C{k}",
-             label=label)
-ax0.set_xlabel("cosine similarity"); ax0.legend(fontsize=7)
-ax0.set_title("spoiled crops against the codebook", fontsize=9)
-ax1.set_xlabel("angle between the most similar row and the truth (deg)"); ax1.legend(fontsize=7)
-ax1.set_title("right, a neighbour, or an ambiguity", fontsize=9)
-fig.tight_layout()
-plt.show()
+    rng = np.random.default_rng(SEED)
+    picks = rng.integers(0, grid.n_rotations, 200)
+    e_bin, a_bin, i_bin = grid.unravel(picks)
+    clean = np.stack([rotate_crop(views[e * grid.n_azimuth + a], grid.crop_angle_deg(i))
+                      for e, a, i in zip(e_bin, a_bin, i_bin)])
+    spoilers = {
+        "noise, misplaced crop": CropAugmenter(noise_std=0.03, gain_range=(1.0, 1.0), bias_range=(0.0, 0.0),
+                                               occlusion_prob=0.0, clutter_prob=0.0, shift_fraction=0.05,
+                                               scale_range=(0.95, 1.05)),
+        "+ light change, occluder": CropAugmenter(noise_std=0.03, gain_range=(0.7, 1.3), bias_range=(-0.1, 0.1),
+                                                  occlusion_prob=0.5, clutter_prob=0.0, shift_fraction=0.05,
+                                                  scale_range=(0.95, 1.05)),
+    }
+    fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(11, 3.2))
+    for k, (label, spoil) in enumerate(spoilers.items()):
+        S = cosine_similarity(encoder.encode(spoil(clean, rng)), codebook.embeddings)   # (200, n_rotations)
+        own = S[np.arange(len(picks)), picks]
+        mask = np.ones(S.shape, dtype=bool)
+        mask[np.arange(len(picks)), picks] = False
+        best = np.argmax(S, axis=1)
+        angle = np.degrees((grid.rotations(best) * grid.rotations(picks).inv()).magnitude())
+        print(f"{label}: similarity to its own row, median {np.median(own):.3f}; to every other row, "
+              f"median {np.median(S[mask]):.3f}; the most similar row is the truth's bin or a neighbour "
+              f"(within {1.5 * grid.step_deg:g} deg) for {np.mean(angle <= 1.5 * grid.step_deg):.0%} of "
+              f"the crops, more than 120 deg off for {np.mean(angle > 120):.0%}")
+        if k == 0:
+            ax0.hist(S[mask], bins=80, density=True, color="0.7", label="other rows")
+        ax0.hist(own, bins=30, density=True, histtype="step", lw=2, color=f"C{k}", label=f"own row: {label}")
+        ax1.hist(angle, bins=np.arange(0, 181, grid.step_deg / 2), histtype="step", lw=2, color=f"C{k}",
+                 label=label)
+    ax0.set_xlabel("cosine similarity"); ax0.legend(fontsize=7)
+    ax0.set_title("spoiled crops against the codebook", fontsize=9)
+    ax1.set_xlabel("angle between the most similar row and the truth (deg)"); ax1.legend(fontsize=7)
+    ax1.set_title("right, a neighbour, or an ambiguity", fontsize=9)
+    fig.tight_layout()
+    plt.show()
+
 
 # %% [markdown]
 # A miss by one bin costs little: the blur and the next frames fix it. Misses far away --
@@ -262,43 +275,45 @@ plt.show()
 # bin: the likelihood keeps only the few viewpoints whose similarity is near the best.
 
 # %%
-from probrob.tracking.crops import crop_at, crop_boxes, ray_rotation
-from probrob.tracking.kernels import observation_likelihood, rotation_likelihood
+if SIM:
+    from probrob.tracking.crops import crop_at, crop_boxes, ray_rotation
+    from probrob.tracking.kernels import observation_likelihood, rotation_likelihood
 
-robot = observation.views[0]
-R_true = Rotation.from_rotvec(info["truth"][3:6])
-centers, sides = crop_boxes(robot.intrinsics, truth_t[None], config.crop_size_m)
-crop = crop_at(robot.image, centers, sides, encoder.crop_shape)
-s = cosine_similarity(encoder.encode(crop), codebook.embeddings)          # (1, n_rotations)
-lik = rotation_likelihood(s, 0.05)                                        # P(R^j | T, Z)
-k_true = int(grid.nearest(ray_rotation(truth_t).T @ R_true.as_matrix()))
-e_t, a_t, i_t = (int(x) for x in grid.unravel(k_true))
-print(f"true bin {k_true}: similarity {s[0, k_true]:.3f}, rank {int(np.sum(s[0] > s[0, k_true]))} "
-      f"of {grid.n_rotations:,}; best similarity {s.max():.3f}")
+    robot = observation.views[0]
+    R_true = Rotation.from_rotvec(info["truth"][3:6])
+    centers, sides = crop_boxes(robot.intrinsics, truth_t[None], config.crop_size_m)
+    crop = crop_at(robot.image, centers, sides, encoder.crop_shape)
+    s = cosine_similarity(encoder.encode(crop), codebook.embeddings)          # (1, n_rotations)
+    lik = rotation_likelihood(s, 0.05)                                        # P(R^j | T, Z)
+    k_true = int(grid.nearest(ray_rotation(truth_t).T @ R_true.as_matrix()))
+    e_t, a_t, i_t = (int(x) for x in grid.unravel(k_true))
+    print(f"true bin {k_true}: similarity {s[0, k_true]:.3f}, rank {int(np.sum(s[0] > s[0, k_true]))} "
+          f"of {grid.n_rotations:,}; best similarity {s.max():.3f}")
 
-# P(Z | T) at the true position against positions a few centimetres off
-offsets = np.array([[0, 0, 0], [0.03, 0, 0], [0, 0.03, 0], [-0.05, 0.02, 0], [0, 0, 0.15]])
-c2, s2 = crop_boxes(robot.intrinsics, truth_t + offsets, config.crop_size_m)
-S_off = cosine_similarity(encoder.encode(crop_at(robot.image, c2, s2, encoder.crop_shape)),
-                          codebook.embeddings)
-p_z = observation_likelihood(rotation_likelihood(S_off, 0.05))
-for off, pz in zip(offsets, p_z / p_z[0]):
-    print(f"  particle at truth + {off} m: P(Z | T) / P(Z | T_true) = {pz:.3g}")
+    # P(Z | T) at the true position against positions a few centimetres off
+    offsets = np.array([[0, 0, 0], [0.03, 0, 0], [0, 0.03, 0], [-0.05, 0.02, 0], [0, 0, 0.15]])
+    c2, s2 = crop_boxes(robot.intrinsics, truth_t + offsets, config.crop_size_m)
+    S_off = cosine_similarity(encoder.encode(crop_at(robot.image, c2, s2, encoder.crop_shape)),
+                              codebook.embeddings)
+    p_z = observation_likelihood(rotation_likelihood(S_off, 0.05))
+    for off, pz in zip(offsets, p_z / p_z[0]):
+        print(f"  particle at truth + {off} m: P(Z | T) / P(Z | T_true) = {pz:.3g}")
 
-extent = (0, 360, -90 - grid.step_deg / 2, 90 + grid.step_deg / 2)
-fig, axes = plt.subplots(1, 3, figsize=(13, 3.2), gridspec_kw={"width_ratios": [0.5, 1, 1]})
-axes[0].imshow(crop[0], cmap="gray"); axes[0].set_title("robot crop at the truth", fontsize=9)
-axes[0].set_xticks([]); axes[0].set_yticks([])
-for ax, values, title in ((axes[1], s, "cosine similarity s_j"),
-                          (axes[2], lik, "P(R_j | T, Z) = Phi(s_j)")):
-    sl = values[0].reshape(grid.shape)[:, :, i_t]
-    im = ax.imshow(sl, origin="lower", aspect="auto", extent=extent, cmap="magma")
-    ax.plot(np.degrees(grid.azimuths()[a_t]), np.degrees(grid.elevations()[e_t]), "c+", ms=14, mew=2)
-    ax.set_xlabel("azimuth (deg)"); ax.set_ylabel("elevation (deg)")
-    ax.set_title(f"{title}, in-plane bin {i_t} (cyan: truth)", fontsize=9)
-    fig.colorbar(im, ax=ax)
-fig.tight_layout()
-plt.show()
+    extent = (0, 360, -90 - grid.step_deg / 2, 90 + grid.step_deg / 2)
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.2), gridspec_kw={"width_ratios": [0.5, 1, 1]})
+    axes[0].imshow(crop[0], cmap="gray"); axes[0].set_title("robot crop at the truth", fontsize=9)
+    axes[0].set_xticks([]); axes[0].set_yticks([])
+    for ax, values, title in ((axes[1], s, "cosine similarity s_j"),
+                              (axes[2], lik, "P(R_j | T, Z) = Phi(s_j)")):
+        sl = values[0].reshape(grid.shape)[:, :, i_t]
+        im = ax.imshow(sl, origin="lower", aspect="auto", extent=extent, cmap="magma")
+        ax.plot(np.degrees(grid.azimuths()[a_t]), np.degrees(grid.elevations()[e_t]), "c+", ms=14, mew=2)
+        ax.set_xlabel("azimuth (deg)"); ax.set_ylabel("elevation (deg)")
+        ax.set_title(f"{title}, in-plane bin {i_t} (cyan: truth)", fontsize=9)
+        fig.colorbar(im, ax=ax)
+    fig.tight_layout()
+    plt.show()
+
 
 # %% [markdown]
 # ## 3. The filter on one episode: single view against multi-view
@@ -327,52 +342,56 @@ plt.show()
 # recorded episode.
 
 # %%
-from probrob.experiments.tracking import LOGLIK_FLOOR, TrackingRBPF, pose_errors
+if SIM:
+    from probrob.experiments.tracking import LOGLIK_FLOOR, TrackingRBPF, pose_errors
 
-episode = [(None, observation, info)] + [scenario.step() for _ in range(N_STEPS)]
-truth = np.array([inf["truth"] for _, _, inf in episode])
-filters = {"multi_view": None, "single_view": (config.robot_camera,)}
-runs = {}
-for name, cameras in filters.items():
-    f = TrackingRBPF(codebook, encoder, cameras=cameras, n_particles=N_PARTICLES,
-                     crop_size_m=config.crop_size_m)
-    f.reset(prior=prior, rng=SEED)
-    estimates, beliefs = [f.update(episode[0][1]).estimate()], [f.belief_]
-    for control, obs, _ in episode[1:]:
-        estimates.append(f.step(control, obs))
-        beliefs.append(f.belief_)
-    t_err, r_err = pose_errors(np.array([e.state for e in estimates]), truth)
-    runs[name] = {
-        "t_err": t_err, "r_err": r_err,
-        "t_spread": np.array([1e3 * e.info["translation_spread_m"] for e in estimates]),
-        "r_spread": np.array([e.info["orientation_spread_deg"] for e in estimates]),
-        "loglik": np.maximum([e.belief.log_prob(x) for e, x in zip(estimates, truth)], LOGLIK_FLOOR),
-        "info": [e.info for e in estimates], "first": beliefs[0], "last": beliefs[-1]}
+    episode = [(None, observation, info)] + [scenario.step() for _ in range(N_STEPS)]
+    truth = np.array([inf["truth"] for _, _, inf in episode])
+    filters = {"multi_view": None, "single_view": (config.robot_camera,)}
+    runs = {}
+    for name, cameras in filters.items():
+        f = TrackingRBPF(codebook, encoder, cameras=cameras, n_particles=N_PARTICLES,
+                         crop_size_m=config.crop_size_m)
+        f.reset(prior=prior, rng=SEED)
+        estimates, beliefs = [f.update(episode[0][1]).estimate()], [f.belief_]
+        for control, obs, _ in episode[1:]:
+            estimates.append(f.step(control, obs))
+            beliefs.append(f.belief_)
+        t_err, r_err = pose_errors(np.array([e.state for e in estimates]), truth)
+        runs[name] = {
+            "t_err": t_err, "r_err": r_err,
+            "t_spread": np.array([1e3 * e.info["translation_spread_m"] for e in estimates]),
+            "r_spread": np.array([e.info["orientation_spread_deg"] for e in estimates]),
+            "loglik": np.maximum([e.belief.log_prob(x) for e, x in zip(estimates, truth)], LOGLIK_FLOOR),
+            "info": [e.info for e in estimates], "first": beliefs[0], "last": beliefs[-1]}
 
-rows = ["| step | cameras used (multi) | t err multi / single (mm) | R err multi / single (deg) "
-        "| T unimodal (multi) | fusion case (multi) |", "|---:|---|---:|---:|---|---|"]
-mv, sv = runs["multi_view"], runs["single_view"]
-for k in range(len(episode)):
-    inf = mv["info"][k]
-    rows.append(f"| {k} | {', '.join(inf.get('cameras_used', ()))} | {mv['t_err'][k]:.1f} / "
-                f"{sv['t_err'][k]:.1f} | {mv['r_err'][k]:.1f} / {sv['r_err'][k]:.1f} | "
-                f"{inf['translation_unimodal']} | {inf.get('fusion_case', '-')} |")
-display(Markdown("\n".join(rows)))
+    rows = ["| step | cameras used (multi) | t err multi / single (mm) | R err multi / single (deg) "
+            "| T unimodal (multi) | fusion case (multi) |", "|---:|---|---:|---:|---|---|"]
+    mv, sv = runs["multi_view"], runs["single_view"]
+    for k in range(len(episode)):
+        inf = mv["info"][k]
+        rows.append(f"| {k} | {', '.join(inf.get('cameras_used', ()))} | {mv['t_err'][k]:.1f} / "
+                    f"{sv['t_err'][k]:.1f} | {mv['r_err'][k]:.1f} / {sv['r_err'][k]:.1f} | "
+                    f"{inf['translation_unimodal']} | {inf.get('fusion_case', '-')} |")
+    display(Markdown("\n".join(rows)))
+
 
 # %%
-fig, axes = plt.subplots(1, 5, figsize=(17, 3.2), sharex=True)
-panels = [("t_err", "translation error (mm)"), ("r_err", "orientation error (deg)"),
-          ("t_spread", "translation spread (mm)"), ("r_spread", "orientation spread (deg)"),
-          ("loglik", "log P(true orientation)")]
-for ax, (key, label) in zip(axes, panels):
-    for name, style in (("multi_view", "C0-o"), ("single_view", "C1--s")):
-        ax.plot(runs[name][key], style, ms=4, label=name)
-    ax.set_title(label, fontsize=9); ax.set_xlabel("step"); ax.grid(alpha=0.3)
-axes[0].legend(fontsize=8)
-axes[4].axhline(0.0, color="0.5", lw=0.8)            # 0: as likely as under a uniform histogram
-fig.suptitle(f"one approach to the {OBJECT} (seed {SEED}): robot camera only against all three cameras")
-fig.tight_layout()
-plt.show()
+if SIM:
+    fig, axes = plt.subplots(1, 5, figsize=(17, 3.2), sharex=True)
+    panels = [("t_err", "translation error (mm)"), ("r_err", "orientation error (deg)"),
+              ("t_spread", "translation spread (mm)"), ("r_spread", "orientation spread (deg)"),
+              ("loglik", "log P(true orientation)")]
+    for ax, (key, label) in zip(axes, panels):
+        for name, style in (("multi_view", "C0-o"), ("single_view", "C1--s")):
+            ax.plot(runs[name][key], style, ms=4, label=name)
+        ax.set_title(label, fontsize=9); ax.set_xlabel("step"); ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[4].axhline(0.0, color="0.5", lw=0.8)            # 0: as likely as under a uniform histogram
+    fig.suptitle(f"one approach to the {OBJECT} (seed {SEED}): robot camera only against all three cameras")
+    fig.tight_layout()
+    plt.show()
+
 
 # %% [markdown]
 # The uncertainty panels are the estimate's own spreads: the square root of the trace of the
@@ -395,38 +414,40 @@ plt.show()
 # weight.
 
 # %%
-fig, axes = plt.subplots(4, 3, figsize=(13, 12), gridspec_kw={"width_ratios": [1.3, 1, 0.9]})
-row = 0
-for name in runs:
-    for when in ("first", "last"):
-        b = runs[name][when]
-        step = 0 if when == "first" else N_STEPS
-        p = b.marginal_histogram().reshape(b.grid.shape)
-        e_m, a_m, i_m = np.unravel_index(int(np.argmax(p)), p.shape)
-        e_t, a_t, i_t = (int(x) for x in b.grid.unravel(b.bin_of(Rotation.from_rotvec(truth[step, 3:6]))))
-        ax = axes[row, 0]
-        im = ax.imshow(np.log10(p[:, :, i_m] + 1e-12), origin="lower", aspect="auto", extent=extent,
-                       cmap="viridis", vmin=np.log10(p.max()) - 4, vmax=np.log10(p.max()))
-        ax.plot(np.degrees(b.grid.azimuths()[a_t]), np.degrees(b.grid.elevations()[e_t]),
-                "c+" if i_t == i_m else "cx", ms=12, mew=2)      # x: the truth is in another slice
-        ax.set_title(f"{name}, step {step}: log10 R at in-plane bin {i_m} (truth's: {i_t})", fontsize=9)
-        ax.set_xlabel("azimuth (deg)"); ax.set_ylabel("elevation (deg)")
-        fig.colorbar(im, ax=ax)
-        ax = axes[row, 1]
-        inplane = p.sum(axis=(0, 1))
-        ax.bar(np.degrees(b.grid.inplanes()), inplane, width=0.9 * b.grid.step_deg)
-        ax.axvline(np.degrees(b.grid.inplanes()[i_t]), color="c", lw=2)
-        ax.set_xlabel("in-plane angle (deg)"); ax.set_title("in-plane marginal", fontsize=9)
-        ax = axes[row, 2]
-        order = np.argsort(b.weights)
-        ax.scatter(b.translations[order, 0], b.translations[order, 2], c=b.weights[order], s=12,
-                   cmap="plasma")
-        ax.plot(truth[step, 0], truth[step, 2], "c+", ms=14, mew=2)
-        ax.set_xlabel("x (m)"); ax.set_ylabel("z (m)")
-        ax.set_title(f"translation particles (M = {b.n})", fontsize=9)
-        row += 1
-fig.tight_layout()
-plt.show()
+if SIM:
+    fig, axes = plt.subplots(4, 3, figsize=(13, 12), gridspec_kw={"width_ratios": [1.3, 1, 0.9]})
+    row = 0
+    for name in runs:
+        for when in ("first", "last"):
+            b = runs[name][when]
+            step = 0 if when == "first" else N_STEPS
+            p = b.marginal_histogram().reshape(b.grid.shape)
+            e_m, a_m, i_m = np.unravel_index(int(np.argmax(p)), p.shape)
+            e_t, a_t, i_t = (int(x) for x in b.grid.unravel(b.bin_of(Rotation.from_rotvec(truth[step, 3:6]))))
+            ax = axes[row, 0]
+            im = ax.imshow(np.log10(p[:, :, i_m] + 1e-12), origin="lower", aspect="auto", extent=extent,
+                           cmap="viridis", vmin=np.log10(p.max()) - 4, vmax=np.log10(p.max()))
+            ax.plot(np.degrees(b.grid.azimuths()[a_t]), np.degrees(b.grid.elevations()[e_t]),
+                    "c+" if i_t == i_m else "cx", ms=12, mew=2)      # x: the truth is in another slice
+            ax.set_title(f"{name}, step {step}: log10 R at in-plane bin {i_m} (truth's: {i_t})", fontsize=9)
+            ax.set_xlabel("azimuth (deg)"); ax.set_ylabel("elevation (deg)")
+            fig.colorbar(im, ax=ax)
+            ax = axes[row, 1]
+            inplane = p.sum(axis=(0, 1))
+            ax.bar(np.degrees(b.grid.inplanes()), inplane, width=0.9 * b.grid.step_deg)
+            ax.axvline(np.degrees(b.grid.inplanes()[i_t]), color="c", lw=2)
+            ax.set_xlabel("in-plane angle (deg)"); ax.set_title("in-plane marginal", fontsize=9)
+            ax = axes[row, 2]
+            order = np.argsort(b.weights)
+            ax.scatter(b.translations[order, 0], b.translations[order, 2], c=b.weights[order], s=12,
+                       cmap="plasma")
+            ax.plot(truth[step, 0], truth[step, 2], "c+", ms=14, mew=2)
+            ax.set_xlabel("x (m)"); ax.set_ylabel("z (m)")
+            ax.set_title(f"translation particles (M = {b.n})", fontsize=9)
+            row += 1
+    fig.tight_layout()
+    plt.show()
+
 
 # %% [markdown]
 # ## 5. The comparison: `probrob compare tracking`
@@ -455,7 +476,8 @@ display(Markdown(tracking_table(doc)))
 # %%
 display(errors_over_time(doc))
 display(add_bars(doc))
-scenario.close()
+if SIM:
+    scenario.close()
 
 # %% [markdown]
 # ## 6. Where to go next

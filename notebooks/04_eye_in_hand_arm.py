@@ -45,9 +45,10 @@ from probrob.arm.trajectories import Trajectory
 from probrob.core.se3 import invert
 from probrob.geometry.dh import IRB120, forward_kinematics, link_frames
 from probrob.geometry.jacobian import geometric_jacobian, numerical_jacobian
-from probrob.sim.arm import ArmCellScenario
+from probrob.viz.notebook import have_sim
 
 FAST = os.environ.get("PROBROB_FAST", "0") == "1"
+SIM = have_sim()   # PyBullet installed (probrob[sim])? Without it: the shipped recording
 SEED = 0
 STRIDE = 6                          # every 6th sample of the 30 Hz motion: 5 frames per second
 N_STEPS = 12 if FAST else 80        # frames after the first (the whole Move_lin is 330)
@@ -67,11 +68,25 @@ print(f"FAST={FAST}: {N_STEPS} steps of Move_lin at stride {STRIDE}")
 # pose, it gives the camera pose: $T_{bc} = T_{bB}\, T_{cB}^{-1}$.
 
 # %%
-scenario = ArmCellScenario("arm_cell", "move_lin", n_steps=N_STEPS, stride=STRIDE)
-frame, info = scenario.reset(seed=SEED)
-print(scenario, "\nK =\n", scenario.K)
+if SIM:
+    from probrob.sim.arm import ArmCellScenario
 
-board_pose = estimate_board_pose(frame.rgb[..., ::-1], scenario.board, scenario.K)  # OpenCV wants BGR
+    scenario = ArmCellScenario("arm_cell", "move_lin", n_steps=N_STEPS, stride=STRIDE)
+    frame, info = scenario.reset(seed=SEED)
+else:   # the first frame of the shipped recording of `probrob compare arm --fast` (Move_lin, stride 6)
+    from probrob.recordings import Recording, shipped
+
+    recording = Recording(shipped("arm"))
+    scenario, recorded = recording.scenario(0), recording.episode(0)
+    frame, q0 = recorded["episode"]["first_observation"], recorded["episode"]["truth"][0]
+    T_base_flange = forward_kinematics(scenario.dh, q0)       # the truth, as the simulator's info
+    info = {"truth": q0, "T_base_flange": T_base_flange,
+            "T_base_camera": T_base_flange @ scenario.T_flange_camera}
+    print("PyBullet is not installed: the frame comes from the recording shipped with probrob "
+          "(sections 4 and 5 need the live cell and are skipped)")
+print(scenario, "\nK =\n", frame.K)
+
+board_pose = estimate_board_pose(frame.rgb[..., ::-1], scenario.board, frame.K)  # OpenCV wants BGR
 assert board_pose is not None, "the head-down camera must see the board"
 T_base_camera = scenario.T_base_board @ invert(board_pose.T_camera_board)
 T_true = info["T_base_camera"]
@@ -82,7 +97,7 @@ print(f"{board_pose.n_corners} corners, reprojection RMS {board_pose.reprojectio
 # the detected corners, reprojected with the estimated board pose
 P = scenario.board.corner_points()[board_pose.corner_ids]
 Pc = P @ board_pose.T_camera_board[:3, :3].T + board_pose.T_camera_board[:3, 3]
-uv = Pc @ scenario.K.T
+uv = Pc @ frame.K.T
 uv = uv[:, :2] / uv[:, 2:]
 fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(11, 4))
 ax0.imshow(frame.rgb)
@@ -166,34 +181,36 @@ assert result.success and norms[-1] < 1e-6
 # with the truth.
 
 # %%
-def run(tracker):
-    est = VisualJointEstimator(scenario.board, scenario.T_base_board, scenario.T_flange_camera,
-                               scenario.dh, tracker=tracker)
-    frame, info = scenario.reset(seed=SEED)
-    est.reset()
-    est.update(frame)
-    cams, truth, joints = [est.last_track_.T_world_camera], [info["T_base_camera"]], [est.estimate().state]
-    for _ in range(scenario.n_steps):
-        dt, frame, info = scenario.step()
-        est.step(dt, frame)
-        cams.append(est.last_track_.T_world_camera)
-        truth.append(info["T_base_camera"])
-        joints.append(est.estimate().state)
-    return np.array(cams), np.array(truth), np.array(joints)
+if SIM:
+    def run(tracker):
+        est = VisualJointEstimator(scenario.board, scenario.T_base_board, scenario.T_flange_camera,
+                                   scenario.dh, tracker=tracker)
+        frame, info = scenario.reset(seed=SEED)
+        est.reset()
+        est.update(frame)
+        cams, truth, joints = [est.last_track_.T_world_camera], [info["T_base_camera"]], [est.estimate().state]
+        for _ in range(scenario.n_steps):
+            dt, frame, info = scenario.step()
+            est.step(dt, frame)
+            cams.append(est.last_track_.T_world_camera)
+            truth.append(info["T_base_camera"])
+            joints.append(est.estimate().state)
+        return np.array(cams), np.array(truth), np.array(joints)
 
 
-runs = {tracker: run(tracker) for tracker in ("slam", "vo")}
-t = np.arange(scenario.n_steps + 1) * scenario.dt
-fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(11, 3.8))
-cams, truth, _ = runs["slam"]
-ax0.plot(truth[:, 0, 3], truth[:, 1, 3], "k-", lw=3, alpha=0.4, label="truth")
-for tracker, (cams, truth, _) in runs.items():
-    ax0.plot(cams[:, 0, 3], cams[:, 1, 3], ".-", label=tracker)
-    ax1.plot(t, 1e3 * np.linalg.norm(cams[:, :3, 3] - truth[:, :3, 3], axis=1), label=tracker)
-ax0.set_xlabel("x (m)"); ax0.set_ylabel("y (m)"); ax0.set_title("camera position, top view")
-ax0.legend(); ax0.axis("equal")
-ax1.set_xlabel("t (s)"); ax1.set_ylabel("camera position error (mm)"); ax1.legend()
-plt.show()
+    runs = {tracker: run(tracker) for tracker in ("slam", "vo")}
+    t = np.arange(scenario.n_steps + 1) * scenario.dt
+    fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(11, 3.8))
+    cams, truth, _ = runs["slam"]
+    ax0.plot(truth[:, 0, 3], truth[:, 1, 3], "k-", lw=3, alpha=0.4, label="truth")
+    for tracker, (cams, truth, _) in runs.items():
+        ax0.plot(cams[:, 0, 3], cams[:, 1, 3], ".-", label=tracker)
+        ax1.plot(t, 1e3 * np.linalg.norm(cams[:, :3, 3] - truth[:, :3, 3], axis=1), label=tracker)
+    ax0.set_xlabel("x (m)"); ax0.set_ylabel("y (m)"); ax0.set_title("camera position, top view")
+    ax0.legend(); ax0.axis("equal")
+    ax1.set_xlabel("t (s)"); ax1.set_ylabel("camera position error (mm)"); ax1.legend()
+    plt.show()
+
 
 # %% [markdown]
 # ## 5. Table I's columns for this run
@@ -208,27 +225,29 @@ plt.show()
 # numbers).
 
 # %%
-tr = scenario.trajectory
-i = np.arange(scenario.n_steps + 1) * scenario.stride        # the samples the episode rendered
-episode = Trajectory(tr.name, tr.t[i], tr.q[i], tr.T_flange[i], tr.segment[i], tr.active[i])
-reports = {tracker: evaluate_scenario(episode, joints, forward_kinematics(IRB120, joints))
-           for tracker, (_, _, joints) in runs.items()}
+if SIM:
+    tr = scenario.trajectory
+    i = np.arange(scenario.n_steps + 1) * scenario.stride        # the samples the episode rendered
+    episode = Trajectory(tr.name, tr.t[i], tr.q[i], tr.T_flange[i], tr.segment[i], tr.active[i])
+    reports = {tracker: evaluate_scenario(episode, joints, forward_kinematics(IRB120, joints))
+               for tracker, (_, _, joints) in runs.items()}
 
-PAPER_MOVE_LIN = [7.27, 13.78, 21.34, 3.41, 20.11, 7.00, 13.90, 2.60, 2.23, 2.90, 2.59,
-                  11.88, 1.23, 12.60]
-ROWS = [f"Joint_{j} (mrad)" for j in range(1, 7)] + ["Joints (mrad)", "X (mm)", "Y (mm)",
-        "Z (mm)", "TR (mm)", "Phi (mrad)", "Psi (mrad)", "Theta (mrad)"]
-columns = {tracker: r.metrics.column() for tracker, r in reports.items()}
-lines = ["| | slam_ik | vo_ik | paper, Move_lin (whole motion) |", "|---|---:|---:|---:|"]
-for k, row in enumerate(ROWS):
-    lines.append(f"| {row} | {columns['slam'][k]:.2f} | {columns['vo'][k]:.2f} | {PAPER_MOVE_LIN[k]:.2f} |")
-split = {tracker: f"{np.mean(np.abs(r.joints_split.bias)):.2f} / {np.mean(r.joints_split.std):.2f}"
-         for tracker, r in reports.items()}
-lines.append(f"| joint bias / std (mrad, mean over joints) | {split['slam']} | {split['vo']} | 16 / 13.6 (all moves) |")
-display(Markdown("\n".join(lines)))
-print({tracker: None if r.crosstalk is None else round(r.crosstalk, 1) for tracker, r in reports.items()},
-      "crosstalk (mrad/m)")
-assert reports["slam"].metrics.joints_mrad < 20.0, "SLAM + IK should stay well under the paper's 23 mrad here"
+    PAPER_MOVE_LIN = [7.27, 13.78, 21.34, 3.41, 20.11, 7.00, 13.90, 2.60, 2.23, 2.90, 2.59,
+                      11.88, 1.23, 12.60]
+    ROWS = [f"Joint_{j} (mrad)" for j in range(1, 7)] + ["Joints (mrad)", "X (mm)", "Y (mm)",
+            "Z (mm)", "TR (mm)", "Phi (mrad)", "Psi (mrad)", "Theta (mrad)"]
+    columns = {tracker: r.metrics.column() for tracker, r in reports.items()}
+    lines = ["| | slam_ik | vo_ik | paper, Move_lin (whole motion) |", "|---|---:|---:|---:|"]
+    for k, row in enumerate(ROWS):
+        lines.append(f"| {row} | {columns['slam'][k]:.2f} | {columns['vo'][k]:.2f} | {PAPER_MOVE_LIN[k]:.2f} |")
+    split = {tracker: f"{np.mean(np.abs(r.joints_split.bias)):.2f} / {np.mean(r.joints_split.std):.2f}"
+             for tracker, r in reports.items()}
+    lines.append(f"| joint bias / std (mrad, mean over joints) | {split['slam']} | {split['vo']} | 16 / 13.6 (all moves) |")
+    display(Markdown("\n".join(lines)))
+    print({tracker: None if r.crosstalk is None else round(r.crosstalk, 1) for tracker, r in reports.items()},
+          "crosstalk (mrad/m)")
+    assert reports["slam"].metrics.joints_mrad < 20.0, "SLAM + IK should stay well under the paper's 23 mrad here"
+
 
 # %% [markdown]
 # ## 6. Where to go next

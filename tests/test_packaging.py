@@ -27,6 +27,8 @@ def test_wheel_ships_worlds_exercises_and_assets(wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
     assert "probrob/worlds/corridor.toml" in names
     assert "probrob/worlds/assets/mobile_base.urdf" in names
+    assert "probrob/data/recordings/corridor/recording.json" in names      # the shipped recordings
+    assert "probrob/data/recordings/arm/episode_000/episode.npz" in names
     for world in (ROOT / "worlds").glob("*.toml"):
         assert f"probrob/worlds/{world.name}" in names
     assert any(n.startswith("probrob/exercises/bayes_update/") and n.endswith("stub.py") for n in names)

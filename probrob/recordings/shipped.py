@@ -10,8 +10,8 @@ in content, by::
     python -m probrob.recordings.shipped            # all of them (needs probrob[sim])
     python -m probrob.recordings.shipped corridor   # one
 
-Beside each recording, ``metrics.json`` holds the results document of its replay at the
-time it was made; a test replays every shipped recording and checks its metrics against
+Beside each recording, ``metrics.json`` holds the metrics of its replay (per estimator, as
+in the results document) at the time it was made; a test replays every shipped recording and checks its metrics against
 that file, and re-records the cheapest one and checks it against the shipped files, so a
 change to an estimator or a scenario cannot leave them silently stale.
 """
@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 __all__ = ["SHIPPED", "ShippedRecording", "shipped", "shipped_metrics", "make_shipped",
-           "DATA_DIR", "METRICS_FILE"]
+           "document_metrics", "DATA_DIR", "METRICS_FILE"]
 
 #: Where the shipped recordings live inside the package (one folder per name).
 DATA_DIR = Path(__file__).resolve().parents[1] / "data" / "recordings"
@@ -104,14 +104,14 @@ def shipped(name: str) -> Path:
 
 
 def shipped_metrics(name: str) -> dict[str, Any]:
-    """The results document stored beside the shipped recording ``name`` when it was made."""
+    """The metrics stored beside the shipped recording ``name`` when it was made
+    (:func:`document_metrics` of its replay's results document)."""
     return json.loads((shipped(name) / METRICS_FILE).read_text(encoding="utf-8"))
 
 
 def make_shipped(name: str, out: str | Path | None = None) -> Path:
     """(Re)make the shipped recording ``name`` in ``out`` (default: the package's data folder),
     with the replay's results document beside it; return the folder. Needs probrob[sim]."""
-    from probrob.experiments.results import strip_timing
     from probrob.recordings.record import record
     from probrob.recordings.replay import compare_recorded
 
@@ -121,10 +121,18 @@ def make_shipped(name: str, out: str | Path | None = None) -> Path:
     record(settings.scenario, out, runs=settings.runs, seed=settings.seed,
            estimators=list(settings.estimators) if settings.estimators else None,
            options=spec_options, fast=True, overwrite=True)
-    doc = strip_timing(compare_recorded(settings.scenario, out, settings.estimators))
-    (out / METRICS_FILE).write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n",
-                                    encoding="utf-8")
+    doc = compare_recorded(settings.scenario, out, settings.estimators)
+    (out / METRICS_FILE).write_text(json.dumps(document_metrics(doc), indent=1, sort_keys=True)
+                                    + "\n", encoding="utf-8")
     return out
+
+
+def document_metrics(doc: dict[str, Any]) -> dict[str, Any]:
+    """``{estimator: its metrics}`` of a results document, JSON-normalised (what
+    ``metrics.json`` holds: the numbers a stale recording or estimator would change)."""
+    from probrob.experiments.results import strip_timing
+
+    return {name: entry["metrics"] for name, entry in strip_timing(doc)["estimators"].items()}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

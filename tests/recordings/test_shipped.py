@@ -1,0 +1,75 @@
+"""The recordings that ship with probrob: within budget, in the wheel, and not stale.
+
+Each is replayed and its metrics checked against the ``metrics.json`` written beside it when
+it was made (a change to an estimator, a kernel or the replay shows here); with PyBullet the
+cheapest one is recorded again and compared with the shipped files, content for content (a
+change to the simulator or the scenario shows there).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from probrob.recordings import compare_recorded, shipped
+from probrob.recordings.shipped import (DATA_DIR, METRICS_FILE, SHIPPED, document_metrics,
+                                        make_shipped, shipped_metrics)
+
+BUDGET_BYTES = 20_000_000            # all shipped recordings together
+
+
+def _files(root: Path) -> dict[str, Path]:
+    return {p.relative_to(root).as_posix(): p for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def test_the_shipped_recordings_are_those_listed_and_within_the_budget():
+    assert sorted(p.name for p in DATA_DIR.iterdir() if p.is_dir()) == sorted(SHIPPED)
+    total = sum(p.stat().st_size for p in DATA_DIR.rglob("*") if p.is_file())
+    assert total <= BUDGET_BYTES, f"shipped recordings hold {total / 1e6:.1f} MB, budget 20 MB"
+    for name, settings in SHIPPED.items():
+        manifest = json.loads((shipped(name) / "recording.json").read_text(encoding="utf-8"))
+        assert (manifest["scenario"], manifest["runs"], manifest["seed"], manifest["profile"]) == \
+            (settings.scenario, settings.runs, settings.seed, "fast")
+        assert (shipped(name) / METRICS_FILE).is_file()
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED))
+def test_replaying_a_shipped_recording_gives_its_stored_metrics(name):
+    settings = SHIPPED[name]
+    doc = compare_recorded(settings.scenario, shipped(name), settings.estimators)
+    assert document_metrics(doc) == shipped_metrics(name)
+
+
+def test_shipped_names_an_unknown_recording_in_one_error():
+    with pytest.raises(ValueError, match=r"name: expected one of the shipped recordings .*'nope'"):
+        shipped("nope")
+
+
+def test_the_command_line_of_a_shipped_recording_says_its_settings():
+    assert SHIPPED["cooperative"].command("out") == (
+        "probrob record cooperative --runs 1 --seed 4 --fast -o datasets=coop_room --out out")
+    assert "-e nearest,growing,pomdp,pomdp_2cam" in SHIPPED["localization-kidnap"].command("x")
+
+
+def _content(path: Path):
+    if path.suffix == ".npz":               # zip members carry their write time: compare arrays
+        with np.load(path, allow_pickle=False) as npz:
+            return {k: (npz[k].dtype.str, npz[k].shape, npz[k].tobytes()) for k in npz.files}
+    if path.suffix == ".json":
+        node = json.loads(path.read_text(encoding="utf-8"))
+        if path.name == "recording.json":
+            node.pop("versions")             # the interpreter's and libraries' versions
+        return node
+    return path.read_bytes()
+
+
+def test_recording_the_corridor_again_gives_the_shipped_files(tmp_path):
+    pytest.importorskip("pybullet")
+    made = make_shipped("corridor", tmp_path / "corridor")
+    ours, theirs = _files(made), _files(shipped("corridor"))
+    assert sorted(ours) == sorted(theirs)
+    stale = [rel for rel in ours if _content(ours[rel]) != _content(theirs[rel])]
+    assert stale == [], f"regenerate: python -m probrob.recordings.shipped corridor ({stale})"
