@@ -36,11 +36,32 @@ def test_the_shipped_recordings_are_those_listed_and_within_the_budget():
         assert (shipped(name) / METRICS_FILE).is_file()
 
 
+def _numbers(node, where=""):
+    """``{path: value}`` of every leaf of a JSON node."""
+    if isinstance(node, dict):
+        return {k: v for key in node for k, v in _numbers(node[key], f"{where}.{key}").items()}
+    if isinstance(node, list):
+        return {k: v for i, x in enumerate(node) for k, v in _numbers(x, f"{where}[{i}]").items()}
+    return {where: node}
+
+
 @pytest.mark.parametrize("name", sorted(SHIPPED))
 def test_replaying_a_shipped_recording_gives_its_stored_metrics(name):
     settings = SHIPPED[name]
     doc = compare_recorded(settings.scenario, shipped(name), settings.estimators)
-    assert document_metrics(doc) == shipped_metrics(name)
+    ours, stored = _numbers(document_metrics(doc)), _numbers(shipped_metrics(name))
+    assert sorted(ours) == sorted(stored)
+    made_with = json.loads((shipped(name) / "recording.json").read_text(encoding="utf-8"))["versions"]
+    import scipy
+
+    if (np.__version__, scipy.__version__) == (made_with["numpy"], made_with["scipy"]):
+        assert ours == stored                # bit for bit with the libraries it was made with
+    else:                                    # another numpy / scipy: the last digits may move
+        for path, value in stored.items():
+            if isinstance(value, float):
+                np.testing.assert_allclose(ours[path], value, rtol=1e-9, atol=1e-12, err_msg=path)
+            else:
+                assert ours[path] == value, path
 
 
 def test_shipped_names_an_unknown_recording_in_one_error():
