@@ -76,19 +76,27 @@ if SIM:
     print(f"{space.rows} x {space.cols} cells x {space.n_orientations} headings = {space.n_states} states")
     print(forward_model)
     print(transitions)
-else:
-    print('PyBullet is not installed: sections 1-4 and 6 render the room live and are skipped; section 5 replays the shipped recordings')
+else:   # run 0 of the shipped recording of `probrob compare localization --fast`, its models
+    from probrob.recordings import EpisodePlayback, shipped
+
+    scenario = EpisodePlayback(shipped("localization"), info=lambda pose, t: {
+        "state_index": scenario.state_space.nearest_state(pose)})
+    space = scenario.state_space
+    forward_model = scenario.space_model()
+    transitions = scenario.transition_model()
+    floor_plan = scenario.describe["map"]
+    print("PyBullet is not installed: the models and the episode come from the recording "
+          "shipped with probrob (the database images of section 2 and section 6 are skipped)")
 
 
 # %%
-if SIM:
-    from probrob.viz.localization import cell_grid, draw_pose, draw_room, draw_state_values
+from probrob.viz.localization import cell_grid, draw_pose, draw_room, draw_state_values
 
-    fig, ax = plt.subplots(figsize=(8, 4.4))
-    draw_room(ax, floor_plan)
-    draw_state_values(ax, space, space.headings_of, cmap="twilight", vmin=0, vmax=8)
-    ax.set_title("the 144 states: one wedge per (cell, heading); grey: walls and furniture")
-    plt.show()
+fig, ax = plt.subplots(figsize=(8, 4.4))
+draw_room(ax, floor_plan)
+draw_state_values(ax, space, space.headings_of, cmap="twilight", vmin=0, vmax=8)
+ax.set_title("the 144 states: one wedge per (cell, heading); grey: walls and furniture")
+plt.show()
 
 
 # %% [markdown]
@@ -104,24 +112,23 @@ if SIM:
 # $\hat x = m + w_{1:k} V_{1:k}$ (`EigenspaceModel.reconstruct`).
 
 # %%
-if SIM:
-    shape = forward_model.image_shape
-    n_show = 7
-    fig, axes = plt.subplots(2, 4, figsize=(11, 4.2))
-    axes = axes.ravel()
-    axes[0].imshow(forward_model.mean_image.reshape(shape), cmap="gray")
-    axes[0].set_title("mean image m", fontsize=9)
-    for i in range(n_show):
-        v = forward_model.components[i].reshape(shape)
-        lim = np.abs(v).max()
-        axes[i + 1].imshow(v, cmap="RdBu_r", vmin=-lim, vmax=lim)
-        axes[i + 1].set_title(f"eigenvector {i + 1}", fontsize=9)
-    for ax in axes:
-        ax.set_xticks([]); ax.set_yticks([])
-    fig.suptitle(f"forward camera: {forward_model.n_components} eigenvectors of {forward_model.n_states} "
-                 f"database images ({shape[1]} x {shape[0]} pixels)")
-    fig.tight_layout()
-    plt.show()
+shape = forward_model.image_shape
+n_show = 7
+fig, axes = plt.subplots(2, 4, figsize=(11, 4.2))
+axes = axes.ravel()
+axes[0].imshow(forward_model.mean_image.reshape(shape), cmap="gray")
+axes[0].set_title("mean image m", fontsize=9)
+for i in range(n_show):
+    v = forward_model.components[i].reshape(shape)
+    lim = np.abs(v).max()
+    axes[i + 1].imshow(v, cmap="RdBu_r", vmin=-lim, vmax=lim)
+    axes[i + 1].set_title(f"eigenvector {i + 1}", fontsize=9)
+for ax in axes:
+    ax.set_xticks([]); ax.set_yticks([])
+fig.suptitle(f"forward camera: {forward_model.n_components} eigenvectors of {forward_model.n_states} "
+             f"database images ({shape[1]} x {shape[0]} pixels)")
+fig.tight_layout()
+plt.show()
 
 
 # %%
@@ -143,6 +150,8 @@ if SIM:
         ax.set_xticks([]); ax.set_yticks([])
     fig.tight_layout()
     plt.show()
+else:
+    print("PyBullet is not installed: the database images are rendered live, skipped")
 
 
 # %% [markdown]
@@ -161,39 +170,38 @@ if SIM:
 # *forward* database, rotated by 90° (the paper reuses it: "the database is still adapted").
 
 # %%
-if SIM:
-    from probrob.localization.kernels import observation_inverse, two_camera_log_likelihood
+from probrob.localization.kernels import observation_inverse, two_camera_log_likelihood
 
-    observation, info = scenario.reset(seed=SEED)
-    d_forward = forward_model.distances(observation.forward)
-    d_side = forward_model.distances(observation.side)[space.rotated(scenario.side_heading_offset)]
-    log_o = two_camera_log_likelihood(observation_inverse(d_forward), observation_inverse(d_side))
-    o_one = np.exp(observation_inverse(d_forward)); o_one /= o_one.sum()
-    o_two = np.exp(log_o - log_o.max()); o_two /= o_two.sum()
-    true_state = info["state_index"]
-    print(f"true state {true_state}; nearest image: state {int(np.argmin(d_forward))} (forward), "
-          f"rank of the truth: {int(np.sum(d_forward < d_forward[true_state]))} (forward), "
-          f"{int(np.sum(o_two > o_two[true_state]))} (both cameras)")
+observation, info = scenario.reset(seed=SEED)
+d_forward = forward_model.distances(observation.forward)
+d_side = forward_model.distances(observation.side)[space.rotated(scenario.side_heading_offset)]
+log_o = two_camera_log_likelihood(observation_inverse(d_forward), observation_inverse(d_side))
+o_one = np.exp(observation_inverse(d_forward)); o_one /= o_one.sum()
+o_two = np.exp(log_o - log_o.max()); o_two /= o_two.sum()
+true_state = info["state_index"]
+print(f"true state {true_state}; nearest image: state {int(np.argmin(d_forward))} (forward), "
+      f"rank of the truth: {int(np.sum(d_forward < d_forward[true_state]))} (forward), "
+      f"{int(np.sum(o_two > o_two[true_state]))} (both cameras)")
 
-    fig, axes = plt.subplots(1, 3, figsize=(15, 3.6))
-    panels = [(d_forward, "viridis", "forward camera: distance d(s)"),
-              (o_one, "magma_r", "O(s) ~ 1/d(s), forward, normalised"),
-              (o_two, "magma_r", "O_1(s) O_2(s), both cameras, normalised")]
-    for ax, (values, cmap, title) in zip(axes, panels):
-        draw_room(ax, floor_plan)
-        mappable = draw_state_values(ax, space, values, cmap=cmap)
-        draw_pose(ax, info["truth"])
-        fig.colorbar(mappable, ax=ax, shrink=0.8)
-        ax.set_title(title, fontsize=10)
-    axes[0].legend(loc="lower right", fontsize=8)
-    fig.tight_layout()
-    plt.show()
+fig, axes = plt.subplots(1, 3, figsize=(15, 3.6))
+panels = [(d_forward, "viridis", "forward camera: distance d(s)"),
+          (o_one, "magma_r", "O(s) ~ 1/d(s), forward, normalised"),
+          (o_two, "magma_r", "O_1(s) O_2(s), both cameras, normalised")]
+for ax, (values, cmap, title) in zip(axes, panels):
+    draw_room(ax, floor_plan)
+    mappable = draw_state_values(ax, space, values, cmap=cmap)
+    draw_pose(ax, info["truth"])
+    fig.colorbar(mappable, ax=ax, shrink=0.8)
+    ax.set_title(title, fontsize=10)
+axes[0].legend(loc="lower right", fontsize=8)
+fig.tight_layout()
+plt.show()
 
-    fig, axes = plt.subplots(1, 2, figsize=(6, 2.2))
-    for ax, image, name in zip(axes, (observation.forward, observation.side), ("forward", "side")):
-        ax.imshow(image, cmap="gray"); ax.set_title(f"{name} camera", fontsize=9)
-        ax.set_xticks([]); ax.set_yticks([])
-    plt.show()
+fig, axes = plt.subplots(1, 2, figsize=(6, 2.2))
+for ax, image, name in zip(axes, (observation.forward, observation.side), ("forward", "side")):
+    ax.imshow(image, cmap="gray"); ax.set_title(f"{name} camera", fontsize=9)
+    ax.set_xticks([]); ax.set_yticks([])
+plt.show()
 
 
 # %% [markdown]
@@ -220,79 +228,77 @@ if SIM:
 # likelihood (`fit_temperature`). The registered comparison (section 5) fits them the same way.
 
 # %%
-if SIM:
-    from probrob.localization import (GrowingNeighbourhoodLocalizer, NearestImageLocalizer,
-                                      ObservationKernel, POMDPLocalizer, PseudoMDPLocalizer,
-                                      StaticNeighbourhoodLocalizer, TwoCameraPOMDPLocalizer,
-                                      episode_scores, fit_temperature)
+from probrob.localization import (GrowingNeighbourhoodLocalizer, NearestImageLocalizer,
+                                  ObservationKernel, POMDPLocalizer, PseudoMDPLocalizer,
+                                  StaticNeighbourhoodLocalizer, TwoCameraPOMDPLocalizer,
+                                  episode_scores, fit_temperature)
 
-    calibration = scenario.calibration_distances(seed=123)      # (n_states, n_states)
-    threshold = float(np.quantile(np.diag(calibration), 0.9))
-    tau = fit_temperature(calibration, np.arange(space.n_states)).scale
-    print(f"growing threshold {threshold:.3f}, softmax tau {tau:.4f}")
+calibration = scenario.calibration_distances("training", seed=123)      # (n_states, n_states)
+threshold = float(np.quantile(np.diag(calibration), 0.9))
+tau = fit_temperature(calibration, np.arange(space.n_states)).scale
+print(f"growing threshold {threshold:.3f}, softmax tau {tau:.4f}")
 
-    methods = {
-        "nearest": NearestImageLocalizer(space, forward_model),
-        "static": StaticNeighbourhoodLocalizer(space, forward_model),
-        "growing": GrowingNeighbourhoodLocalizer(space, forward_model, threshold),
-        "pseudo_mdp": PseudoMDPLocalizer(space, transitions, forward_model),
-        "pomdp": POMDPLocalizer(space, transitions, forward_model),
-        "pomdp_2cam": TwoCameraPOMDPLocalizer(space, transitions, forward_model,
-                                              side_heading_offset=scenario.side_heading_offset),
-        "pomdp_softmax": POMDPLocalizer(space, transitions, forward_model,
-                                        kernel=ObservationKernel.SOFTMAX, kernel_scale=tau),
-    }
+methods = {
+    "nearest": NearestImageLocalizer(space, forward_model),
+    "static": StaticNeighbourhoodLocalizer(space, forward_model),
+    "growing": GrowingNeighbourhoodLocalizer(space, forward_model, threshold),
+    "pseudo_mdp": PseudoMDPLocalizer(space, transitions, forward_model),
+    "pomdp": POMDPLocalizer(space, transitions, forward_model),
+    "pomdp_2cam": TwoCameraPOMDPLocalizer(space, transitions, forward_model,
+                                          side_heading_offset=scenario.side_heading_offset),
+    "pomdp_softmax": POMDPLocalizer(space, transitions, forward_model,
+                                    kernel=ObservationKernel.SOFTMAX, kernel_scale=tau),
+}
 
-    observation, info = scenario.reset(seed=SEED)
-    start = scenario.announced_start
-    episode = [(None, observation, info)]
-    for _ in range(scenario.n_steps):
-        episode.append(scenario.step())
-    truth = np.array([inf["state_index"] for _, _, inf in episode])
+observation, info = scenario.reset(seed=SEED)
+start = scenario.announced_start if SIM else scenario.prior   # recorded as the prior
+episode = [(None, observation, info)]
+for _ in range(scenario.n_steps):
+    episode.append(scenario.step())
+truth = np.array([inf["state_index"] for _, _, inf in episode])
 
-    estimates, cell_mass = {}, {}
-    for name, method in methods.items():
-        method.reset(prior=start)
-        est = [method.update(episode[0][1]).estimate()]
-        masses = [method.belief_.p.reshape(-1, space.n_orientations).sum(axis=1)]
-        for control, obs, _ in episode[1:]:
-            est.append(method.step(control, obs))
-            masses.append(method.belief_.p.reshape(-1, space.n_orientations).sum(axis=1))
-        estimates[name] = np.array([e.info["state_index"] for e in est])
-        cell_mass[name] = np.array(masses)
+estimates, cell_mass = {}, {}
+for name, method in methods.items():
+    method.reset(prior=start)
+    est = [method.update(episode[0][1]).estimate()]
+    masses = [method.belief_.p.reshape(-1, space.n_orientations).sum(axis=1)]
+    for control, obs, _ in episode[1:]:
+        est.append(method.step(control, obs))
+        masses.append(method.belief_.p.reshape(-1, space.n_orientations).sum(axis=1))
+    estimates[name] = np.array([e.info["state_index"] for e in est])
+    cell_mass[name] = np.array(masses)
 
-    rows = ["| method | bad estimation rate | recalibrations | efficiency | teleports |",
-            "| --- | ---: | ---: | ---: | ---: |"]
-    for name, est in estimates.items():
-        s = episode_scores(space, est, truth)
-        rows.append(f"| {name} | {s.bad_estimation_rate:.2f} | {s.recalibrations} | "
-                    f"{s.efficiency:.2f} | {s.teleports} |")
-    display(Markdown("\n".join(rows)))
+rows = ["| method | bad estimation rate | recalibrations | efficiency | teleports |",
+        "| --- | ---: | ---: | ---: | ---: |"]
+for name, est in estimates.items():
+    s = episode_scores(space, est, truth)
+    rows.append(f"| {name} | {s.bad_estimation_rate:.2f} | {s.recalibrations} | "
+                f"{s.efficiency:.2f} | {s.teleports} |")
+display(Markdown("\n".join(rows)))
 
 
 # %%
-if SIM:
-    names = list(methods)
-    wrong = np.array([estimates[n] != truth for n in names])
-    fig, (ax_raster, ax_cells) = plt.subplots(2, 1, figsize=(11, 5.6), sharex=True,
-                                              gridspec_kw={"height_ratios": [1, 1.4]})
-    ax_raster.imshow(wrong, aspect="auto", cmap="Greys", interpolation="nearest")
-    ax_raster.set_yticks(range(len(names)), names)
-    ax_raster.set_title("wrong state estimates (black) per step")
-    cell = space.rows_of * space.cols + space.cols_of          # the cell index of each state
-    steps = np.arange(truth.size)
-    ax_cells.plot(steps, cell[truth], "k-", lw=3, alpha=0.3, label="truth")
-    for name, style in (("nearest", "C0."), ("pomdp", "C4-"), ("pomdp_2cam", "C5--")):
-        ax_cells.plot(steps, cell[estimates[name]], style, label=name)
-    ax_cells.set_ylabel("cell index (row-major)")
-    ax_cells.set_xlabel("step")
-    ax_cells.legend(fontsize=8, ncol=4)
-    ax_cells.set_title("estimated cell: the nearest image jumps across the room (teleportation)")
-    fig.tight_layout()
-    plt.show()
+names = list(methods)
+wrong = np.array([estimates[n] != truth for n in names])
+fig, (ax_raster, ax_cells) = plt.subplots(2, 1, figsize=(11, 5.6), sharex=True,
+                                          gridspec_kw={"height_ratios": [1, 1.4]})
+ax_raster.imshow(wrong, aspect="auto", cmap="Greys", interpolation="nearest")
+ax_raster.set_yticks(range(len(names)), names)
+ax_raster.set_title("wrong state estimates (black) per step")
+cell = space.rows_of * space.cols + space.cols_of          # the cell index of each state
+steps = np.arange(truth.size)
+ax_cells.plot(steps, cell[truth], "k-", lw=3, alpha=0.3, label="truth")
+for name, style in (("nearest", "C0."), ("pomdp", "C4-"), ("pomdp_2cam", "C5--")):
+    ax_cells.plot(steps, cell[estimates[name]], style, label=name)
+ax_cells.set_ylabel("cell index (row-major)")
+ax_cells.set_xlabel("step")
+ax_cells.legend(fontsize=8, ncol=4)
+ax_cells.set_title("estimated cell: the nearest image jumps across the room (teleportation)")
+fig.tight_layout()
+plt.show()
 
-    teleports = {n: episode_scores(space, estimates[n], truth).teleports for n in names}
-    assert teleports["pomdp"] <= teleports["nearest"], teleports
+teleports = {n: episode_scores(space, estimates[n], truth).teleports for n in names}
+assert teleports["pomdp"] <= teleports["nearest"], teleports
 
 
 # %% [markdown]
@@ -303,18 +309,17 @@ if SIM:
 # POMDP (the red arrow is the true pose).
 
 # %%
-if SIM:
-    show_steps = sorted({0, 1, 3, N_STEPS // 2, N_STEPS})
-    fig, axes = plt.subplots(2, len(show_steps), figsize=(3.2 * len(show_steps), 3.6))
-    for row, name in enumerate(("pomdp", "pomdp_2cam")):
-        for ax, t in zip(axes[row], show_steps):
-            ax.imshow(cell_grid(floor_plan, cell_mass[name][t]), origin="lower", cmap="Blues", vmin=0, vmax=1,
-                      extent=(0, space.cols * space.cell_size, 0, space.rows * space.cell_size))
-            draw_pose(ax, episode[t][2]["truth"])
-            ax.set_xticks([]); ax.set_yticks([])
-            ax.set_title(f"{name}, step {t}", fontsize=9)
-    fig.tight_layout()
-    plt.show()
+show_steps = sorted({0, 1, 3, N_STEPS // 2, N_STEPS})
+fig, axes = plt.subplots(2, len(show_steps), figsize=(3.2 * len(show_steps), 3.6))
+for row, name in enumerate(("pomdp", "pomdp_2cam")):
+    for ax, t in zip(axes[row], show_steps):
+        ax.imshow(cell_grid(floor_plan, cell_mass[name][t]), origin="lower", cmap="Blues", vmin=0, vmax=1,
+                  extent=(0, space.cols * space.cell_size, 0, space.rows * space.cell_size))
+        draw_pose(ax, episode[t][2]["truth"])
+        ax.set_xticks([]); ax.set_yticks([])
+        ax.set_title(f"{name}, step {t}", fontsize=9)
+fig.tight_layout()
+plt.show()
 
 
 # %% [markdown]
@@ -401,6 +406,8 @@ if SIM:
               f"(the paper: about {paper[light]:.0%})")
     assert rates["changed"] < rates["training"], rates
     changed.close()
+else:
+    print("PyBullet is not installed: the views and the test base under both lights are rendered live, skipped")
 
 
 # %%

@@ -15,8 +15,9 @@ run without PyBullet.
 from probrob.recordings.codec import RecordingError
 from probrob.recordings.models import ModelRecorder, ReplayScenario
 from probrob.recordings.record import record
+from probrob.recordings.playback import EpisodePlayback
 from probrob.recordings.replay import Recording, compare_recorded
 from probrob.recordings.shipped import shipped
 
 __all__ = ["RecordingError", "ModelRecorder", "ReplayScenario", "record", "Recording",
-           "compare_recorded", "shipped"]
+           "compare_recorded", "shipped", "EpisodePlayback"]
