@@ -73,17 +73,19 @@ if SIM:
 
     scenario = ArmCellScenario("arm_cell", "move_lin", n_steps=N_STEPS, stride=STRIDE)
     frame, info = scenario.reset(seed=SEED)
-else:   # the first frame of the shipped recording of `probrob compare arm --fast` (Move_lin, stride 6)
-    from probrob.recordings import Recording, shipped
+    DT = scenario.dt
+else:   # the episode of the shipped recording of `probrob compare arm --fast` (Move_lin, stride 6)
+    from probrob.recordings import EpisodePlayback, shipped
 
-    recording = Recording(shipped("arm"))
-    scenario, recorded = recording.scenario(0), recording.episode(0)
-    frame, q0 = recorded["episode"]["first_observation"], recorded["episode"]["truth"][0]
-    T_base_flange = forward_kinematics(scenario.dh, q0)       # the truth, as the simulator's info
-    info = {"truth": q0, "T_base_flange": T_base_flange,
-            "T_base_camera": T_base_flange @ scenario.T_flange_camera}
-    print("PyBullet is not installed: the frame comes from the recording shipped with probrob "
-          "(sections 4 and 5 need the live cell and are skipped)")
+    def true_poses(q, t):   # what the simulator's info reports beside the joints
+        T_base_flange = forward_kinematics(IRB120, q)
+        return {"T_base_flange": T_base_flange, "T_base_camera": T_base_flange @ T_flange_camera}
+
+    scenario = EpisodePlayback(shipped("arm"), info=true_poses)
+    T_flange_camera = scenario.T_flange_camera
+    frame, info = scenario.reset()
+    DT = scenario.describe["dt_s"]
+    print("PyBullet is not installed: the frames come from the recording shipped with probrob")
 print(scenario, "\nK =\n", frame.K)
 
 board_pose = estimate_board_pose(frame.rgb[..., ::-1], scenario.board, frame.K)  # OpenCV wants BGR
@@ -181,35 +183,34 @@ assert result.success and norms[-1] < 1e-6
 # with the truth.
 
 # %%
-if SIM:
-    def run(tracker):
-        est = VisualJointEstimator(scenario.board, scenario.T_base_board, scenario.T_flange_camera,
-                                   scenario.dh, tracker=tracker)
-        frame, info = scenario.reset(seed=SEED)
-        est.reset()
-        est.update(frame)
-        cams, truth, joints = [est.last_track_.T_world_camera], [info["T_base_camera"]], [est.estimate().state]
-        for _ in range(scenario.n_steps):
-            dt, frame, info = scenario.step()
-            est.step(dt, frame)
-            cams.append(est.last_track_.T_world_camera)
-            truth.append(info["T_base_camera"])
-            joints.append(est.estimate().state)
-        return np.array(cams), np.array(truth), np.array(joints)
+def run(tracker):
+    est = VisualJointEstimator(scenario.board, scenario.T_base_board, scenario.T_flange_camera,
+                               scenario.dh, tracker=tracker)
+    frame, info = scenario.reset(seed=SEED)
+    est.reset()
+    est.update(frame)
+    cams, truth, joints = [est.last_track_.T_world_camera], [info["T_base_camera"]], [est.estimate().state]
+    for _ in range(scenario.n_steps):
+        dt, frame, info = scenario.step()
+        est.step(dt, frame)
+        cams.append(est.last_track_.T_world_camera)
+        truth.append(info["T_base_camera"])
+        joints.append(est.estimate().state)
+    return np.array(cams), np.array(truth), np.array(joints)
 
 
-    runs = {tracker: run(tracker) for tracker in ("slam", "vo")}
-    t = np.arange(scenario.n_steps + 1) * scenario.dt
-    fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(11, 3.8))
-    cams, truth, _ = runs["slam"]
-    ax0.plot(truth[:, 0, 3], truth[:, 1, 3], "k-", lw=3, alpha=0.4, label="truth")
-    for tracker, (cams, truth, _) in runs.items():
-        ax0.plot(cams[:, 0, 3], cams[:, 1, 3], ".-", label=tracker)
-        ax1.plot(t, 1e3 * np.linalg.norm(cams[:, :3, 3] - truth[:, :3, 3], axis=1), label=tracker)
-    ax0.set_xlabel("x (m)"); ax0.set_ylabel("y (m)"); ax0.set_title("camera position, top view")
-    ax0.legend(); ax0.axis("equal")
-    ax1.set_xlabel("t (s)"); ax1.set_ylabel("camera position error (mm)"); ax1.legend()
-    plt.show()
+runs = {tracker: run(tracker) for tracker in ("slam", "vo")}
+t = np.arange(scenario.n_steps + 1) * DT
+fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(11, 3.8))
+cams, truth, _ = runs["slam"]
+ax0.plot(truth[:, 0, 3], truth[:, 1, 3], "k-", lw=3, alpha=0.4, label="truth")
+for tracker, (cams, truth, _) in runs.items():
+    ax0.plot(cams[:, 0, 3], cams[:, 1, 3], ".-", label=tracker)
+    ax1.plot(t, 1e3 * np.linalg.norm(cams[:, :3, 3] - truth[:, :3, 3], axis=1), label=tracker)
+ax0.set_xlabel("x (m)"); ax0.set_ylabel("y (m)"); ax0.set_title("camera position, top view")
+ax0.legend(); ax0.axis("equal")
+ax1.set_xlabel("t (s)"); ax1.set_ylabel("camera position error (mm)"); ax1.legend()
+plt.show()
 
 
 # %% [markdown]
@@ -229,24 +230,26 @@ if SIM:
     tr = scenario.trajectory
     i = np.arange(scenario.n_steps + 1) * scenario.stride        # the samples the episode rendered
     episode = Trajectory(tr.name, tr.t[i], tr.q[i], tr.T_flange[i], tr.segment[i], tr.active[i])
-    reports = {tracker: evaluate_scenario(episode, joints, forward_kinematics(IRB120, joints))
-               for tracker, (_, _, joints) in runs.items()}
+else:
+    episode = scenario.context[0]     # the same samples, as the recording keeps them for the metrics
+reports = {tracker: evaluate_scenario(episode, joints, forward_kinematics(IRB120, joints))
+           for tracker, (_, _, joints) in runs.items()}
 
-    PAPER_MOVE_LIN = [7.27, 13.78, 21.34, 3.41, 20.11, 7.00, 13.90, 2.60, 2.23, 2.90, 2.59,
-                      11.88, 1.23, 12.60]
-    ROWS = [f"Joint_{j} (mrad)" for j in range(1, 7)] + ["Joints (mrad)", "X (mm)", "Y (mm)",
-            "Z (mm)", "TR (mm)", "Phi (mrad)", "Psi (mrad)", "Theta (mrad)"]
-    columns = {tracker: r.metrics.column() for tracker, r in reports.items()}
-    lines = ["| | slam_ik | vo_ik | paper, Move_lin (whole motion) |", "|---|---:|---:|---:|"]
-    for k, row in enumerate(ROWS):
-        lines.append(f"| {row} | {columns['slam'][k]:.2f} | {columns['vo'][k]:.2f} | {PAPER_MOVE_LIN[k]:.2f} |")
-    split = {tracker: f"{np.mean(np.abs(r.joints_split.bias)):.2f} / {np.mean(r.joints_split.std):.2f}"
-             for tracker, r in reports.items()}
-    lines.append(f"| joint bias / std (mrad, mean over joints) | {split['slam']} | {split['vo']} | 16 / 13.6 (all moves) |")
-    display(Markdown("\n".join(lines)))
-    print({tracker: None if r.crosstalk is None else round(r.crosstalk, 1) for tracker, r in reports.items()},
-          "crosstalk (mrad/m)")
-    assert reports["slam"].metrics.joints_mrad < 20.0, "SLAM + IK should stay well under the paper's 23 mrad here"
+PAPER_MOVE_LIN = [7.27, 13.78, 21.34, 3.41, 20.11, 7.00, 13.90, 2.60, 2.23, 2.90, 2.59,
+                  11.88, 1.23, 12.60]
+ROWS = [f"Joint_{j} (mrad)" for j in range(1, 7)] + ["Joints (mrad)", "X (mm)", "Y (mm)",
+        "Z (mm)", "TR (mm)", "Phi (mrad)", "Psi (mrad)", "Theta (mrad)"]
+columns = {tracker: r.metrics.column() for tracker, r in reports.items()}
+lines = ["| | slam_ik | vo_ik | paper, Move_lin (whole motion) |", "|---|---:|---:|---:|"]
+for k, row in enumerate(ROWS):
+    lines.append(f"| {row} | {columns['slam'][k]:.2f} | {columns['vo'][k]:.2f} | {PAPER_MOVE_LIN[k]:.2f} |")
+split = {tracker: f"{np.mean(np.abs(r.joints_split.bias)):.2f} / {np.mean(r.joints_split.std):.2f}"
+         for tracker, r in reports.items()}
+lines.append(f"| joint bias / std (mrad, mean over joints) | {split['slam']} | {split['vo']} | 16 / 13.6 (all moves) |")
+display(Markdown("\n".join(lines)))
+print({tracker: None if r.crosstalk is None else round(r.crosstalk, 1) for tracker, r in reports.items()},
+      "crosstalk (mrad/m)")
+assert reports["slam"].metrics.joints_mrad < 20.0, "SLAM + IK should stay well under the paper's 23 mrad here"
 
 
 # %% [markdown]
