@@ -75,36 +75,45 @@ print(f"FAST={FAST}: {STEP_DEG:g} degree grid, M = {N_PARTICLES}, {N_STEPS} step
 # camera that detects the object in the first frame, comes from the detections.
 
 # %%
+from probrob.tracking import FULL_GRID, RotationGrid
+
 if SIM:
     from probrob.sim.tracking import TrackingScenario
-    from probrob.tracking import FULL_GRID, RotationGrid
 
     grid = RotationGrid(STEP_DEG)
     scenario = TrackingScenario("tracking_table", OBJECT, n_steps=N_STEPS, grid=grid)
     observation, info = scenario.reset(seed=SEED)
     config = scenario.config
     prior = scenario.prior
-    print(scenario)
-    print("prior components (robot camera frame, m):")
-    for name, mean, cov in zip(prior.names, prior.means, prior.covs):
-        print(f"  {name:10s} mean {np.round(mean, 3)}, std {np.round(np.sqrt(np.diag(cov)), 3)}")
+else:   # run 0 of the shipped recording of `probrob compare tracking --fast`, and its models
+    from probrob.recordings import EpisodePlayback, shipped
 
-    truth_t = info["truth"][:3]          # for the pictures only: the filter never sees it
-    fig, axes = plt.subplots(1, len(observation.views), figsize=(4.2 * len(observation.views), 3.4))
-    for ax, view in zip(axes, observation.views):
-        ax.imshow(view.image, cmap="gray", vmin=0, vmax=1)
-        T_c_cr = np.linalg.inv(view.pose)                     # robot camera frame -> this camera
-        p = T_c_cr[:3, :3] @ truth_t + T_c_cr[:3, 3]
-        u, v = (view.intrinsics @ p)[:2] / p[2]
-        side = view.intrinsics[0, 0] * config.crop_size_m / p[2]
-        ax.add_patch(plt.Rectangle((u - side / 2, v - side / 2), side, side, fill=False, color="C1"))
-        ax.set_title(f"{view.name}: sees the object: {view.sees_object}", fontsize=9)
-        ax.set_xticks([]); ax.set_yticks([])
-    fig.suptitle(f"step 0: the {OBJECT} from the three cameras (orange: the crop about the true position)")
-    fig.tight_layout()
-    plt.show()
-else:
-    print('PyBullet is not installed: sections 0-4 render the scene live and are skipped; section 5 replays the shipped recording')
+    scenario = EpisodePlayback(shipped("tracking"))
+    grid, OBJECT = scenario.grid, scenario.object_name
+    observation, info = scenario.reset()
+    config = scenario.config           # what the filters read of it: crop_size_m, robot_camera
+    prior = scenario.prior
+    print("PyBullet is not installed: the episode and the codebook come from the recording shipped "
+          "with probrob (the rendered viewpoints of sections 1 and 2 are skipped)")
+print(scenario)
+print("prior components (robot camera frame, m):")
+for name, mean, cov in zip(prior.names, prior.means, prior.covs):
+    print(f"  {name:10s} mean {np.round(mean, 3)}, std {np.round(np.sqrt(np.diag(cov)), 3)}")
+
+truth_t = info["truth"][:3]          # for the pictures only: the filter never sees it
+fig, axes = plt.subplots(1, len(observation.views), figsize=(4.2 * len(observation.views), 3.4))
+for ax, view in zip(axes, observation.views):
+    ax.imshow(view.image, cmap="gray", vmin=0, vmax=1)
+    T_c_cr = np.linalg.inv(view.pose)                     # robot camera frame -> this camera
+    p = T_c_cr[:3, :3] @ truth_t + T_c_cr[:3, 3]
+    u, v = (view.intrinsics @ p)[:2] / p[2]
+    side = view.intrinsics[0, 0] * config.crop_size_m / p[2]
+    ax.add_patch(plt.Rectangle((u - side / 2, v - side / 2), side, side, fill=False, color="C1"))
+    ax.set_title(f"{view.name}: sees the object: {view.sees_object}", fontsize=9)
+    ax.set_xticks([]); ax.set_yticks([])
+fig.suptitle(f"step 0: the {OBJECT} from the three cameras (orange: the crop about the true position)")
+fig.tight_layout()
+plt.show()
 
 
 # %% [markdown]
@@ -124,15 +133,18 @@ else:
 
 # %%
 if SIM:
-    from probrob.sim.tracking import render_view_crops
-
     codebook, encoder = scenario.codebook()              # rendered once, then read from the cache
-    print(f"this grid: {grid.shape} = {grid.n_rotations:,} rotations from {grid.n_views:,} renders")
-    print(f"the paper's grid: {FULL_GRID.shape} = {FULL_GRID.n_rotations:,} rotations from "
-          f"{FULL_GRID.n_views:,} renders")
-    print(f"codebook: {codebook.n_rotations:,} rows x {codebook.embedding_dim} dims, "
-          f"{codebook.nbytes / 1e6:.1f} MB (the 5 degree grid: "
-          f"{FULL_GRID.n_rotations * codebook.embedding_dim * 4 / 1e6:.1f} MB), key {codebook.key}")
+else:
+    codebook, encoder = scenario.codebook("pca")         # as the recorded filters asked for it
+print(f"this grid: {grid.shape} = {grid.n_rotations:,} rotations from {grid.n_views:,} renders")
+print(f"the paper's grid: {FULL_GRID.shape} = {FULL_GRID.n_rotations:,} rotations from "
+      f"{FULL_GRID.n_views:,} renders")
+print(f"codebook: {codebook.n_rotations:,} rows x {codebook.embedding_dim} dims, "
+      f"{codebook.nbytes / 1e6:.1f} MB (the 5 degree grid: "
+      f"{FULL_GRID.n_rotations * codebook.embedding_dim * 4 / 1e6:.1f} MB), key {codebook.key}")
+
+if SIM:
+    from probrob.sim.tracking import render_view_crops
 
     views = render_view_crops(scenario.spec, OBJECT, grid, distance_m=config.codebook_distance_m,
                               crop_size_m=config.crop_size_m, crop_pixels=config.crop_pixels)
@@ -150,6 +162,8 @@ if SIM:
     fig.suptitle("rendered viewpoints (in-plane 0), the codebook's input")
     fig.tight_layout()
     plt.show()
+else:
+    print("PyBullet is not installed: the viewpoints are rendered live, skipped")
 
 
 # %% [markdown]
@@ -189,6 +203,8 @@ if SIM:
     ax.set_title("cosine similarity of codebook rows, one elevation ring", fontsize=9)
     fig.colorbar(im, ax=ax)
     plt.show()
+else:
+    print("PyBullet is not installed: the in-plane crops are rendered live, skipped")
 
 
 # %% [markdown]
@@ -259,6 +275,8 @@ if SIM:
     ax1.set_title("right, a neighbour, or an ambiguity", fontsize=9)
     fig.tight_layout()
     plt.show()
+else:
+    print("PyBullet is not installed: the augmented crops are rendered live, skipped")
 
 
 # %% [markdown]
@@ -275,44 +293,43 @@ if SIM:
 # bin: the likelihood keeps only the few viewpoints whose similarity is near the best.
 
 # %%
-if SIM:
-    from probrob.tracking.crops import crop_at, crop_boxes, ray_rotation
-    from probrob.tracking.kernels import observation_likelihood, rotation_likelihood
+from probrob.tracking.crops import crop_at, crop_boxes, ray_rotation
+from probrob.tracking.kernels import cosine_similarity, observation_likelihood, rotation_likelihood
 
-    robot = observation.views[0]
-    R_true = Rotation.from_rotvec(info["truth"][3:6])
-    centers, sides = crop_boxes(robot.intrinsics, truth_t[None], config.crop_size_m)
-    crop = crop_at(robot.image, centers, sides, encoder.crop_shape)
-    s = cosine_similarity(encoder.encode(crop), codebook.embeddings)          # (1, n_rotations)
-    lik = rotation_likelihood(s, 0.05)                                        # P(R^j | T, Z)
-    k_true = int(grid.nearest(ray_rotation(truth_t).T @ R_true.as_matrix()))
-    e_t, a_t, i_t = (int(x) for x in grid.unravel(k_true))
-    print(f"true bin {k_true}: similarity {s[0, k_true]:.3f}, rank {int(np.sum(s[0] > s[0, k_true]))} "
-          f"of {grid.n_rotations:,}; best similarity {s.max():.3f}")
+robot = observation.views[0]
+R_true = Rotation.from_rotvec(info["truth"][3:6])
+centers, sides = crop_boxes(robot.intrinsics, truth_t[None], config.crop_size_m)
+crop = crop_at(robot.image, centers, sides, encoder.crop_shape)
+s = cosine_similarity(encoder.encode(crop), codebook.embeddings)          # (1, n_rotations)
+lik = rotation_likelihood(s, 0.05)                                        # P(R^j | T, Z)
+k_true = int(grid.nearest(ray_rotation(truth_t).T @ R_true.as_matrix()))
+e_t, a_t, i_t = (int(x) for x in grid.unravel(k_true))
+print(f"true bin {k_true}: similarity {s[0, k_true]:.3f}, rank {int(np.sum(s[0] > s[0, k_true]))} "
+      f"of {grid.n_rotations:,}; best similarity {s.max():.3f}")
 
-    # P(Z | T) at the true position against positions a few centimetres off
-    offsets = np.array([[0, 0, 0], [0.03, 0, 0], [0, 0.03, 0], [-0.05, 0.02, 0], [0, 0, 0.15]])
-    c2, s2 = crop_boxes(robot.intrinsics, truth_t + offsets, config.crop_size_m)
-    S_off = cosine_similarity(encoder.encode(crop_at(robot.image, c2, s2, encoder.crop_shape)),
-                              codebook.embeddings)
-    p_z = observation_likelihood(rotation_likelihood(S_off, 0.05))
-    for off, pz in zip(offsets, p_z / p_z[0]):
-        print(f"  particle at truth + {off} m: P(Z | T) / P(Z | T_true) = {pz:.3g}")
+# P(Z | T) at the true position against positions a few centimetres off
+offsets = np.array([[0, 0, 0], [0.03, 0, 0], [0, 0.03, 0], [-0.05, 0.02, 0], [0, 0, 0.15]])
+c2, s2 = crop_boxes(robot.intrinsics, truth_t + offsets, config.crop_size_m)
+S_off = cosine_similarity(encoder.encode(crop_at(robot.image, c2, s2, encoder.crop_shape)),
+                          codebook.embeddings)
+p_z = observation_likelihood(rotation_likelihood(S_off, 0.05))
+for off, pz in zip(offsets, p_z / p_z[0]):
+    print(f"  particle at truth + {off} m: P(Z | T) / P(Z | T_true) = {pz:.3g}")
 
-    extent = (0, 360, -90 - grid.step_deg / 2, 90 + grid.step_deg / 2)
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.2), gridspec_kw={"width_ratios": [0.5, 1, 1]})
-    axes[0].imshow(crop[0], cmap="gray"); axes[0].set_title("robot crop at the truth", fontsize=9)
-    axes[0].set_xticks([]); axes[0].set_yticks([])
-    for ax, values, title in ((axes[1], s, "cosine similarity s_j"),
-                              (axes[2], lik, "P(R_j | T, Z) = Phi(s_j)")):
-        sl = values[0].reshape(grid.shape)[:, :, i_t]
-        im = ax.imshow(sl, origin="lower", aspect="auto", extent=extent, cmap="magma")
-        ax.plot(np.degrees(grid.azimuths()[a_t]), np.degrees(grid.elevations()[e_t]), "c+", ms=14, mew=2)
-        ax.set_xlabel("azimuth (deg)"); ax.set_ylabel("elevation (deg)")
-        ax.set_title(f"{title}, in-plane bin {i_t} (cyan: truth)", fontsize=9)
-        fig.colorbar(im, ax=ax)
-    fig.tight_layout()
-    plt.show()
+extent = (0, 360, -90 - grid.step_deg / 2, 90 + grid.step_deg / 2)
+fig, axes = plt.subplots(1, 3, figsize=(13, 3.2), gridspec_kw={"width_ratios": [0.5, 1, 1]})
+axes[0].imshow(crop[0], cmap="gray"); axes[0].set_title("robot crop at the truth", fontsize=9)
+axes[0].set_xticks([]); axes[0].set_yticks([])
+for ax, values, title in ((axes[1], s, "cosine similarity s_j"),
+                          (axes[2], lik, "P(R_j | T, Z) = Phi(s_j)")):
+    sl = values[0].reshape(grid.shape)[:, :, i_t]
+    im = ax.imshow(sl, origin="lower", aspect="auto", extent=extent, cmap="magma")
+    ax.plot(np.degrees(grid.azimuths()[a_t]), np.degrees(grid.elevations()[e_t]), "c+", ms=14, mew=2)
+    ax.set_xlabel("azimuth (deg)"); ax.set_ylabel("elevation (deg)")
+    ax.set_title(f"{title}, in-plane bin {i_t} (cyan: truth)", fontsize=9)
+    fig.colorbar(im, ax=ax)
+fig.tight_layout()
+plt.show()
 
 
 # %% [markdown]
@@ -342,55 +359,53 @@ if SIM:
 # recorded episode.
 
 # %%
-if SIM:
-    from probrob.experiments.tracking import LOGLIK_FLOOR, TrackingRBPF, pose_errors
+from probrob.experiments.tracking import LOGLIK_FLOOR, TrackingRBPF, pose_errors
 
-    episode = [(None, observation, info)] + [scenario.step() for _ in range(N_STEPS)]
-    truth = np.array([inf["truth"] for _, _, inf in episode])
-    filters = {"multi_view": None, "single_view": (config.robot_camera,)}
-    runs = {}
-    for name, cameras in filters.items():
-        f = TrackingRBPF(codebook, encoder, cameras=cameras, n_particles=N_PARTICLES,
-                         crop_size_m=config.crop_size_m)
-        f.reset(prior=prior, rng=SEED)
-        estimates, beliefs = [f.update(episode[0][1]).estimate()], [f.belief_]
-        for control, obs, _ in episode[1:]:
-            estimates.append(f.step(control, obs))
-            beliefs.append(f.belief_)
-        t_err, r_err = pose_errors(np.array([e.state for e in estimates]), truth)
-        runs[name] = {
-            "t_err": t_err, "r_err": r_err,
-            "t_spread": np.array([1e3 * e.info["translation_spread_m"] for e in estimates]),
-            "r_spread": np.array([e.info["orientation_spread_deg"] for e in estimates]),
-            "loglik": np.maximum([e.belief.log_prob(x) for e, x in zip(estimates, truth)], LOGLIK_FLOOR),
-            "info": [e.info for e in estimates], "first": beliefs[0], "last": beliefs[-1]}
+episode = [(None, observation, info)] + [scenario.step() for _ in range(N_STEPS)]
+truth = np.array([inf["truth"] for _, _, inf in episode])
+filters = {"multi_view": None, "single_view": (config.robot_camera,)}
+runs = {}
+for name, cameras in filters.items():
+    f = TrackingRBPF(codebook, encoder, cameras=cameras, n_particles=N_PARTICLES,
+                     crop_size_m=config.crop_size_m)
+    f.reset(prior=prior, rng=SEED)
+    estimates, beliefs = [f.update(episode[0][1]).estimate()], [f.belief_]
+    for control, obs, _ in episode[1:]:
+        estimates.append(f.step(control, obs))
+        beliefs.append(f.belief_)
+    t_err, r_err = pose_errors(np.array([e.state for e in estimates]), truth)
+    runs[name] = {
+        "t_err": t_err, "r_err": r_err,
+        "t_spread": np.array([1e3 * e.info["translation_spread_m"] for e in estimates]),
+        "r_spread": np.array([e.info["orientation_spread_deg"] for e in estimates]),
+        "loglik": np.maximum([e.belief.log_prob(x) for e, x in zip(estimates, truth)], LOGLIK_FLOOR),
+        "info": [e.info for e in estimates], "first": beliefs[0], "last": beliefs[-1]}
 
-    rows = ["| step | cameras used (multi) | t err multi / single (mm) | R err multi / single (deg) "
-            "| T unimodal (multi) | fusion case (multi) |", "|---:|---|---:|---:|---|---|"]
-    mv, sv = runs["multi_view"], runs["single_view"]
-    for k in range(len(episode)):
-        inf = mv["info"][k]
-        rows.append(f"| {k} | {', '.join(inf.get('cameras_used', ()))} | {mv['t_err'][k]:.1f} / "
-                    f"{sv['t_err'][k]:.1f} | {mv['r_err'][k]:.1f} / {sv['r_err'][k]:.1f} | "
-                    f"{inf['translation_unimodal']} | {inf.get('fusion_case', '-')} |")
-    display(Markdown("\n".join(rows)))
+rows = ["| step | cameras used (multi) | t err multi / single (mm) | R err multi / single (deg) "
+        "| T unimodal (multi) | fusion case (multi) |", "|---:|---|---:|---:|---|---|"]
+mv, sv = runs["multi_view"], runs["single_view"]
+for k in range(len(episode)):
+    inf = mv["info"][k]
+    rows.append(f"| {k} | {', '.join(inf.get('cameras_used', ()))} | {mv['t_err'][k]:.1f} / "
+                f"{sv['t_err'][k]:.1f} | {mv['r_err'][k]:.1f} / {sv['r_err'][k]:.1f} | "
+                f"{inf['translation_unimodal']} | {inf.get('fusion_case', '-')} |")
+display(Markdown("\n".join(rows)))
 
 
 # %%
-if SIM:
-    fig, axes = plt.subplots(1, 5, figsize=(17, 3.2), sharex=True)
-    panels = [("t_err", "translation error (mm)"), ("r_err", "orientation error (deg)"),
-              ("t_spread", "translation spread (mm)"), ("r_spread", "orientation spread (deg)"),
-              ("loglik", "log P(true orientation)")]
-    for ax, (key, label) in zip(axes, panels):
-        for name, style in (("multi_view", "C0-o"), ("single_view", "C1--s")):
-            ax.plot(runs[name][key], style, ms=4, label=name)
-        ax.set_title(label, fontsize=9); ax.set_xlabel("step"); ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
-    axes[4].axhline(0.0, color="0.5", lw=0.8)            # 0: as likely as under a uniform histogram
-    fig.suptitle(f"one approach to the {OBJECT} (seed {SEED}): robot camera only against all three cameras")
-    fig.tight_layout()
-    plt.show()
+fig, axes = plt.subplots(1, 5, figsize=(17, 3.2), sharex=True)
+panels = [("t_err", "translation error (mm)"), ("r_err", "orientation error (deg)"),
+          ("t_spread", "translation spread (mm)"), ("r_spread", "orientation spread (deg)"),
+          ("loglik", "log P(true orientation)")]
+for ax, (key, label) in zip(axes, panels):
+    for name, style in (("multi_view", "C0-o"), ("single_view", "C1--s")):
+        ax.plot(runs[name][key], style, ms=4, label=name)
+    ax.set_title(label, fontsize=9); ax.set_xlabel("step"); ax.grid(alpha=0.3)
+axes[0].legend(fontsize=8)
+axes[4].axhline(0.0, color="0.5", lw=0.8)            # 0: as likely as under a uniform histogram
+fig.suptitle(f"one approach to the {OBJECT} (seed {SEED}): robot camera only against all three cameras")
+fig.tight_layout()
+plt.show()
 
 
 # %% [markdown]
@@ -414,39 +429,38 @@ if SIM:
 # weight.
 
 # %%
-if SIM:
-    fig, axes = plt.subplots(4, 3, figsize=(13, 12), gridspec_kw={"width_ratios": [1.3, 1, 0.9]})
-    row = 0
-    for name in runs:
-        for when in ("first", "last"):
-            b = runs[name][when]
-            step = 0 if when == "first" else N_STEPS
-            p = b.marginal_histogram().reshape(b.grid.shape)
-            e_m, a_m, i_m = np.unravel_index(int(np.argmax(p)), p.shape)
-            e_t, a_t, i_t = (int(x) for x in b.grid.unravel(b.bin_of(Rotation.from_rotvec(truth[step, 3:6]))))
-            ax = axes[row, 0]
-            im = ax.imshow(np.log10(p[:, :, i_m] + 1e-12), origin="lower", aspect="auto", extent=extent,
-                           cmap="viridis", vmin=np.log10(p.max()) - 4, vmax=np.log10(p.max()))
-            ax.plot(np.degrees(b.grid.azimuths()[a_t]), np.degrees(b.grid.elevations()[e_t]),
-                    "c+" if i_t == i_m else "cx", ms=12, mew=2)      # x: the truth is in another slice
-            ax.set_title(f"{name}, step {step}: log10 R at in-plane bin {i_m} (truth's: {i_t})", fontsize=9)
-            ax.set_xlabel("azimuth (deg)"); ax.set_ylabel("elevation (deg)")
-            fig.colorbar(im, ax=ax)
-            ax = axes[row, 1]
-            inplane = p.sum(axis=(0, 1))
-            ax.bar(np.degrees(b.grid.inplanes()), inplane, width=0.9 * b.grid.step_deg)
-            ax.axvline(np.degrees(b.grid.inplanes()[i_t]), color="c", lw=2)
-            ax.set_xlabel("in-plane angle (deg)"); ax.set_title("in-plane marginal", fontsize=9)
-            ax = axes[row, 2]
-            order = np.argsort(b.weights)
-            ax.scatter(b.translations[order, 0], b.translations[order, 2], c=b.weights[order], s=12,
-                       cmap="plasma")
-            ax.plot(truth[step, 0], truth[step, 2], "c+", ms=14, mew=2)
-            ax.set_xlabel("x (m)"); ax.set_ylabel("z (m)")
-            ax.set_title(f"translation particles (M = {b.n})", fontsize=9)
-            row += 1
-    fig.tight_layout()
-    plt.show()
+fig, axes = plt.subplots(4, 3, figsize=(13, 12), gridspec_kw={"width_ratios": [1.3, 1, 0.9]})
+row = 0
+for name in runs:
+    for when in ("first", "last"):
+        b = runs[name][when]
+        step = 0 if when == "first" else N_STEPS
+        p = b.marginal_histogram().reshape(b.grid.shape)
+        e_m, a_m, i_m = np.unravel_index(int(np.argmax(p)), p.shape)
+        e_t, a_t, i_t = (int(x) for x in b.grid.unravel(b.bin_of(Rotation.from_rotvec(truth[step, 3:6]))))
+        ax = axes[row, 0]
+        im = ax.imshow(np.log10(p[:, :, i_m] + 1e-12), origin="lower", aspect="auto", extent=extent,
+                       cmap="viridis", vmin=np.log10(p.max()) - 4, vmax=np.log10(p.max()))
+        ax.plot(np.degrees(b.grid.azimuths()[a_t]), np.degrees(b.grid.elevations()[e_t]),
+                "c+" if i_t == i_m else "cx", ms=12, mew=2)      # x: the truth is in another slice
+        ax.set_title(f"{name}, step {step}: log10 R at in-plane bin {i_m} (truth's: {i_t})", fontsize=9)
+        ax.set_xlabel("azimuth (deg)"); ax.set_ylabel("elevation (deg)")
+        fig.colorbar(im, ax=ax)
+        ax = axes[row, 1]
+        inplane = p.sum(axis=(0, 1))
+        ax.bar(np.degrees(b.grid.inplanes()), inplane, width=0.9 * b.grid.step_deg)
+        ax.axvline(np.degrees(b.grid.inplanes()[i_t]), color="c", lw=2)
+        ax.set_xlabel("in-plane angle (deg)"); ax.set_title("in-plane marginal", fontsize=9)
+        ax = axes[row, 2]
+        order = np.argsort(b.weights)
+        ax.scatter(b.translations[order, 0], b.translations[order, 2], c=b.weights[order], s=12,
+                   cmap="plasma")
+        ax.plot(truth[step, 0], truth[step, 2], "c+", ms=14, mew=2)
+        ax.set_xlabel("x (m)"); ax.set_ylabel("z (m)")
+        ax.set_title(f"translation particles (M = {b.n})", fontsize=9)
+        row += 1
+fig.tight_layout()
+plt.show()
 
 
 # %% [markdown]
