@@ -94,3 +94,42 @@ def test_recording_the_corridor_again_gives_the_shipped_files(tmp_path):
     assert sorted(ours) == sorted(theirs)
     stale = [rel for rel in ours if _content(ours[rel]) != _content(theirs[rel])]
     assert stale == [], f"regenerate: python -m probrob.recordings.shipped corridor ({stale})"
+
+
+def test_playback_steps_through_the_recorded_episode_with_its_models():
+    from probrob.recordings import EpisodePlayback, Recording
+
+    recorded = Recording(shipped("corridor")).episode(1)["episode"]
+    seen = []
+    playback = EpisodePlayback(shipped("corridor"), run=1, info=lambda x, t: (seen.append(t), {"x": x[0]})[1])
+    first, info = playback.reset()
+    assert first == recorded["first_observation"] and info["t"] == 0
+    np.testing.assert_array_equal(info["truth"], recorded["truth"][0])
+    assert playback.n_steps == len(recorded["controls"]) > 0
+    for t in range(1, playback.n_steps + 1):
+        control, observation, info = playback.step()
+        np.testing.assert_array_equal(control, recorded["controls"][t - 1])
+        assert observation == recorded["observations"][t - 1]
+        assert info["t"] == t and info["x"] == recorded["truth"][t][0]
+    assert seen == list(range(playback.n_steps + 1))
+    with pytest.raises(RuntimeError, match="all played"):
+        playback.step()
+    assert playback.corridor_map.length > 0              # a recorded public model
+    with pytest.raises(AttributeError, match="holds no scenario.camera_K"):
+        playback.camera_K
+    with pytest.raises(ValueError, match=r"run: expected an episode index in \[0, 2\)"):
+        EpisodePlayback(shipped("corridor"), run=2)
+
+
+def test_compare_or_replay_replays_the_shipped_recording_with_the_live_metrics(monkeypatch, capsys):
+    from probrob.viz import notebook
+
+    monkeypatch.setattr(notebook, "have_sim", lambda: False)      # as on a Python without PyBullet
+    replayed = notebook.compare_or_replay("corridor", runs=2, seed=3, jobs=1, profile="fast")
+    assert "PyBullet is not installed: 'corridor' replays the recording shipped" in capsys.readouterr().out
+    assert document_metrics(replayed) == shipped_metrics("corridor")
+    pytest.importorskip("pybullet")
+    monkeypatch.setattr(notebook, "have_sim", lambda: True)
+    live = notebook.compare_or_replay("corridor", runs=2, seed=3, jobs=1, profile="fast")
+    assert capsys.readouterr().out == ""
+    assert document_metrics(live) == document_metrics(replayed)
