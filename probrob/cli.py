@@ -241,7 +241,7 @@ def bench_cmd(capability: str | None, json_path: str | None, quick: bool) -> Non
 
 @main.group("exercise")
 def exercise_group() -> None:
-    """Student exercises: list, start, check."""
+    """Student exercises: list, start, check; for instructors: grade, new, gradescope-bundle."""
 
 
 @exercise_group.command("list")
@@ -297,6 +297,10 @@ def exercise_check(timeout_s: float, exercise_id: str, student_dir: str,
 from probrob.formats.commands import register as _register_formats  # noqa: E402
 
 _register_formats(main, _one_line_errors)
+
+from probrob.exercises.grading.cli import add_commands as _add_grading_commands  # noqa: E402
+
+_add_grading_commands(exercise_group, _one_line_errors)   # grade, new, gradescope-bundle
 
 
 if __name__ == "__main__":  # pragma: no cover
