@@ -87,8 +87,8 @@ def _content(path: Path):
     return path.read_bytes()
 
 
+@pytest.mark.sim
 def test_recording_the_corridor_again_gives_the_shipped_files(tmp_path):
-    pytest.importorskip("pybullet")
     made = make_shipped("corridor", tmp_path / "corridor")
     ours, theirs = _files(made), _files(shipped("corridor"))
     assert sorted(ours) == sorted(theirs)
