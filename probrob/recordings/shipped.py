@@ -121,10 +121,26 @@ def make_shipped(name: str, out: str | Path | None = None) -> Path:
     record(settings.scenario, out, runs=settings.runs, seed=settings.seed,
            estimators=list(settings.estimators) if settings.estimators else None,
            options=spec_options, fast=True, overwrite=True)
+    portable_world_paths(out)
     doc = compare_recorded(settings.scenario, out, settings.estimators)
     (out / METRICS_FILE).write_text(json.dumps(document_metrics(doc), indent=1, sort_keys=True)
                                     + "\n", encoding="utf-8")
     return out
+
+
+def portable_world_paths(root: str | Path) -> None:
+    """Write each episode's ``world_path`` of a packaged world as ``worlds/NAME.toml``, so
+    that a shipped recording names no folder of the machine that made it."""
+    from probrob.recordings.layout import write_json_file
+    from probrob.sim.paths import worlds_dir
+
+    worlds = worlds_dir().resolve()
+    for path in sorted(Path(root).glob("episode_*/episode.json")):
+        doc = json.loads(path.read_text(encoding="utf-8"))
+        where = doc.get("world_path")
+        if where is not None and Path(where).resolve().is_relative_to(worlds):
+            doc["world_path"] = "worlds/" + Path(where).resolve().relative_to(worlds).as_posix()
+            write_json_file(path, doc)
 
 
 def document_metrics(doc: dict[str, Any]) -> dict[str, Any]:

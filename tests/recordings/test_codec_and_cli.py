@@ -83,6 +83,7 @@ def _run(*args):
     return result.exit_code, result.output
 
 
+@pytest.mark.sim
 def test_record_then_compare_episodes_equals_the_live_run(tmp_path):
     rec = tmp_path / "rec"
     code, out = _run("record", "corridor", "--runs", "2", "--seed", "4", "--fast", "--out", str(rec))
@@ -94,6 +95,7 @@ def test_record_then_compare_episodes_equals_the_live_run(tmp_path):
     assert metrics_equal(read_json(tmp_path / "doc.json"), live)
 
 
+@pytest.mark.sim
 def test_record_refuses_a_full_folder_and_compare_what_the_recording_fixes(tmp_path):
     rec = tmp_path / "rec"
     assert _run("record", "corridor", "--runs", "1", "--fast", "--out", str(rec))[0] == 0
@@ -109,6 +111,7 @@ def test_record_refuses_a_full_folder_and_compare_what_the_recording_fixes(tmp_p
     assert code == 1 and "the recording is of 'corridor', not 'localization'" in out
 
 
+@pytest.mark.sim
 def test_command_line_errors_are_one_line_and_leave_no_report(tmp_path):
     rec = tmp_path / "rec"
     assert _run("record", "corridor", "--runs", "1", "--fast", "--out", str(rec))[0] == 0
