@@ -11,9 +11,11 @@ in content, by::
     python -m probrob.recordings.shipped corridor   # one
 
 Beside each recording, ``metrics.json`` holds the metrics of its replay (per estimator, as
-in the results document) at the time it was made; a test replays every shipped recording and checks its metrics against
-that file, and re-records the cheapest one and checks it against the shipped files, so a
-change to an estimator or a scenario cannot leave them silently stale.
+in the results document) at the time it was made; a test replays every shipped recording
+and checks its metrics against that file, and re-records the cheapest one and checks it
+against the shipped files, so a change to an estimator or a scenario cannot leave them
+silently stale. Each episode names its world as ``worlds/NAME.toml`` (the packaged world),
+not the folder of the machine that made it.
 """
 
 from __future__ import annotations
