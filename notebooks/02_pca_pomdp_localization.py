@@ -85,6 +85,7 @@ else:   # run 0 of the shipped recording of `probrob compare localization --fast
     forward_model = scenario.space_model()
     transitions = scenario.transition_model()
     floor_plan = scenario.describe["map"]
+    N_STEPS = scenario.n_steps         # the recorded episode's (fast mode's) length
     print("PyBullet is not installed: the models and the episode come from the recording "
           "shipped with probrob (the database images of section 2 and section 6 are skipped)")
 

@@ -90,6 +90,7 @@ else:   # run 0 of the shipped recording of `probrob compare tracking --fast`, a
 
     scenario = EpisodePlayback(shipped("tracking"))
     grid, OBJECT = scenario.grid, scenario.object_name
+    N_STEPS = scenario.n_steps         # the recorded episode's (fast mode's) length
     observation, info = scenario.reset()
     config = scenario.config           # what the filters read of it: crop_size_m, robot_camera
     prior = scenario.prior
