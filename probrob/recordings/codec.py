@@ -23,8 +23,8 @@ Nodes (every other JSON value -- null, true/false, a number, a string -- is itse
 ``{"$enum": "mod:Cls", "value": node}``       an Enum member, ``Cls(value)``
 ``{"$object": "mod:Cls", "fields": {...}}``   a dataclass (its ``init`` fields) or a class of
                                               :data:`INIT_ARGS`: ``Cls(**fields)``
-``{"$sparse": "csr", "shape", "data",         a ``scipy.sparse.csr_matrix``
-"indices", "indptr"}``
+``{"$sparse": "csr", ...}``                   a ``scipy.sparse.csr_matrix`` from its
+                                              ``shape``, ``data``, ``indices``, ``indptr``
 ``{"$saved": "mod:Cls", "file": name}``       a fitted model of :data:`SAVED`, written by its
                                               own ``save(path)`` (``.npz``), read by
                                               ``Cls.load(path)``
