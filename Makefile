@@ -32,7 +32,8 @@ test: $(STAMP)
 # The quick job on another Python, without PyBullet (CI runs it on 3.12):
 #   make test-quick PYTHON=python3.12 VENV=.venv-py3.12 EXTRAS=test
 QUICK_TESTS ?= tests/core tests/geometry tests/corridor tests/localization tests/tracking \
-	tests/arm tests/cooperative tests/recovery tests/testing tests/recordings tests/test_notebooks.py
+	tests/arm tests/cooperative tests/recovery tests/testing tests/exercises_grading tests/recordings \
+	tests/test_notebooks.py
 test-quick: $(STAMP)
 	$(BIN)/python -m pytest -q $(QUICK_TESTS)
 
