@@ -1,4 +1,4 @@
-"""The ``probrob`` command: list, compare, bench, exercise.
+"""The ``probrob`` command: list, compare, report, bench, exercise.
 
 Errors a user can cause (an unknown scenario or estimator, a missing or malformed world
 file, a bad option value) end as one line on stderr, ``probrob: error: ...``, and exit
@@ -183,6 +183,9 @@ def compare_cmd(scenario: str, estimators: tuple[str, ...], runs: int | None, se
     doc = compare(spec, names, runs=runs, seed=seed, jobs=jobs, dask_scheduler=dask_scheduler,
                   world=world, options=options, profile=profile, fast=fast, progress=_interactive())
     out = Path(out_dir) if out_dir is not None else Path("results") / spec.name
+    from probrob.report import add_report
+
+    add_report(doc, out)                # report.html; the document gains the world's scene
     if no_figures:
         out.mkdir(parents=True, exist_ok=True)
         write_json(doc, out / "results.json")
@@ -273,6 +276,12 @@ def exercise_check(timeout_s: float, exercise_id: str, student_dir: str,
                               timeout_s=timeout_s))
     if code:
         sys.exit(code)
+
+
+from probrob.report.command import report_cmd  # noqa: E402
+
+main.add_command(report_cmd)
+report_cmd.callback = _one_line_errors(report_cmd.callback)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -16,7 +16,7 @@ import pytest
 PKG = Path(__file__).resolve().parents[1] / "probrob"
 CAPABILITIES = ("corridor", "localization", "tracking", "arm", "recovery", "cooperative")
 LAYER = {"core": 1, "geometry": 1.5, **{c: 2 for c in CAPABILITIES}, "sim": 3, "experiments": 4,
-         "viz": 5, "cli": 5, "testing": 5, "bench": 5, "exercises": 5}
+         "viz": 5, "cli": 5, "testing": 5, "bench": 5, "exercises": 5, "report": 5}
 #: What the shared layer may import besides probrob.core: numpy, scipy and the standard library.
 GEOMETRY_THIRD_PARTY = ("numpy", "scipy")
 # probrob.testing is imported by exercise tests only; capability *tests* live in tests/.

@@ -42,8 +42,9 @@ CASES: dict[str, tuple[str, dict]] = {
 #: Parts of ``traces`` that are drawings of the run (belief snapshots) rather than results.
 FIGURE_KEYS = ("snapshots",)
 #: Top-level keys the document gained after the recording (the run's configuration, typed
-#: options and the profile's name); ``fast`` was recorded and stays compared.
-ADDED_KEYS = ("options", "profile")
+#: options and the profile's name, and the world's 3-D scene that ``probrob compare`` adds
+#: for its report); ``fast`` was recorded and stays compared.
+ADDED_KEYS = ("options", "profile", "scene")
 
 
 def stripped(doc: dict) -> dict:

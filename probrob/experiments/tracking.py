@@ -231,13 +231,44 @@ def describe_tracking(scenario: Any) -> dict:
     return scenario.describe()
 
 
+#: Translation particles a snapshot keeps (the heaviest), and bins per Euler-angle marginal.
+SNAPSHOT_PARTICLES = 60
+SNAPSHOT_ANGLE_BINS = 36
+
+
+def orientation_marginals(belief: Any, bins: int = SNAPSHOT_ANGLE_BINS) -> dict[str, list[float]]:
+    """The orientation histogram's marginals over the xyz Euler angles of its bins (degrees).
+
+    ``sum_m w_m P_m(R_k)`` (the marginal histogram, computed here without touching the
+    belief's cache) summed into ``bins`` bins of each angle: keys ``roll``, ``pitch``,
+    ``yaw`` (probabilities, each sums to one) and ``edges_deg`` of each.
+    """
+    p = (belief.weights @ np.asarray(belief.histograms, dtype=np.float64)).astype(np.float64)
+    p /= p.sum()
+    angles = Rotation.from_matrix(belief.bin_matrices(np.arange(p.size))).as_euler("xyz", degrees=True)
+    out: dict[str, list[float]] = {}
+    for k, (name, lim) in enumerate((("roll", 180.0), ("pitch", 90.0), ("yaw", 180.0))):
+        hist, edges = np.histogram(angles[:, k], bins=bins, range=(-lim, lim), weights=p)
+        out[name], out[f"{name}_edges_deg"] = hist.tolist(), edges.tolist()
+    return out
+
+
 def snapshot_tracking(belief: Any) -> dict:
-    """Generic Gaussian keys (translation x) plus the translation mean and the spreads."""
+    """Generic Gaussian keys (translation x) plus the translation mean and the spreads, the
+    heaviest :data:`SNAPSHOT_PARTICLES` translation particles (``particles``, metres, and
+    ``particle_weights``) and :func:`orientation_marginals` (for the report's viewer)."""
     b = belief.belief if isinstance(belief, _OrientationDensity) else belief
     mean, cov = np.asarray(b.translation_mean()), np.asarray(b.translation_cov())
-    return {"kind": "gaussian", "mean": float(mean[0]), "std": float(math.sqrt(max(cov[0, 0], 0))),
-            "translation_mean": mean.tolist(),
-            "translation_spread_m": float(math.sqrt(max(np.trace(cov), 0.0)))}
+    out = {"kind": "gaussian", "mean": float(mean[0]), "std": float(math.sqrt(max(cov[0, 0], 0))),
+           "translation_mean": mean.tolist(),
+           "translation_spread_m": float(math.sqrt(max(np.trace(cov), 0.0)))}
+    if hasattr(b, "translations") and hasattr(b, "histograms"):
+        w = np.asarray(b.weights, dtype=np.float64)
+        keep = np.argsort(-w, kind="stable")[:SNAPSHOT_PARTICLES]
+        out["particles"] = np.asarray(b.translations, dtype=np.float64)[keep].tolist()
+        out["particle_weights"] = w[keep].tolist()
+        out["orientation"] = orientation_marginals(b)
+    return out
 
 
 # -- metrics ---------------------------------------------------------------------------------
