@@ -34,7 +34,7 @@ extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
     "sphinx.ext.napoleon",
-    "sphinx.ext.mathjax",
+    "mathml",                      # docs/_ext: math as MathML at build time (no MathJax, no CDN)
     "sphinx.ext.viewcode",
     "plain_docstrings",            # docs/_ext: `belief_` and |x| in plain docstring text
 ]
@@ -123,7 +123,36 @@ def _exercise_table() -> str:
     return "\n".join(rows) + "\n"
 
 
+# The corridor's interactive report (probrob.report) is built from the committed results
+# document at every docs build (no comparison runs) and copied to the site's root.
+EXTRA = DOCS / "generated" / "extra"
+
+
+def _corridor_report() -> str:
+    doc_path = STATIC / "corridor_results.json"
+    if not doc_path.is_file():
+        return _placeholder("the interactive report (`docs/_static/corridor_results.json`)")
+    from probrob.experiments import read_json
+    from probrob.report import attach_scene, write_report_html
+
+    doc = read_json(doc_path)
+    doc["world"] = str(ROOT / "worlds" / Path(str(doc.get("world", "corridor.toml"))).name)
+    try:
+        attach_scene(doc)                 # the world's cameras and bodies (needs pybullet)
+    except ImportError:
+        pass
+    page = write_report_html(doc, EXTRA / "corridor_report.html")
+    size = page.stat().st_size / 1e6
+    return (f"The same results as an interactive page ({size:.1f} MB, works offline): sort "
+            "the table, zoom and hover the figures, toggle filters in the legends, step through "
+            "the beliefs with the slider or the play button, turn the corridor in 3-D.\n\n"
+            "```{raw} html\n<p><a href=\"corridor_report.html\">Open the report on its own "
+            "page.</a></p>\n<iframe src=\"corridor_report.html\" title=\"corridor report\" "
+            "style=\"width:100%;height:900px;border:1px solid #ccc\" loading=\"lazy\"></iframe>\n```\n")
+
+
 myst_substitutions = {
+    "corridor_report": _corridor_report(),
     "exercise_table": _exercise_table(),
     "corridor_results": _corridor_results(),
     "corridor_figure": _figure(
@@ -166,4 +195,6 @@ try:
 except ImportError:                  # the docs extra installs it; fall back quietly
     html_theme = "alabaster"
 html_static_path = ["_static"]
+html_math_renderer = "mathml"
+html_extra_path = [str(EXTRA)]
 html_title = f"probrob {release}"

@@ -53,6 +53,7 @@ from __future__ import annotations
 
 import functools
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -245,7 +246,9 @@ def orientation_marginals(belief: Any, bins: int = SNAPSHOT_ANGLE_BINS) -> dict[
     """
     p = (belief.weights @ np.asarray(belief.histograms, dtype=np.float64)).astype(np.float64)
     p /= p.sum()
-    angles = Rotation.from_matrix(belief.bin_matrices(np.arange(p.size))).as_euler("xyz", degrees=True)
+    with warnings.catch_warnings():           # bins at pitch +-90 deg: roll absorbs yaw
+        warnings.simplefilter("ignore", UserWarning)
+        angles = Rotation.from_matrix(belief.bin_matrices(np.arange(p.size))).as_euler("xyz", degrees=True)
     out: dict[str, list[float]] = {}
     for k, (name, lim) in enumerate((("roll", 180.0), ("pitch", 90.0), ("yaw", 180.0))):
         hist, edges = np.histogram(angles[:, k], bins=bins, range=(-lim, lim), weights=p)

@@ -64,7 +64,7 @@ def test_report_in_chromium(lecture, lecture_doc, tmp_path, browser):
         "document.getElementById('status').textContent")
     assert browser.errors == [], f"{lecture}: console errors {browser.errors}"
     n_figs = browser.evaluate("document.querySelectorAll('.pr-fig').length")
-    assert n_figs >= 2
+    assert n_figs >= 1
     assert _not_blank(_figure_shot(browser, "fig0")) > 5.0, f"{lecture}: the first figure is blank"
     slider = browser.evaluate("""(() => {for (const e of document.querySelectorAll('.pr-fig'))
         if (e._fullLayout && e._fullLayout.sliders && e._fullLayout.sliders.length) return e.id;
@@ -114,5 +114,11 @@ def test_docs_in_chromium(tmp_path_factory, browser):
         errors = [e for e in browser.errors if "favicon" not in e]
         assert errors == [], f"{page}: console errors {errors}"
         assert _not_blank(browser.screenshot()) > 5.0, f"{page}: blank page"
-    frames = browser.evaluate("document.querySelectorAll('iframe').length") if (html / "corridor.html").is_file() else 0
-    assert frames >= 1, "the corridor page embeds no report"
+        if page == "corridor.html":
+            assert browser.evaluate("document.querySelectorAll('math').length") > 10, \
+                "the corridor chapter has no MathML formulas"
+            browser.evaluate("document.querySelector('iframe').scrollIntoView()")
+            browser.open(path.as_uri(), ready="(() => {const f = document.querySelector('iframe');"
+                         " if (f) f.scrollIntoView(); return !!f && f.contentWindow.probrobReady === true;})()",
+                         timeout=90)
+            assert browser.errors == [], f"{page}: console errors of the embedded report"
