@@ -246,6 +246,45 @@ display(error_over_time(doc))
 display(belief_snapshots(doc, n_panels=4))
 
 # %% [markdown]
+# ## 4b. Interactive: the report's viewers, and a short episode to rerun
+#
+# `probrob compare corridor` also writes `report.html` (one offline page: the sortable table,
+# the errors and spreads over time, the belief with a step slider and a play button, the
+# world in 3-D); `probrob report results.json` rebuilds it from the results document.
+# `show_report` shows the same figures here (zoom, hover, click the legend to toggle an
+# estimator). The panel below reruns a short episode with the values you pick.
+
+# %%
+from probrob.report.notebook import rerun_panel, show_report
+
+show_report(doc, ["belief", "world"]);
+
+# %%
+import ipywidgets as widgets
+
+from probrob.corridor import ParticleFilter
+
+
+def short_corridor(n_particles: int, bandwidth_m: float, seed: int) -> dict:
+    """One fast corridor episode: the grid filter and a particle filter of your size and kernel."""
+    def particle(scenario):
+        return ParticleFilter(scenario.corridor_map, scenario.odometry_noise, scenario.detector_model,
+                              n_particles=n_particles, bandwidth_m=bandwidth_m)
+
+    return compare("corridor", estimators={"grid": "grid", "particle": particle}, runs=1,
+                   seed=seed, profile="fast")
+
+
+panel = rerun_panel(
+    short_corridor,
+    n_particles=widgets.IntSlider(value=300 if FAST else 3000, min=50, max=5000, step=50, description="particles"),
+    bandwidth_m=widgets.FloatSlider(value=0.02, min=0.0, max=0.3, step=0.01, description="kernel (m)"),
+    seed=widgets.IntSlider(value=SEED, min=0, max=20, description="seed"))
+display(panel)
+short = panel.rerun()
+assert set(short["estimators"]) == {"grid", "particle"}
+
+# %% [markdown]
 # ## 5. Where to go next
 #
 # * Change the world: copy `worlds/corridor.toml`, move a door or make the detector worse

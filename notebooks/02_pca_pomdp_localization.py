@@ -387,6 +387,39 @@ display(Markdown(metrics_table(dark, timing=False)))
 scenario.close()
 
 # %% [markdown]
+# ## 6b. Interactive: the report's viewers, and a short episode to rerun
+#
+# `probrob compare localization` also writes `report.html` (one offline page: the sortable table,
+# the errors and spreads over time, the belief with a step slider and a play button, the
+# world in 3-D); `probrob report results.json` rebuilds it from the results document.
+# `show_report` shows the same figures here (zoom, hover, click the legend to toggle an
+# estimator). The panel below reruns a short episode with the values you pick.
+
+# %%
+from probrob.report.notebook import rerun_panel, show_report
+
+show_report(doc, ["belief", "world"]);
+
+# %%
+import ipywidgets as widgets
+
+
+def short_localization(cameras: int, softmax: bool, seed: int) -> dict:
+    """One fast episode of the POMDP localizer with one or two cameras (softmax kernel or not)."""
+    name = "pomdp" + ("_2cam" if cameras == 2 else "") + ("_softmax" if softmax else "")
+    return compare("localization", estimators=[name, "nearest"], runs=1, seed=seed, profile="fast")
+
+
+panel = rerun_panel(
+    short_localization,
+    cameras=widgets.Dropdown(options=[1, 2], value=2, description="cameras"),
+    softmax=widgets.Checkbox(value=False, description="softmax kernel (image noise)"),
+    seed=widgets.IntSlider(value=0, min=0, max=20, description="seed"))
+display(panel)
+short = panel.rerun()
+assert "pomdp_2cam" in short["estimators"]
+
+# %% [markdown]
 # ## 7. Where to go next
 #
 # * Write the kernels yourself: `probrob exercise start eigenspace_distance mywork/` (the

@@ -473,3 +473,38 @@ scenario.close()
 # * A harder object: `OBJECT = "mug"` (its handle is hidden from some sides) or a nearly
 #   symmetric one, `"cube"` or `"soccerball"`, whose orientation error is large while ADD-S
 #   stays small.
+
+# %% [markdown]
+# ## 9. Interactive: the report's viewers, and a short episode to rerun
+#
+# `probrob compare tracking` also writes `report.html` (one offline page: the sortable table,
+# the errors and spreads over time, the belief with a step slider and a play button, the
+# world in 3-D); `probrob report results.json` rebuilds it from the results document.
+# `show_report` shows the same figures here (zoom, hover, click the legend to toggle an
+# estimator). The panel below reruns a short episode with the values you pick.
+
+# %%
+from probrob.report.notebook import rerun_panel, show_report
+
+show_report(doc, ["belief", "world"]);
+
+# %%
+import ipywidgets as widgets
+
+
+def short_tracking(cameras: int, obj: str, seed: int) -> dict:
+    """One fast tracking episode: the single-view filter (1 camera) or the multi-view (3)."""
+    name = "single_view" if cameras == 1 else "multi_view"
+    return compare("tracking", estimators=[name], runs=1, seed=seed, profile="fast",
+                   options={"objects": (obj,)})
+
+
+panel = rerun_panel(
+    short_tracking,
+    cameras=widgets.Dropdown(options=[1, 3], value=3, description="cameras"),
+    obj=widgets.Dropdown(options=["duck", "cube", "mug", "teddy"], value="duck", description="object"),
+    seed=widgets.IntSlider(value=0, min=0, max=20, description="seed"))
+display(panel)
+short = panel.rerun()
+assert list(short["estimators"]) == ["multi_view"]
+

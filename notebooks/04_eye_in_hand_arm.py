@@ -231,6 +231,36 @@ print({tracker: None if r.crosstalk is None else round(r.crosstalk, 1) for track
 assert reports["slam"].metrics.joints_mrad < 20.0, "SLAM + IK should stay well under the paper's 23 mrad here"
 
 # %% [markdown]
+# ## 5b. Interactive: the report's viewers, and a short episode to rerun
+#
+# `probrob compare arm` also writes `report.html` (one offline page: the sortable table,
+# the errors and spreads over time, the belief with a step slider and a play button, the
+# world in 3-D); `probrob report results.json` rebuilds it from the results document.
+# `show_report` shows the same figures here (zoom, hover, click the legend to toggle an
+# estimator). The panel below reruns a short episode with the values you pick.
+
+# %%
+import ipywidgets as widgets
+
+from probrob.experiments import compare
+from probrob.report.notebook import rerun_panel
+
+
+def short_arm(motion: str, seed: int) -> dict:
+    """One fast eye-in-hand episode of the chosen motion (the world's cameras and the flange paths)."""
+    return compare(motion, runs=1, seed=seed, profile="fast")
+
+
+panel = rerun_panel(
+    short_arm,
+    motion=widgets.Dropdown(options=["arm", "arm_move_rot", "arm_move_j", "arm_move_rnd"], value="arm",
+                            description="motion"),
+    seed=widgets.IntSlider(value=0, min=0, max=20, description="seed"))
+display(panel)
+short = panel.rerun()
+assert short["scene"]["trajectories"]["truth"], "the flange path is in the document"
+
+# %% [markdown]
 # ## 6. Where to go next
 #
 # * Write the kernels yourself: `probrob exercise start lm_step mywork/` (eq. 1),

@@ -479,6 +479,36 @@ fig.tight_layout()
 plt.show()
 
 # %% [markdown]
+# ## 6b. Interactive: the report's viewers, and a short episode to rerun
+#
+# `probrob compare recovery` also writes `report.html` (one offline page: the sortable table,
+# the errors and spreads over time, the belief with a step slider and a play button, the
+# world in 3-D); `probrob report results.json` rebuilds it from the results document.
+# `show_report` shows the same figures here (zoom, hover, click the legend to toggle an
+# estimator). The panel below reruns a short episode with the values you pick.
+
+# %%
+import ipywidgets as widgets
+
+from probrob.experiments import compare
+from probrob.report.notebook import rerun_panel
+
+
+def short_recovery(workpiece: str, seed: int) -> dict:
+    """The fast recovery comparison (every fault set once) on the chosen workpiece."""
+    return compare("recovery", runs=1, seed=seed, profile="fast", options={"workpiece": workpiece})
+
+
+panel = rerun_panel(
+    short_recovery,
+    workpiece=widgets.Dropdown(options=["wedge", "box", "l_block", "hex_prism", "plate"], value="wedge",
+                               description="workpiece"),
+    seed=widgets.IntSlider(value=0, min=0, max=20, description="seed"))
+display(panel)
+if not FAST:              # about a minute even in the fast profile (calibration included)
+    panel.rerun()
+
+# %% [markdown]
 # Read the table with its failure modes in mind. Without error handling a fault either stops
 # the recognition (no pose: a failure, but an honest one) or, worse, yields a **wrong pose
 # that is accepted**, which the robot would try to grasp. Indicators alone turn many of those

@@ -406,6 +406,38 @@ display(error_bars(doc))
 display(team_poses(doc))
 
 # %% [markdown]
+# ## 7b. Interactive: the report's viewers, and a short episode to rerun
+#
+# `probrob compare cooperative` also writes `report.html` (one offline page: the sortable table,
+# the errors and spreads over time, the belief with a step slider and a play button, the
+# world in 3-D); `probrob report results.json` rebuilds it from the results document.
+# `show_report` shows the same figures here (zoom, hover, click the legend to toggle an
+# estimator). The panel below reruns a short episode with the values you pick.
+
+# %%
+from probrob.report.notebook import rerun_panel, show_report
+
+show_report(doc, ["belief"]);
+
+# %%
+import ipywidgets as widgets
+
+
+def short_team(dataset: str, seed: int) -> dict:
+    """The fast cooperative comparison on one data set (its first snapshot, three robots)."""
+    return compare("cooperative", runs=1, seed=seed, profile="fast", options={"datasets": (dataset,)})
+
+
+panel = rerun_panel(
+    short_team,
+    dataset=widgets.Dropdown(options=["coop_room", "coop_lab", "coop_corridor", "coop_clutter", "coop_far"],
+                             value="coop_room", description="data set"),
+    seed=widgets.IntSlider(value=SEED, min=0, max=20, description="seed"))
+display(panel)
+short = panel.rerun()
+assert short["estimators"]
+
+# %% [markdown]
 # ## 8. Where to go next
 #
 # * Write the two kernels yourself: `probrob exercise start projective_association mywork/`

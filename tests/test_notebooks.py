@@ -86,6 +86,8 @@ def test_notebook_runs_in_fast_mode(path, tmp_path, monkeypatch):
 def test_docs_build_without_warnings(tmp_path):
     pytest.importorskip("sphinx")
     pytest.importorskip("myst_nb")
+    pytest.importorskip("latex2mathml", reason="the docs extra's latex2mathml typesets the math "
+                        "(docs/_ext/mathml.py)")
     src = tmp_path / "docs"
     shutil.copytree(ROOT / "docs", src, ignore=shutil.ignore_patterns("_build", "generated"))
     out = tmp_path / "html"
