@@ -271,8 +271,7 @@ def short_corridor(n_particles: int, bandwidth_m: float, seed: int) -> dict:
         return ParticleFilter(scenario.corridor_map, scenario.odometry_noise, scenario.detector_model,
                               n_particles=n_particles, bandwidth_m=bandwidth_m)
 
-    return compare("corridor", estimators={"grid": "grid", "particle": particle}, runs=1,
-                   seed=seed, profile="fast")
+    return compare("corridor", estimators=["grid", particle], runs=1, seed=seed, profile="fast")
 
 
 panel = rerun_panel(

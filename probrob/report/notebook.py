@@ -74,9 +74,15 @@ class RerunPanel:
     def rerun(self) -> dict:
         """Call ``run(**values)``, show its document in the output area and return it."""
         self.output.clear_output(wait=True)
+        self.doc = self.run(**self.values())     # errors reach the caller (Output would hide them)
+        failed = None
         with self.output:
-            self.doc = self.run(**self.values())
-            self.show(self.doc)
+            try:
+                self.show(self.doc)
+            except Exception as exc:            # noqa: BLE001 -- re-raised below, outside Output
+                failed = exc
+        if failed is not None:
+            raise failed
         return self.doc
 
     def _ipython_display_(self) -> None:

@@ -1,0 +1,197 @@
+"""probrob.report: the page is drawn from the document alone, offline, and draws what it says.
+
+The figures are checked in the page's own packed JSON (what the browser will draw), so a
+wrong step, a transposed map, a frustum looking the wrong way or a lost estimator fails here
+without a browser; tests/report/test_browser.py then looks at the page in Chromium.
+"""
+
+from __future__ import annotations
+
+import base64
+import gzip
+import json
+import math
+import re
+
+import numpy as np
+import pytest
+
+from probrob.report import attach_scene, build_report, write_report_html
+from probrob.report.beliefs import density_xy, map_viewer
+from probrob.report.scene import flange_positions, frustum_lines
+from probrob.report.slider import STEP_PREFIX, animated
+
+MAX_BYTES = 5_000_000
+
+
+def _figures(page: str) -> list[dict]:
+    packed = re.search(r"id='figures'>([^<]+)</script>", page).group(1)
+    return json.loads(gzip.decompress(base64.b64decode(packed)))
+
+
+def test_corridor_page_is_offline_small_and_complete(lecture_doc):
+    doc = attach_scene(dict(lecture_doc("corridor")))
+    page = build_report(doc)
+    assert len(page.encode()) < MAX_BYTES
+    assert not re.search(r"<script[^>]+src=|<link[^>]+href=['\"]?https?:", page), "the page fetches something"
+    text = re.sub(r"(id='(plotlyjs|figures)'>)[^<]+", r"\1", page)      # the packed data aside
+    assert "cdn" not in text.lower() and "http" not in text
+    for name in doc["estimators"]:                     # the table has every estimator and metric
+        assert f"<td data-value='{name}'>{name}</td>" in page
+    assert "final_position_error_m" in page and str(doc["run_seeds"][0]) in page
+    assert doc["versions"]["numpy"] in page
+    js = gzip.decompress(base64.b64decode(re.search(r"id='plotlyjs'>([^<]+)</script>", page).group(1)))
+    from plotly.offline import get_plotlyjs
+
+    assert js.decode() == get_plotlyjs()                # the whole plotly.js, inlined once
+    figs = _figures(page)
+    per_run = [f for f in figs if "each of" in f["layout"]["title"]["text"] and "error" in f["layout"]["title"]["text"]]
+    assert len(per_run) == 1
+    # one line per (estimator, run), values as in the document
+    assert len(per_run[0]["data"]) == len(doc["estimators"]) * doc["runs"]
+    grid_run1 = [t for t in per_run[0]["data"] if t["name"] == "grid"][1]
+    np.testing.assert_allclose(grid_run1["y"], doc["traces"]["error"]["grid"][1], rtol=1e-5)
+
+
+def test_belief_slider_frames_are_the_snapshot_steps(lecture_doc):
+    doc = lecture_doc("corridor")
+    fig = next(f for f in _figures(build_report(doc)) if f.get("frames"))
+    steps = doc["traces"]["snapshot_steps"]
+    assert [fr["name"] for fr in fig["frames"]] == [str(s) for s in steps]
+    assert [s["label"] for s in fig["layout"]["sliders"][0]["steps"]] == [str(s) for s in steps]
+    k = len(steps) // 2
+    frame = fig["frames"][k]
+    assert frame["layout"]["title"]["text"].endswith(f"{STEP_PREFIX}{steps[k]}")
+    truth = next(t for t in frame["data"] if t["name"] == "truth")
+    assert truth["x"][0] == pytest.approx(doc["traces"]["truth"][0][steps[k]][0], rel=1e-5)
+    grid = next(t for t in frame["data"] if t["name"] == "grid")
+    np.testing.assert_allclose(grid["y"], doc["traces"]["snapshots"]["grid"][k]["density"], rtol=1e-5)
+    assert {b["label"] for b in fig["layout"]["updatemenus"][-1]["buttons"]} == {"play", "pause"}
+
+
+def test_densities_integrate_to_one():
+    x, y = density_xy({"kind": "gaussian", "mean": 2.0, "std": 0.3}, 0.0, 4.0)
+    assert np.trapezoid(y, x) == pytest.approx(1.0, abs=1e-3)
+    edges, dens = [0.0, 1.0, 3.0], [0.2, 0.4]
+    x, y = density_xy({"kind": "particle", "edges": edges, "density": dens}, 0, 3)
+    assert x == [0.0, 1.0, 1.0, 3.0] and y == [0.2, 0.2, 0.4, 0.4]    # a step per bin
+
+
+def test_map_heatmap_puts_a_cell_where_its_centre_is():
+    rows, cols = 3, 6
+    mass = [0.0] * (rows * cols)
+    mass[1 * cols + 4] = 1.0                          # row 1 (y), column 4 (x)
+    doc = {"scenario": "localization", "scenario_info": {"map": {"rows": rows, "cols": cols,
+                                                                 "cell_size_m": 1.0, "blocked": []}},
+           "traces": {"snapshot_steps": [0], "snapshots": {"pomdp": [{"cell_mass": mass}]},
+                      "truth": [[[4.4, 1.6, 0.0]]], "estimate_run0": {"pomdp": [[4.5, 1.5, 0.0]]}}}
+    fig = map_viewer(doc)
+    heat = fig["data"][0]
+    z = np.asarray(heat["z"], dtype=float)
+    r, c = np.unravel_index(np.argmax(z), z.shape)
+    assert (heat["x"][c], heat["y"][r]) == (4.5, 1.5)
+    assert fig["data"][-1]["x"] == [4.4] and fig["data"][-1]["y"] == [1.6]
+
+
+def test_frustum_opens_along_the_optical_axis():
+    # OpenCV camera frame: z forward. A camera at (1, 2, 3) looking along world +x.
+    R = np.array([[0, 0, 1], [-1, 0, 0], [0, -1, 0]], dtype=float)
+    cam = {"rotation": R.tolist(), "position": [1.0, 2.0, 3.0], "far": 0.5, "hfov_deg": 90.0, "vfov_deg": 60.0}
+    p = frustum_lines(cam)
+    corners = p[~np.isnan(p).any(axis=1)]
+    far = corners[np.abs(corners[:, 0] - 1.5) < 1e-9]
+    assert len(far) >= 4
+    np.testing.assert_allclose(np.ptp(far[:, 1]), 2 * 0.5 * math.tan(math.radians(45)), atol=1e-9)
+    np.testing.assert_allclose(np.ptp(far[:, 2]), 2 * 0.5 * math.tan(math.radians(30)), atol=1e-9)
+
+
+def test_flange_positions_are_the_forward_kinematics():
+    from probrob.geometry import IRB120, forward_kinematics
+
+    q = np.array([[0.0, 0.2, 0.2, 0.0, 1.17, 0.0], [0.3, -0.2, 0.4, 0.1, 0.5, -0.3]])
+    got = flange_positions(q, "irb120")
+    for row, p in zip(q, got):
+        np.testing.assert_allclose(p, forward_kinematics(IRB120, row)[:3, 3], atol=1e-5)
+
+
+def test_animated_refuses_mismatched_frames():
+    with pytest.raises(ValueError, match="frames"):
+        animated([], [[], []], [0], "t", {})
+
+
+def test_report_needs_a_results_document():
+    with pytest.raises(ValueError, match="doc"):
+        build_report({"scenario": "corridor"})
+
+
+def test_scene_has_the_worlds_cameras_and_the_run0_path(lecture_doc):
+    doc = attach_scene(dict(lecture_doc("corridor")))
+    scene = doc["scene"]
+    from probrob.sim.worldfile import read_world_file
+
+    spec = read_world_file(doc["world"])
+    assert [c["name"] for c in scene["cameras"]] == [c.name for c in spec.cameras if c.mount in ("world", "base")]
+    assert {b["name"] for b in scene["bodies"]} == {b.name for b in spec.bodies}
+    truth = np.asarray(scene["trajectories"]["truth"])
+    np.testing.assert_allclose(truth[:, 0], np.asarray(doc["traces"]["truth"][0])[:, 0])
+    json.dumps(scene, allow_nan=False)                 # plain JSON
+
+
+def test_report_command_rebuilds_the_compare_page(tmp_path):
+    from click.testing import CliRunner
+
+    from probrob.cli import main
+
+    out = tmp_path / "out"
+    res = CliRunner().invoke(main, ["compare", "corridor", "--fast", "--runs", "2", "--out", str(out),
+                                    "--no-figures"])
+    assert res.exit_code == 0, res.output
+    first = (out / "report.html").read_bytes()
+    assert b"scene" in (out / "results.json").read_bytes()
+    res = CliRunner().invoke(main, ["report", str(out / "results.json"), "-o", str(tmp_path / "again.html")])
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "again.html").read_bytes() == first      # from the document alone
+    res = CliRunner().invoke(main, ["report", str(tmp_path / "missing.json")])
+    assert res.exit_code == 1 and res.output.startswith("probrob: error: results:")
+
+
+def test_tracking_snapshot_keeps_the_heaviest_particles_and_marginals(lecture_doc):
+    snap = lecture_doc("tracking")["traces"]["snapshots"]["multi_view"][-1]
+    w = np.asarray(snap["particle_weights"])
+    assert np.all(np.diff(w) <= 0) and len(snap["particles"]) == len(w)
+    for angle in ("roll", "pitch", "yaw"):
+        assert sum(snap["orientation"][angle]) == pytest.approx(1.0, abs=1e-6)
+    fig = next(f for f in _figures(build_report(lecture_doc("tracking"))) if "particles" in f["layout"]["title"]["text"])
+    cloud = fig["frames"][-1]["data"][0]
+    np.testing.assert_allclose(cloud["x"], np.asarray(snap["particles"])[:, 0], rtol=1e-5)
+
+
+def test_write_report_html_replaces_the_file(tmp_path, lecture_doc):
+    path = tmp_path / "r" / "report.html"
+    path.parent.mkdir()
+    path.write_text("old")
+    write_report_html(lecture_doc("corridor"), path)
+    assert path.read_text().startswith("<!DOCTYPE html>") and not (tmp_path / "r" / "report.html.tmp").exists()
+
+
+def test_rerun_panel_calls_run_with_the_controls_values():
+    widgets = pytest.importorskip("ipywidgets")
+    from probrob.report.notebook import rerun_panel
+
+    seen, shown = [], []
+
+    def run(n_particles, noise):
+        seen.append((n_particles, noise))
+        if noise < 0:
+            raise ValueError("noise: expected >= 0")
+        return {"scenario": "x", "estimators": {}, "n": n_particles}
+
+    panel = rerun_panel(run, show=shown.append, n_particles=widgets.IntSlider(value=100, max=1000),
+                        noise=widgets.FloatSlider(value=0.5, min=-1, max=1))
+    panel.controls["n_particles"].value = 700
+    assert panel.rerun()["n"] == 700 and seen == [(700, 0.5)] and shown[0]["n"] == 700
+    panel.controls["noise"].value = -0.5
+    with pytest.raises(ValueError, match="noise"):      # not swallowed by the output area
+        panel.rerun()
+    with pytest.raises(ValueError, match="controls"):
+        rerun_panel(run)
