@@ -267,11 +267,11 @@ from probrob.corridor import ParticleFilter
 
 def short_corridor(n_particles: int, bandwidth_m: float, seed: int) -> dict:
     """One fast corridor episode: the grid filter and a particle filter of your size and kernel."""
-    def particle(scenario):
+    def my_particle(scenario):          # the factory's name is the estimator's name
         return ParticleFilter(scenario.corridor_map, scenario.odometry_noise, scenario.detector_model,
                               n_particles=n_particles, bandwidth_m=bandwidth_m)
 
-    return compare("corridor", estimators=["grid", particle], runs=1, seed=seed, profile="fast")
+    return compare("corridor", estimators=["grid", my_particle], runs=1, seed=seed, profile="fast")
 
 
 panel = rerun_panel(
@@ -281,7 +281,7 @@ panel = rerun_panel(
     seed=widgets.IntSlider(value=SEED, min=0, max=20, description="seed"))
 display(panel)
 short = panel.rerun()
-assert set(short["estimators"]) == {"grid", "particle"}
+assert set(short["estimators"]) == {"grid", "my_particle"}
 
 # %% [markdown]
 # ## 5. Where to go next

@@ -33,6 +33,25 @@ def _xyz(points: Any) -> dict:
     return {"x": p[:, 0], "y": p[:, 1], "z": p[:, 2]}
 
 
+def fixed_scene(frames: list[list[dict]], **axes_titles: str) -> dict:
+    """A 3-D scene whose axes span every frame's points (so that playing does not rescale)
+    with the true proportions (``aspectmode="manual"``, thin axes widened to a fifth)."""
+    pts = [np.column_stack([np.asarray(t[a], dtype=np.float64).reshape(-1) for a in "xyz"])
+           for f in frames for t in f if t.get("type") == "scatter3d"]
+    p = np.vstack(pts) if pts else np.zeros((1, 3))
+    p = p[np.isfinite(p).all(axis=1)]
+    lo, hi = (p.min(axis=0), p.max(axis=0)) if len(p) else (np.zeros(3), np.ones(3))
+    span = np.maximum(hi - lo, 1e-3)
+    pad = 0.08 * span.max()
+    lo, hi = lo - pad, hi + pad
+    ratio = np.maximum((hi - lo) / (hi - lo).max(), 0.2)
+    scene = {"aspectmode": "manual", "aspectratio": dict(zip("xyz", ratio.tolist()))}
+    for k, a in enumerate("xyz"):
+        scene[f"{a}axis"] = {"range": [float(lo[k]), float(hi[k])],
+                             "title": {"text": axes_titles.get(a, f"{a} (m)")}}
+    return scene
+
+
 def tracking_viewer(doc: dict) -> dict | None:
     """Translation particles in 3-D and the orientation marginals, run 0."""
     snaps, steps, truth = _run0(doc)
@@ -68,6 +87,7 @@ def tracking_viewer(doc: dict) -> dict | None:
         frame.append(dict(type="scatter3d", mode="markers", name="truth",
                           marker=dict(size=8, color="black", symbol="x"), **_xyz(t)))
         frames.append(frame)
+    layout["scene"] = {**fixed_scene(frames), "domain": scene_domain}
     return animated(frames[0], frames, steps, f"{doc.get('scenario')}: translation particles and "
                     "orientation marginals, run 0", layout)
 
@@ -97,9 +117,8 @@ def arm_viewer(doc: dict) -> dict | None:
         return None
     n = len(paths["truth"])
     steps = sorted(set(np.linspace(0, n - 1, min(n, 60)).round().astype(int).tolist()))
-    layout = {"scene": {"aspectmode": "data", "xaxis_title": "x (m)", "yaxis_title": "y (m)",
-                        "zaxis_title": "z (m)"}, "height": 560}
     frames = _path_frames(paths, steps)
+    layout = {"scene": fixed_scene(frames), "height": 560}
     return animated(frames[0], frames, steps, f"{doc.get('scenario')}: flange trajectory "
                     "(base frame), run 0", layout)
 
@@ -131,8 +150,7 @@ def team_viewer(doc: dict) -> dict | None:
                               showlegend=False, line=dict(color=color_of(j), width=3),
                               **_xyz(edges if edges else [[np.nan] * 3])))
         frames.append(frame)
-    layout = {"scene": {"aspectmode": "data", "xaxis_title": "x (m)", "yaxis_title": "y (m)",
-                        "zaxis_title": "z (m)"}, "height": 560}
+    layout = {"scene": fixed_scene(frames), "height": 560}
     return animated(frames[0], frames, steps, f"{doc.get('scenario')}: team poses relative to robot 0, "
                     "run 0", layout)
 
