@@ -30,7 +30,7 @@ def report_figures(doc: dict) -> list[tuple[str, list[tuple[str, dict]]]]:
     scene = doc.get("scene")
     return [("Errors and spreads over time", time_figures(doc)),
             ("The belief over time", belief_viewers(doc)),
-            ("The world in 3-D", [("world", world_figure(scene))] if scene else [])]
+            ("The world in 3-D", [("world", world_figure(scene))] if scene and scene.get("bodies") else [])]
 
 
 def build_report(doc: dict) -> str:

@@ -13,7 +13,8 @@ estimator, into plain numbers::
      "trajectories": {"frame": "world", "truth": [[x, y, z], ...], "<estimator>": [...]}}
 
 A camera on a robot's base is placed with the robot's start pose; one on a link (the arm's
-eye-in-hand camera) is left out of the static picture. Nothing here is a metric.
+eye-in-hand camera) is left out of the static picture. A cooperative comparison adds
+``team_clouds`` (:func:`probrob.report.clouds.team_clouds`). Nothing here is a metric.
 """
 
 from __future__ import annotations
@@ -128,8 +129,13 @@ def attach_scene(doc: dict) -> dict:
     """Put :func:`scene_of` ``(doc)`` into ``doc["scene"]`` (in place, if there is a world) and
     return ``doc``. A document that has a scene keeps it."""
     if "scene" not in doc:
-        scene = scene_of(doc)
-        if scene is not None:
+        from probrob.report.clouds import team_clouds
+
+        scene = scene_of(doc) or {}
+        clouds = team_clouds(doc)
+        if clouds is not None:
+            scene["team_clouds"] = clouds
+        if scene:
             doc["scene"] = scene
     return doc
 

@@ -7,8 +7,9 @@ document lacks what it draws:
   truth, and the orientation histogram's roll / pitch / yaw marginals;
 * arm: the true and estimated flange trajectories (forward kinematics of the joints, from
   ``doc["scene"]["trajectories"]``) with the flange at the shown step;
-* cooperative team: each robot's true and estimated position relative to robot 0, and the
-  localization tree's edges;
+* cooperative team: each robot's true and estimated position relative to robot 0, the
+  localization tree's edges and each robot's down-sampled point cloud placed with its true
+  pose (``doc["scene"]["team_clouds"]``);
 * recovery: one frame per episode, the indicators each error-handling level flagged, its
   actions and camera moves and whether it succeeded.
 """
@@ -123,18 +124,36 @@ def arm_viewer(doc: dict) -> dict | None:
                     "(base frame), run 0", layout)
 
 
+def _cloud_trace(poses: np.ndarray, clouds: list, robot: int) -> dict:
+    """Robot ``robot``'s down-sampled cloud placed with its true pose T_0i = (t, rotvec)."""
+    from scipy.spatial.transform import Rotation
+
+    pts = np.asarray(clouds[robot] if robot < len(clouds) else [], dtype=np.float64).reshape(-1, 3)
+    if len(pts):
+        pts = Rotation.from_rotvec(poses[robot, 3:6]).apply(pts) + poses[robot, :3]
+    else:
+        pts = np.full((1, 3), np.nan)
+    return dict(type="scatter3d", mode="markers", name=f"R{robot} cloud (true pose)",
+                legendgroup="clouds", marker=dict(size=1.5, color=color_of(robot + 5), opacity=0.6),
+                **_xyz(pts))
+
+
 def team_viewer(doc: dict) -> dict | None:
     """Each robot's true and estimated position relative to robot 0 and the tree's edges."""
     snaps, steps, truth = _run0(doc)
     names = [n for n, v in snaps.items() if v and "pose_mean" in v[0]]
     if not names or not steps or truth is None:
         return None
+    clouds = ((doc.get("scene") or {}).get("team_clouds") or {}).get("points")
     frames = []
     for i, step in enumerate(steps):
         m = len(snaps[names[0]][i]["pose_mean"]) // 6
-        tru = np.vstack([np.zeros(3), np.asarray(truth[step][: 6 * m]).reshape(m, 6)[:, :3]])
+        poses = np.vstack([np.zeros(6), np.asarray(truth[step][: 6 * m]).reshape(m, 6)])
+        tru = poses[:, :3]
         frame = [dict(type="scatter3d", mode="markers+text", name="truth", text=[f"R{r}" for r in range(m + 1)],
                       marker=dict(size=7, color="black", symbol="circle-open"), **_xyz(tru))]
+        if clouds is not None:
+            frame += [_cloud_trace(poses, clouds[i] if i < len(clouds) else [], r) for r in range(m + 1)]
         for j, name in enumerate(names):
             s = snaps[name][i]
             est = np.vstack([np.zeros(3), np.asarray(s["pose_mean"]).reshape(m, 6)[:, :3]])
