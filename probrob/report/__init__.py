@@ -28,7 +28,8 @@ __all__ = ["attach_scene", "build_report", "report_figures", "scene_of", "write_
 def report_figures(doc: dict) -> list[tuple[str, list[tuple[str, dict]]]]:
     """The page's sections: ``(heading, [(title, plotly figure dict), ...])``."""
     scene = doc.get("scene")
-    return [("Errors and spreads over time", time_figures(doc)),
+    heading = "Errors and spreads over time" if doc.get("traces") else "Results per fault set"
+    return [(heading, time_figures(doc)),
             ("The belief over time", belief_viewers(doc)),
             ("The world in 3-D", [("world", world_figure(scene))] if scene and scene.get("bodies") else [])]
 

@@ -86,4 +86,25 @@ def time_figures(doc: dict) -> list[tuple[str, dict]]:
             fig = over_time(doc, key, ylabel, aggregate=aggregate)
             if fig is not None:
                 out.append((f"{key} over time ({'aggregated' if aggregate else 'per run'})", fig))
+    for key in ("success_rate", "detection_rate"):
+        fig = per_fault_figure(doc, key)
+        if fig is not None:
+            out.append((f"{key} per fault set", fig))
     return out
+
+
+def per_fault_figure(doc: dict, key: str = "success_rate") -> dict | None:
+    """Grouped bars of ``per_fault[fault][key]`` for every estimator (the recovery
+    comparison's error-handling levels), one group per fault set; None without them."""
+    ests = {n: e["per_fault"] for n, e in (doc.get("estimators") or {}).items()
+            if isinstance(e.get("per_fault"), dict)}
+    if not ests:
+        return None
+    faults = list(dict.fromkeys(f for pf in ests.values() for f in pf))
+    data = [dict(type="bar", x=faults, y=[(pf.get(f) or {}).get(key) for f in faults], name=name,
+                 marker=dict(color=color_of(i)),
+                 hovertemplate=f"{name}<br>%{{x}}: %{{y:.3g}}<extra></extra>")
+            for i, (name, pf) in enumerate(ests.items())]
+    layout = dict(title=dict(text=f"{key} per fault set"), barmode="group", height=420,
+                  yaxis=dict(title=dict(text=key)), legend=dict(title=dict(text="click to toggle")))
+    return {"data": data, "layout": layout}

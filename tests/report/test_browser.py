@@ -64,7 +64,7 @@ def test_report_in_chromium(lecture, lecture_doc, tmp_path, browser):
         "document.getElementById('status').textContent")
     assert browser.errors == [], f"{lecture}: console errors {browser.errors}"
     n_figs = browser.evaluate("document.querySelectorAll('.pr-fig').length")
-    assert n_figs >= 1
+    assert n_figs >= 2
     assert _not_blank(_figure_shot(browser, "fig0")) > 5.0, f"{lecture}: the first figure is blank"
     slider = browser.evaluate("""(() => {for (const e of document.querySelectorAll('.pr-fig'))
         if (e._fullLayout && e._fullLayout.sliders && e._fullLayout.sliders.length) return e.id;

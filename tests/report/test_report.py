@@ -195,3 +195,32 @@ def test_rerun_panel_calls_run_with_the_controls_values():
         panel.rerun()
     with pytest.raises(ValueError, match="controls"):
         rerun_panel(run)
+
+
+def test_downsampled_cloud_is_an_even_subset_of_the_valid_points():
+    from probrob.cooperative.kernels import depth_to_points
+    from probrob.report.clouds import downsampled_cloud
+
+    rng = np.random.default_rng(0)
+    depth = rng.uniform(0.5, 3.0, size=(40, 50))
+    depth[rng.random(depth.shape) < 0.3] = 0.0                  # holes
+    K = np.array([[60.0, 0, 25], [0, 60.0, 20], [0, 0, 1]])
+    pts = np.asarray(downsampled_cloud(depth, K, max_points=100))
+    vertices, valid = depth_to_points(depth, K)
+    full = vertices[valid]
+    assert pts.shape == (100, 3) and np.all(pts[:, 2] > 0)
+    d = np.linalg.norm(full[None, :, :] - pts[:, None, :], axis=2).min(axis=1)
+    assert d.max() < 1e-3                                       # every kept point is a real one
+    np.testing.assert_allclose(pts[0], full[0], atol=1e-3)
+    np.testing.assert_allclose(pts[-1], full[-1], atol=1e-3)
+
+
+def test_recovery_bars_are_the_per_fault_rates():
+    from probrob.report.timeseries import per_fault_figure
+
+    doc = {"estimators": {"none": {"per_fault": {"blur": {"success_rate": 0.0}, "dark": {"success_rate": 0.5}}},
+                          "full": {"per_fault": {"blur": {"success_rate": 1.0}, "dark": {"success_rate": 0.75}}}}}
+    fig = per_fault_figure(doc)
+    assert [t["name"] for t in fig["data"]] == ["none", "full"]
+    assert fig["data"][1]["x"] == ["blur", "dark"] and fig["data"][1]["y"] == [1.0, 0.75]
+    assert per_fault_figure({"estimators": {"grid": {"metrics": {}}}}) is None
