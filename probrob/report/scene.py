@@ -14,7 +14,9 @@ estimator, into plain numbers::
 
 A camera on a robot's base is placed with the robot's start pose; one on a link (the arm's
 eye-in-hand camera) is left out of the static picture. A cooperative comparison adds
-``team_clouds`` (:func:`probrob.report.clouds.team_clouds`). Nothing here is a metric.
+``team_clouds`` (:func:`probrob.report.clouds.team_clouds`), a recovery comparison
+``episode_images`` (:func:`probrob.report.episodes.episode_thumbnails`). Nothing here is a
+metric.
 """
 
 from __future__ import annotations
@@ -130,11 +132,14 @@ def attach_scene(doc: dict) -> dict:
     return ``doc``. A document that has a scene keeps it."""
     if "scene" not in doc:
         from probrob.report.clouds import team_clouds
+        from probrob.report.episodes import episode_thumbnails
 
         scene = scene_of(doc) or {}
-        clouds = team_clouds(doc)
+        clouds, images = team_clouds(doc), episode_thumbnails(doc)
         if clouds is not None:
             scene["team_clouds"] = clouds
+        if images is not None:
+            scene["episode_images"] = images
         if scene:
             doc["scene"] = scene
     return doc

@@ -10,8 +10,9 @@ document lacks what it draws:
 * cooperative team: each robot's true and estimated position relative to robot 0, the
   localization tree's edges and each robot's down-sampled point cloud placed with its true
   pose (``doc["scene"]["team_clouds"]``);
-* recovery: one frame per episode, the indicators each error-handling level flagged, its
-  actions and camera moves and whether it succeeded.
+* recovery: one frame per episode, its first image (``doc["scene"]["episode_images"]``),
+  the indicators each error-handling level flagged, its actions, camera moves and images
+  taken, and whether it succeeded.
 """
 
 from __future__ import annotations
@@ -183,24 +184,40 @@ def recovery_viewer(doc: dict) -> dict | None:
     if not isinstance(episodes, list) or not episodes or "levels" not in episodes[0]:
         return None
     levels = list(episodes[0]["levels"])
-    frames, titles = [], []
+    frames, titles, notes = [], [], []
+    top = max([float(ep["levels"][lv].get(k) or 0) for ep in episodes for lv in levels for k in _LEVEL_KEYS] + [1.0])
     for ep in episodes:
-        frame = []
-        for j, key in enumerate(_LEVEL_KEYS):
-            frame.append(dict(type="bar", x=levels, y=[ep["levels"][lv].get(key) or 0 for lv in levels],
-                              name=key.replace("n_", ""), marker=dict(color=color_of(j))))
-        text = [f"{'ok' if ep['levels'][lv].get('success') else 'FAILED'}; flagged: "
-                f"{', '.join(ep['levels'][lv].get('flagged') or []) or 'nothing'}; "
-                f"stop: {ep['levels'][lv].get('stop', '')}" for lv in levels]
-        frame.append(dict(type="scatter", x=levels, y=[-0.6] * len(levels), mode="text", text=text,
-                          name="indicators", textfont=dict(size=11), showlegend=False))
-        frames.append(frame)
+        frames.append([dict(type="bar", x=levels, y=[ep["levels"][lv].get(key) or 0 for lv in levels],
+                            name=key.replace("n_", ""), marker=dict(color=color_of(j)))
+                       for j, key in enumerate(_LEVEL_KEYS)])
+        notes.append([dict(text=(f"<b>{'success' if ep['levels'][lv].get('success') else 'failed'}</b><br>"
+                                 f"flagged: {', '.join(ep['levels'][lv].get('flagged') or []) or 'nothing'}"
+                                 f"<br>stop: {ep['levels'][lv].get('stop', '')}"),
+                           x=lv, xref="x", y=-0.08, yref="paper", yanchor="top", showarrow=False,
+                           font=dict(size=10)) for lv in levels])
         titles.append(f"{ep.get('fault_set')} (scene {ep.get('scene_seed')})")
-    layout = {"barmode": "group", "height": 460, "yaxis": {"title": {"text": "count"}, "rangemode": "tozero"},
-              "annotations": [], "xaxis": {"title": {"text": "error-handling level"}}}
+    images = (doc.get("scene") or {}).get("episode_images") or []
+    layout = {"barmode": "group", "height": 520, "margin": {"l": 60, "r": 20, "t": 60, "b": 200},
+              "yaxis": {"title": {"text": "count"}, "range": [0, 1.1 * top]},
+              "xaxis": {"domain": [0.0, 0.7] if images else [0, 1], "showticklabels": True}}
     fig = animated(frames[0], frames, list(range(len(episodes))),
-                   f"{doc.get('scenario')}: episodes (faults, indicators, recovery moves)", layout)
-    for fr, title in zip(fig["frames"], titles):
+                   f"{doc.get('scenario')}: episodes (faults, indicators, recovery moves)", layout,
+                   slider_y=-0.3)
+    caption = [dict(text="first image", xref="paper", yref="paper", x=0.87, y=1.07, showarrow=False,
+                    xanchor="center")] if images else []
+    for k, (fr, title) in enumerate(zip(fig["frames"], titles)):
         fr["layout"]["title"]["text"] += f": {title}"
+        fr["layout"]["annotations"] = notes[k] + caption
+        if images:
+            fr["layout"]["images"] = [_first_image(images[k] if k < len(images) else None)]
     fig["layout"]["title"]["text"] += f": {titles[0]}"
+    fig["layout"]["annotations"] = notes[0] + caption
+    if images:
+        fig["layout"]["images"] = [_first_image(images[0])]
     return fig
+
+
+def _first_image(uri: str | None) -> dict:
+    """The episode's first image in the figure's right-hand third (nothing if None)."""
+    return dict(source=uri or "", xref="paper", yref="paper", x=0.74, y=1.0, sizex=0.26, sizey=0.9,
+                xanchor="left", yanchor="top", layer="above", visible=uri is not None)
