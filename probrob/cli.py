@@ -185,7 +185,7 @@ def compare_cmd(scenario: str, estimators: tuple[str, ...], runs: int | None, se
     out = Path(out_dir) if out_dir is not None else Path("results") / spec.name
     from probrob.report import add_report
 
-    add_report(doc, out)                # report.html; the document gains the world's scene
+    add_report(doc, out, html=not no_figures)   # report.html; the document gains the world's scene
     if no_figures:
         out.mkdir(parents=True, exist_ok=True)
         write_json(doc, out / "results.json")

@@ -83,7 +83,7 @@ def test_compare_writes_report_json_and_prints_table(runner, walk_registered, tm
     assert list(doc["estimators"]) == ["kalman", "grid"] and doc["runs"] == 2 and doc["seed"] == 4
     assert doc["n_steps"] == 12                                   # --fast
     assert {p.name for p in out.iterdir()} == {"results.json", "table.md", "error_over_time.png",
-                                               "belief_snapshots.png", "belief.gif"}
+                                               "belief_snapshots.png", "belief.gif", "report.html"}
 
 
 def test_compare_default_out_dir_and_no_figures(runner, walk_registered, tmp_path, monkeypatch):

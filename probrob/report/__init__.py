@@ -53,9 +53,9 @@ def write_report_html(doc: dict, path: str | os.PathLike) -> Path:
     return path
 
 
-def add_report(doc: dict, out_dir: str | os.PathLike) -> Path:
+def add_report(doc: dict, out_dir: str | os.PathLike, *, html: bool = True) -> Path | None:
     """What ``probrob compare`` does after the comparison: put the world's scene into ``doc``
-    (:func:`attach_scene`, so the results document written next carries it) and write
-    ``out_dir/report.html``."""
+    (:func:`attach_scene`, so the results document written next carries it) and, unless
+    ``html`` is False (``--no-figures``), write ``out_dir/report.html``; returns its path."""
     attach_scene(doc)
-    return write_report_html(doc, Path(out_dir) / "report.html")
+    return write_report_html(doc, Path(out_dir) / "report.html") if html else None

@@ -143,8 +143,7 @@ def test_report_command_rebuilds_the_compare_page(tmp_path):
     from probrob.cli import main
 
     out = tmp_path / "out"
-    res = CliRunner().invoke(main, ["compare", "corridor", "--fast", "--runs", "2", "--out", str(out),
-                                    "--no-figures"])
+    res = CliRunner().invoke(main, ["compare", "corridor", "--fast", "--runs", "2", "--out", str(out)])
     assert res.exit_code == 0, res.output
     first = (out / "report.html").read_bytes()
     assert b"scene" in (out / "results.json").read_bytes()
