@@ -91,6 +91,7 @@ def _docs_html(tmp_path_factory) -> Path:
     if given:
         return Path(given)
     pytest.importorskip("sphinx")
+    pytest.importorskip("latex2mathml", reason="the docs extra's latex2mathml typesets the math")
     out = tmp_path_factory.mktemp("docs_html")
     proc = subprocess.run([sys.executable, "-m", "sphinx", "-q", "-b", "html", str(ROOT / "docs"), str(out)],
                           capture_output=True, text=True, timeout=900)
