@@ -173,6 +173,36 @@ def frustum_lines(camera: dict) -> np.ndarray:
     return np.vstack(pts)
 
 
+def _axis_ranges(data: list[dict]) -> dict:
+    """Axis ranges around what matters: a body much larger than everything else (a floor of
+    8 x 8 m under a 1 m table) is cut at the others' extent instead of shrinking them."""
+    def bounds(trace: dict) -> np.ndarray:
+        p = np.column_stack([np.asarray(trace[a], dtype=np.float64) for a in "xyz"])
+        p = p[np.isfinite(p).all(axis=1)]
+        return np.vstack([p.min(axis=0), p.max(axis=0)]) if len(p) else np.full((2, 3), np.nan)
+
+    boxes = [bounds(t) for t in data]
+    small = [b for t, b in zip(data, boxes) if t["type"] != "mesh3d" or np.ptp(b, axis=0).max() < 3.0]
+    small = [b for b in small if np.isfinite(b).all()]
+    if not small:
+        return {}
+    lo, hi = np.min([b[0] for b in small], axis=0), np.max([b[1] for b in small], axis=0)
+    return scene_axes(lo, hi)
+
+
+def scene_axes(lo, hi, pad_fraction: float = 0.1) -> dict:
+    """A plotly 3-D ``scene`` spanning ``[lo, hi]`` (padded) with the true proportions
+    (``aspectmode="manual"``; an axis thinner than a fifth of the widest is widened to it)."""
+    lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+    pad = pad_fraction * max(float(np.max(hi - lo)), 1e-3)
+    lo, hi = lo - pad, hi + pad
+    ratio = np.maximum((hi - lo) / (hi - lo).max(), 0.2)
+    scene: dict = {"aspectmode": "manual", "aspectratio": dict(zip("xyz", ratio.tolist()))}
+    for k, a in enumerate("xyz"):
+        scene[f"{a}axis"] = {"range": [float(lo[k]), float(hi[k])], "title": {"text": f"{a} (m)"}}
+    return scene
+
+
 def world_figure(scene: dict) -> dict:
     """A plotly figure (dict) of ``scene``: bodies as boxes, camera frusta, robots and paths."""
     data: list[dict] = [_box_mesh(b) for b in scene.get("bodies", [])]
@@ -195,7 +225,6 @@ def world_figure(scene: dict) -> dict:
                          name=f"{name} (run 0)", line=dict(width=5 if name == "truth" else 3,
                                                           dash="solid" if name == "truth" else "dot")))
     layout = dict(title=dict(text=f"world {scene.get('world', '')}: bodies, cameras, robots, run-0 paths"),
-                  scene=dict(aspectmode="data", xaxis_title="x (m)", yaxis_title="y (m)",
-                             zaxis_title="z (m)"),
+                  scene=_axis_ranges(data) or {"aspectmode": "data"},
                   height=560, margin=dict(l=0, r=0, t=40, b=0))
     return {"data": data, "layout": layout}

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from probrob.report.scene import scene_axes
 from probrob.report.slider import animated
 from probrob.report.timeseries import color_of
 
@@ -35,23 +36,13 @@ def _xyz(points: Any) -> dict:
     return {"x": p[:, 0], "y": p[:, 1], "z": p[:, 2]}
 
 
-def fixed_scene(frames: list[list[dict]], **axes_titles: str) -> dict:
-    """A 3-D scene whose axes span every frame's points (so that playing does not rescale)
-    with the true proportions (``aspectmode="manual"``, thin axes widened to a fifth)."""
+def fixed_scene(frames: list[list[dict]]) -> dict:
+    """A 3-D scene whose axes span every frame's points (so that playing does not rescale)."""
     pts = [np.column_stack([np.asarray(t[a], dtype=np.float64).reshape(-1) for a in "xyz"])
            for f in frames for t in f if t.get("type") == "scatter3d"]
     p = np.vstack(pts) if pts else np.zeros((1, 3))
     p = p[np.isfinite(p).all(axis=1)]
-    lo, hi = (p.min(axis=0), p.max(axis=0)) if len(p) else (np.zeros(3), np.ones(3))
-    span = np.maximum(hi - lo, 1e-3)
-    pad = 0.08 * span.max()
-    lo, hi = lo - pad, hi + pad
-    ratio = np.maximum((hi - lo) / (hi - lo).max(), 0.2)
-    scene = {"aspectmode": "manual", "aspectratio": dict(zip("xyz", ratio.tolist()))}
-    for k, a in enumerate("xyz"):
-        scene[f"{a}axis"] = {"range": [float(lo[k]), float(hi[k])],
-                             "title": {"text": axes_titles.get(a, f"{a} (m)")}}
-    return scene
+    return scene_axes(*((p.min(axis=0), p.max(axis=0)) if len(p) else (np.zeros(3), np.ones(3))))
 
 
 def tracking_viewer(doc: dict) -> dict | None:
@@ -61,9 +52,7 @@ def tracking_viewer(doc: dict) -> dict | None:
     if not names or not steps:
         return None
     scene_domain = {"x": [0.0, 0.58], "y": [0.0, 1.0]}
-    layout: dict[str, Any] = {"scene": {"domain": scene_domain, "aspectmode": "data",
-                                        "xaxis_title": "x (m)", "yaxis_title": "y (m)", "zaxis_title": "z (m)"},
-                              "height": 560, "barmode": "overlay",
+    layout: dict[str, Any] = {"height": 560, "barmode": "overlay",
                               "legend": {"title": {"text": "click to toggle"}}}
     for k, angle in enumerate(("roll", "pitch", "yaw")):
         lo, hi = 1.0 - (k + 1) / 3 + 0.06, 1.0 - k / 3
