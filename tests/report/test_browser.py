@@ -102,7 +102,8 @@ def _docs_html(tmp_path_factory) -> Path:
 @pytest.mark.slow
 def test_docs_in_chromium(tmp_path_factory, browser):
     html = _docs_html(tmp_path_factory)
-    for page in ("index.html", "corridor.html", "notation.html", "localization.html"):
+    for page in ("index.html", "corridor.html", "notation.html", "localization.html", "tracking.html",
+                 "report.html"):
         path = html / page
         if not path.is_file():
             continue
