@@ -15,6 +15,7 @@ VS Code and Colab, and its whole JavaScript can be inlined, so a page works offl
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 
 from probrob.report.beliefs import belief_viewers
@@ -56,6 +57,16 @@ def write_report_html(doc: dict, path: str | os.PathLike) -> Path:
 def add_report(doc: dict, out_dir: str | os.PathLike, *, html: bool = True) -> Path | None:
     """What ``probrob compare`` does after the comparison: put the world's scene into ``doc``
     (:func:`attach_scene`, so the results document written next carries it) and, unless
-    ``html`` is False (``--no-figures``), write ``out_dir/report.html``; returns its path."""
-    attach_scene(doc)
-    return write_report_html(doc, Path(out_dir) / "report.html") if html else None
+    ``html`` is False (``--no-figures``), write ``out_dir/report.html``; returns its path.
+
+    The comparison is what took the time: if the scene or the page fails, a
+    ``RuntimeWarning`` says why and the results are still written (None is returned; the
+    page can be made later with ``probrob report``).
+    """
+    try:
+        attach_scene(doc)
+        return write_report_html(doc, Path(out_dir) / "report.html") if html else None
+    except Exception as exc:           # noqa: BLE001 -- reported, never losing the results
+        warnings.warn(f"report.html not written ({type(exc).__name__}: {exc}); the results are; "
+                      "rebuild the page with `probrob report results.json`", RuntimeWarning, stacklevel=2)
+        return None

@@ -223,3 +223,14 @@ def test_recovery_bars_are_the_per_fault_rates():
     assert [t["name"] for t in fig["data"]] == ["none", "full"]
     assert fig["data"][1]["x"] == ["blur", "dark"] and fig["data"][1]["y"] == [1.0, 0.75]
     assert per_fault_figure({"estimators": {"grid": {"metrics": {}}}}) is None
+
+
+def test_a_failing_page_never_loses_the_results(tmp_path, lecture_doc, monkeypatch):
+    import probrob.report as report
+
+    def broken(doc, path):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(report, "write_report_html", broken)
+    with pytest.warns(RuntimeWarning, match="disk full"):
+        assert report.add_report(dict(lecture_doc("corridor")), tmp_path) is None
