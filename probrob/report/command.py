@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Callable
 
 import click
 
@@ -23,3 +24,10 @@ def report_cmd(results: str, output: str | None) -> None:
     out = write_report_html(read_json(path), output or path.with_name("report.html"))
     size = out.stat().st_size / 1e6
     click.echo(f"wrote {out} ({size:.1f} MB)")
+
+
+def register(group: click.Group, wrap: Callable[[Callable], Callable]) -> None:
+    """Add ``report`` to the ``probrob`` group, its callback wrapped by ``wrap`` (the CLI's
+    one-line errors)."""
+    report_cmd.callback = wrap(report_cmd.callback)
+    group.add_command(report_cmd)

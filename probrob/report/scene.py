@@ -127,15 +127,24 @@ def scene_of(doc: dict) -> dict | None:
     return scene
 
 
+def _without_sim(fn, doc: dict) -> Any:
+    """``fn(doc)``, or None where the simulator (the ``sim`` extra: pybullet) is not installed."""
+    try:
+        return fn(doc)
+    except ImportError:
+        return None
+
+
 def attach_scene(doc: dict) -> dict:
     """Put :func:`scene_of` ``(doc)`` into ``doc["scene"]`` (in place, if there is a world) and
-    return ``doc``. A document that has a scene keeps it."""
+    return ``doc``. A document that has a scene keeps it; without pybullet (the ``sim``
+    extra) the parts read from the simulator are left out."""
     if "scene" not in doc:
         from probrob.report.clouds import team_clouds
         from probrob.report.episodes import episode_thumbnails
 
-        scene = scene_of(doc) or {}
-        clouds, images = team_clouds(doc), episode_thumbnails(doc)
+        scene = _without_sim(scene_of, doc) or {}
+        clouds, images = _without_sim(team_clouds, doc), _without_sim(episode_thumbnails, doc)
         if clouds is not None:
             scene["team_clouds"] = clouds
         if images is not None:

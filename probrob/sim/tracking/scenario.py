@@ -152,7 +152,9 @@ class TrackingScenario(ScenarioBase):
 
     Attributes (after ``reset``)
     ----------------------------
-    object_name, prior (TranslationPrior from the first detection), T_world_object
+    object_name, prior (TranslationPrior from the first detection), T_world_object,
+    rendered_ (the last step's :class:`~probrob.sim.camera.Frame` per camera: colour,
+    metric depth, segmentation, as rendered; for exporters, never given to an estimator)
     """
 
     name = table = "tracking"
@@ -165,9 +167,10 @@ class TrackingScenario(ScenarioBase):
         self.spec = self._load(world)
         self.n_steps = check_count("n_steps", n_steps, 1)
         pool = self.config.objects if objects is None else tuple(objects)
-        for name in pool + (() if object is None else (object,)):
-            if name not in self.config.objects:
-                raise ValueError(f"object: expected one of {self.config.objects}, got {name!r}")
+        for arg, names in (("objects", pool), ("object", () if object is None else (object,))):
+            for name in names:
+                if name not in self.config.objects:
+                    raise ValueError(f"{arg}: expected names from {self.config.objects}, got {name!r}")
         self.objects, self._fixed_object = pool, object
         default = (self.config.robot_camera, *self.config.external_cameras)
         self.cameras = default if cameras is None else tuple(cameras)
@@ -303,9 +306,11 @@ class TrackingScenario(ScenarioBase):
             motion = noise @ motion
             T_est = T_est_prev @ np.linalg.inv(motion)
         views, n_pixels, frames = [], {}, {}
+        self.rendered_ = {}                                      # for exporters (BOP)
         for name in self.cameras:
             cam = self.world.camera(name)
             frame = cam.render()
+            self.rendered_[name] = frame
             mask = frame.seg == self._object_id
             n_pixels[name] = int(mask.sum())
             grey = frame.rgb.astype(np.float32).mean(axis=2) / 255.0
