@@ -32,6 +32,7 @@ BENCHMARK_MODULES: dict[str, str] = {
     "arm": "probrob.bench.arm",
     "tracking": "probrob.bench.tracking",
     "sim": "probrob.bench.sim",
+    "exercises": "probrob.bench.exercises",
 }
 
 _REGISTRY: dict[str, dict[str, Callable[[bool], "BenchmarkResult"]]] = {}

@@ -13,6 +13,8 @@ Each exercise is a folder ``probrob/exercises/<id>/`` (the folder's name is the 
   never one random stream.
 
 The folders ship inside the package, so ``probrob exercise check`` works from a pip install.
+Instructors grade a whole class with :mod:`probrob.exercises.grading` (``probrob exercise
+grade``), which runs the same tests with the same plugin as ``check``.
 Installed plug-ins add exercises the same way (entry-point group ``probrob.exercises``, a
 package whose sub-folders are exercises); they come after the built-ins.
 
@@ -26,6 +28,7 @@ from __future__ import annotations
 
 import os
 import sys
+import tempfile
 from pathlib import Path
 from typing import Sequence
 
@@ -114,8 +117,11 @@ def check_exercise(exercise_id: str, student_dir: str | os.PathLike, *,
 
     Runs pytest in a child process (:func:`~probrob.exercises.runner.run_pytest`) on the
     exercise's test file with ``--probrob-impl=student --probrob-student-dir=student_dir``
+    and, as the class grader does, no pytest plugin but probrob's
     and returns its exit code (0 when every test passes, 1 when some fail; see
-    ``pytest.ExitCode``); its report is copied to ``sys.stdout`` as it comes.
+    ``pytest.ExitCode``); its report is copied to ``sys.stdout`` as it comes, followed by a
+    line with the points ``probrob exercise grade`` gives this file (the same tests, the
+    same seeds, the same probe plugin), the digest of the tests and probrob's version.
 
     Parameters
     ----------
@@ -150,13 +156,20 @@ def check_exercise(exercise_id: str, student_dir: str | os.PathLike, *,
             # entry-point plugin's package cannot be assertion-rewritten (the test file is)
             "-W", "ignore:Module already imported:pytest.PytestAssertRewriteWarning",
             *pytest_args]
-    if os.environ.get("PYTEST_DISABLE_PLUGIN_AUTOLOAD"):
-        # the plugin normally comes in through its pytest11 entry point; registering it a
-        # second time with -p would raise, so only name it when autoloading is off
-        args[:0] = ["-p", "probrob.testing.plugin"]
-    run = run_pytest(args, timeout_s=timeout_s, echo=sys.stdout)
-    if run.timed_out:
-        raise ExerciseTimeout(f"exercise {exercise_id}: the tests of {student_file} did not "
-                              f"finish within {timeout_s:g} s and were stopped (does the "
-                              "solution loop forever?)")
+    from probrob.exercises.grading import sandbox
+
+    # as a graded run: no pytest plugins but probrob's (autoloading off, so the plugin is
+    # named with -p; some installed plugins take seconds to load), the same hash seed
+    args[:0] = ["-p", "probrob.testing.plugin"]
+    env = {**os.environ, "PYTHONHASHSEED": sandbox.RUN_ENV["PYTHONHASHSEED"],
+           "PYTEST_DISABLE_PLUGIN_AUTOLOAD": "1"}
+    with tempfile.TemporaryDirectory(prefix="probrob-check-") as tmp:
+        log = Path(tmp) / "log.jsonl"
+        args += ["-p", sandbox.PROBE, f"--probrob-grade-log={log}", "--probrob-shortcuts=report"]
+        run = run_pytest(args, timeout_s=timeout_s, echo=sys.stdout, env=env)
+        if run.timed_out:
+            raise ExerciseTimeout(f"exercise {exercise_id}: the tests of {student_file} did not "
+                                  f"finish within {timeout_s:g} s and were stopped (does the "
+                                  "solution loop forever?)")
+        sys.stdout.write(sandbox.points_line(exercise, student_dir, log, run) + "\n")
     return run.exit_code

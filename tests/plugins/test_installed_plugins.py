@@ -8,11 +8,14 @@ Every test runs ``python -m probrob`` in a subprocess against the packages that 
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 import textwrap
 
 from pathlib import Path
+
+import pytest
 
 
 HERE = Path(__file__).resolve().parent
@@ -39,6 +42,7 @@ def _listing(stdout: str) -> dict[str, list[str]]:
     return out
 
 
+@pytest.mark.sim
 def test_list_says_where_each_entry_comes_from_and_reports_broken_plugins(run_probrob):
     proc = run_probrob("list")
     assert proc.returncode == 0, proc.stderr
@@ -65,6 +69,7 @@ def test_list_says_where_each_entry_comes_from_and_reports_broken_plugins(run_pr
     assert len(errors) == len(expected)
 
 
+@pytest.mark.sim
 def test_plugin_estimator_runs_beside_a_builtin_in_one_table(run_probrob, tmp_path):
     proc = run_probrob("compare", "corridor", "-e", "metropolis_pf,grid", "--fast", "--runs", "2",
                        "--no-figures", "--json", "doc.json")
@@ -76,6 +81,7 @@ def test_plugin_estimator_runs_beside_a_builtin_in_one_table(run_probrob, tmp_pa
     assert doc["estimators"]["grid"]["metrics"]["localized"]["mean"] == 1.0
 
 
+@pytest.mark.sim
 def test_plugin_scenario_runs_on_its_own_world_file(run_probrob, tmp_path, plugin_site):
     proc = run_probrob("compare", "short_corridor", "--fast", "--runs", "1", "-e", "grid,metropolis_pf",
                        "--no-figures", "--json", "doc.json")
@@ -140,6 +146,8 @@ def test_exercise_check_grades_the_plugin_exercise(run_probrob, tmp_path):
     good = run_probrob("exercise", "check", "metropolis_resampling", str(hw), "--", "-q")
     assert good.returncode == 0, good.stdout[-2000:]
     assert " passed" in good.stdout and "failed" not in good.stdout
+    # ... but the class grader gives no points for re-exporting the reference, and says so
+    assert "probrob: 0/" in good.stdout and "(shortcut: imports the reference kernel" in good.stdout
     (hw / "metropolis_resampling.py").write_text(textwrap.dedent("""
         import numpy as np
         from probrob.core import check_weights
@@ -153,6 +161,18 @@ def test_exercise_check_grades_the_plugin_exercise(run_probrob, tmp_path):
     wrong = run_probrob("exercise", "check", "metropolis_resampling", str(hw), "--", "-q")
     assert wrong.returncode == 1
     assert "test_counts_follow_the_weights" in wrong.stdout and "test_zero_weight_is_never_chosen" in wrong.stdout
+
+    # the plug-in's exercise graded as a class of one: the points check printed
+    points = re.search(r"probrob: (\S+) points \(partial\)", wrong.stdout)
+    assert points, wrong.stdout[-500:]
+    (tmp_path / "class").mkdir()
+    hw.rename(tmp_path / "class" / "ann")
+    graded = run_probrob("exercise", "grade", str(tmp_path / "class"), "--out", str(tmp_path / "out"),
+                         "--timeout", "120", "-q")
+    assert graded.returncode == 0, graded.stderr
+    rows = (tmp_path / "out" / "grades.csv").read_text().splitlines()
+    got, possible = points[1].split("/")
+    assert rows[1].startswith(f"ann,ann,metropolis_resampling,{got},{possible},partial")
 
 
 def test_using_a_broken_entry_is_one_line_and_exit_1(run_probrob, tmp_path):
@@ -173,6 +193,7 @@ def test_using_a_broken_entry_is_one_line_and_exit_1(run_probrob, tmp_path):
     assert not (tmp_path / "x").exists()
 
 
+@pytest.mark.sim
 def test_one_off_factories_from_a_file_and_a_module_in_worker_processes(run_probrob, tmp_path):
     file_ref = f"{HERE / 'one_off_filter.py'}:make_coarse_grid"
     metrics = {}
