@@ -1,4 +1,4 @@
-"""The ``probrob`` command: list, compare, bench, exercise.
+"""The ``probrob`` command: list, compare, report, bench, exercise.
 
 Errors a user can cause (an unknown scenario or estimator, a missing or malformed world
 file, a bad option value) end as one line on stderr, ``probrob: error: ...``, and exit
@@ -192,6 +192,9 @@ def compare_cmd(scenario: str, estimators: tuple[str, ...], runs: int | None, se
                       world=world, options=options, profile=profile, fast=fast,
                       progress=_interactive())
     out = Path(out_dir) if out_dir is not None else Path("results") / spec.name
+    from probrob.report import add_report
+
+    add_report(doc, out, html=not no_figures)   # report.html; the document gains the world's scene
     if no_figures:
         out.mkdir(parents=True, exist_ok=True)
         write_json(doc, out / "results.json")
@@ -301,6 +304,10 @@ _register_formats(main, _one_line_errors)
 from probrob.exercises.grading.cli import add_commands as _add_grading_commands  # noqa: E402
 
 _add_grading_commands(exercise_group, _one_line_errors)   # grade, new, gradescope-bundle
+
+from probrob.report.command import register as _register_report  # noqa: E402
+
+_register_report(main, _one_line_errors)
 
 
 if __name__ == "__main__":  # pragma: no cover
