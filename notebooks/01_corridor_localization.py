@@ -293,8 +293,11 @@ panel = rerun_panel(
     bandwidth_m=widgets.FloatSlider(value=0.02, min=0.0, max=0.3, step=0.01, description="kernel (m)"),
     seed=widgets.IntSlider(value=SEED, min=0, max=20, description="seed"))
 display(panel)
-short = panel.rerun()
-assert set(short["estimators"]) == {"grid", "my_particle"}
+if SIM:   # the panel renders new episodes: PyBullet
+    short = panel.rerun()
+    assert set(short["estimators"]) == {"grid", "my_particle"}
+else:
+    print("the panel reruns rendered episodes: it needs PyBullet (pip install 'probrob[sim]')")
 
 # %% [markdown]
 # ## 5. Where to go next

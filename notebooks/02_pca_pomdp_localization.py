@@ -449,8 +449,11 @@ panel = rerun_panel(
     softmax=widgets.Checkbox(value=False, description="softmax kernel (image noise)"),
     seed=widgets.IntSlider(value=0, min=0, max=20, description="seed"))
 display(panel)
-short = panel.rerun()
-assert "pomdp_2cam" in short["estimators"]
+if SIM:   # the panel renders new episodes: PyBullet
+    short = panel.rerun()
+    assert "pomdp_2cam" in short["estimators"]
+else:
+    print("the panel reruns rendered episodes: it needs PyBullet (pip install 'probrob[sim]')")
 
 # %% [markdown]
 # ## 7. Where to go next

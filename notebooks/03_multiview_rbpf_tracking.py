@@ -543,6 +543,9 @@ panel = rerun_panel(
     obj=widgets.Dropdown(options=["duck", "cube", "mug", "teddy"], value="duck", description="object"),
     seed=widgets.IntSlider(value=0, min=0, max=20, description="seed"))
 display(panel)
-short = panel.rerun()
-assert list(short["estimators"]) == ["multi_view"]
+if SIM:   # the panel renders new episodes: PyBullet
+    short = panel.rerun()
+    assert list(short["estimators"]) == ["multi_view"]
+else:
+    print("the panel reruns rendered episodes: it needs PyBullet (pip install 'probrob[sim]')")
 

@@ -279,8 +279,11 @@ panel = rerun_panel(
                             description="motion"),
     seed=widgets.IntSlider(value=0, min=0, max=20, description="seed"))
 display(panel)
-short = panel.rerun()
-assert short["scene"]["trajectories"]["truth"], "the flange path is in the document"
+if SIM:   # the panel renders new episodes: PyBullet
+    short = panel.rerun()
+    assert short["scene"]["trajectories"]["truth"], "the flange path is in the document"
+else:
+    print("the panel reruns rendered episodes: it needs PyBullet (pip install 'probrob[sim]')")
 
 # %% [markdown]
 # ## 6. Where to go next

@@ -435,8 +435,11 @@ panel = rerun_panel(
                              value="coop_room", description="data set"),
     seed=widgets.IntSlider(value=SEED, min=0, max=20, description="seed"))
 display(panel)
-short = panel.rerun()
-assert short["estimators"]
+if SIM:   # the panel renders new episodes: PyBullet
+    short = panel.rerun()
+    assert short["estimators"]
+else:
+    print("the panel reruns rendered episodes: it needs PyBullet (pip install 'probrob[sim]')")
 
 # %% [markdown]
 # ## 8. Where to go next
