@@ -42,7 +42,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import Markdown, display
 
+from probrob.viz.notebook import have_sim
+
 FAST = os.environ.get("PROBROB_FAST", "0") == "1"
+SIM = have_sim()   # PyBullet installed (probrob[sim])? Without it: the shipped recordings
 PROFILE = "fast" if FAST else "full"   # the comparisons' size (`probrob list` shows each's)
 SEED = 3
 N_STEPS = 20 if FAST else 60        # steps of the episode of section 4
@@ -61,17 +64,31 @@ print(f"FAST={FAST}: episodes of {N_STEPS} steps, {RUNS} runs per comparison")
 # read them from the disk cache. The true pose is only ever in `info`.
 
 # %%
-from probrob.sim.localization import LocalizationScenario
+if SIM:
+    from probrob.sim.localization import LocalizationScenario
 
-scenario = LocalizationScenario("pca_room", n_steps=N_STEPS)
-space = scenario.state_space
-forward_model = scenario.space_model()              # the forward camera's eigenspace
-transitions = scenario.transition_model()           # T[s'|s, a] from executed moves
-floor_plan = scenario.map_description()
-print(scenario)
-print(f"{space.rows} x {space.cols} cells x {space.n_orientations} headings = {space.n_states} states")
-print(forward_model)
-print(transitions)
+    scenario = LocalizationScenario("pca_room", n_steps=N_STEPS)
+    space = scenario.state_space
+    forward_model = scenario.space_model()              # the forward camera's eigenspace
+    transitions = scenario.transition_model()           # T[s'|s, a] from executed moves
+    floor_plan = scenario.map_description()
+    print(scenario)
+    print(f"{space.rows} x {space.cols} cells x {space.n_orientations} headings = {space.n_states} states")
+    print(forward_model)
+    print(transitions)
+else:   # run 0 of the shipped recording of `probrob compare localization --fast`, its models
+    from probrob.recordings import EpisodePlayback, shipped
+
+    scenario = EpisodePlayback(shipped("localization"), info=lambda pose, t: {
+        "state_index": scenario.state_space.nearest_state(pose)})
+    space = scenario.state_space
+    forward_model = scenario.space_model()
+    transitions = scenario.transition_model()
+    floor_plan = scenario.describe["map"]
+    N_STEPS = scenario.n_steps         # the recorded episode's (fast mode's) length
+    print("PyBullet is not installed: the models and the episode come from the recording "
+          "shipped with probrob (the database images of section 2 and section 6 are skipped)")
+
 
 # %%
 from probrob.viz.localization import cell_grid, draw_pose, draw_room, draw_state_values
@@ -81,6 +98,7 @@ draw_room(ax, floor_plan)
 draw_state_values(ax, space, space.headings_of, cmap="twilight", vmin=0, vmax=8)
 ax.set_title("the 144 states: one wedge per (cell, heading); grey: walls and furniture")
 plt.show()
+
 
 # %% [markdown]
 # ## 2. The eigenspace: mean image and eigen-images
@@ -113,24 +131,29 @@ fig.suptitle(f"forward camera: {forward_model.n_components} eigenvectors of {for
 fig.tight_layout()
 plt.show()
 
-# %%
-from probrob.sim.localization import render_database
 
-database = render_database(scenario.world, space, cameras=["forward"], rng=0)["forward"]
-state = space.index(1, 2, 0)                  # row 1, column 2, heading 0 (looking along +x)
-w = forward_model.weights[state]
-ks = [1, 3, 8, forward_model.n_components]
-fig, axes = plt.subplots(1, len(ks) + 1, figsize=(12, 2.4))
-axes[0].imshow(database[state], cmap="gray")
-axes[0].set_title(f"database image of state {state}", fontsize=9)
-for ax, k in zip(axes[1:], ks):
-    truncated = np.where(np.arange(w.size) < k, w, 0.0)
-    ax.imshow(forward_model.reconstruct(truncated), cmap="gray")
-    ax.set_title(f"m + first {k} weights", fontsize=9)
-for ax in axes:
-    ax.set_xticks([]); ax.set_yticks([])
-fig.tight_layout()
-plt.show()
+# %%
+if SIM:
+    from probrob.sim.localization import render_database
+
+    database = render_database(scenario.world, space, cameras=["forward"], rng=0)["forward"]
+    state = space.index(1, 2, 0)                  # row 1, column 2, heading 0 (looking along +x)
+    w = forward_model.weights[state]
+    ks = [1, 3, 8, forward_model.n_components]
+    fig, axes = plt.subplots(1, len(ks) + 1, figsize=(12, 2.4))
+    axes[0].imshow(database[state], cmap="gray")
+    axes[0].set_title(f"database image of state {state}", fontsize=9)
+    for ax, k in zip(axes[1:], ks):
+        truncated = np.where(np.arange(w.size) < k, w, 0.0)
+        ax.imshow(forward_model.reconstruct(truncated), cmap="gray")
+        ax.set_title(f"m + first {k} weights", fontsize=9)
+    for ax in axes:
+        ax.set_xticks([]); ax.set_yticks([])
+    fig.tight_layout()
+    plt.show()
+else:
+    print("PyBullet is not installed: the database images are rendered live, skipped")
+
 
 # %% [markdown]
 # ## 3. Distance maps: how far is one image from every state?
@@ -181,6 +204,7 @@ for ax, image, name in zip(axes, (observation.forward, observation.side), ("forw
     ax.set_xticks([]); ax.set_yticks([])
 plt.show()
 
+
 # %% [markdown]
 # ## 4. The six methods on one episode
 #
@@ -210,7 +234,7 @@ from probrob.localization import (GrowingNeighbourhoodLocalizer, NearestImageLoc
                                   StaticNeighbourhoodLocalizer, TwoCameraPOMDPLocalizer,
                                   episode_scores, fit_temperature)
 
-calibration = scenario.calibration_distances(seed=123)      # (n_states, n_states)
+calibration = scenario.calibration_distances("training", seed=123)      # (n_states, n_states)
 threshold = float(np.quantile(np.diag(calibration), 0.9))
 tau = fit_temperature(calibration, np.arange(space.n_states)).scale
 print(f"growing threshold {threshold:.3f}, softmax tau {tau:.4f}")
@@ -228,7 +252,7 @@ methods = {
 }
 
 observation, info = scenario.reset(seed=SEED)
-start = scenario.announced_start
+start = scenario.announced_start if SIM else scenario.prior   # recorded as the prior
 episode = [(None, observation, info)]
 for _ in range(scenario.n_steps):
     episode.append(scenario.step())
@@ -253,6 +277,7 @@ for name, est in estimates.items():
                 f"{s.efficiency:.2f} | {s.teleports} |")
 display(Markdown("\n".join(rows)))
 
+
 # %%
 names = list(methods)
 wrong = np.array([estimates[n] != truth for n in names])
@@ -276,6 +301,7 @@ plt.show()
 teleports = {n: episode_scores(space, estimates[n], truth).teleports for n in names}
 assert teleports["pomdp"] <= teleports["nearest"], teleports
 
+
 # %% [markdown]
 # ### The belief over the map
 #
@@ -296,6 +322,7 @@ for row, name in enumerate(("pomdp", "pomdp_2cam")):
 fig.tight_layout()
 plt.show()
 
+
 # %% [markdown]
 # ## 5. The comparison: `probrob compare localization`
 #
@@ -311,9 +338,10 @@ plt.show()
 # than one, the static neighbourhood is very bad and the growing one acceptable.
 
 # %%
-from probrob.experiments import compare, metrics_table, summary_line
+from probrob.experiments import metrics_table, summary_line
+from probrob.viz.notebook import compare_or_replay
 
-doc = compare("localization", runs=RUNS, seed=0, jobs=JOBS, profile=PROFILE)
+doc = compare_or_replay("localization", runs=RUNS, seed=0, jobs=JOBS, profile=PROFILE)
 print(summary_line(doc))
 display(Markdown(metrics_table(doc)))
 
@@ -324,8 +352,8 @@ display(bad_estimation_bars(doc))
 display(recalibration_bars(doc))
 
 # %%
-kidnap = compare("localization-kidnap", estimators=["nearest", "growing", "pomdp", "pomdp_2cam"],
-                 runs=RUNS, seed=0, jobs=JOBS, profile=PROFILE)
+kidnap = compare_or_replay("localization-kidnap", estimators=["nearest", "growing", "pomdp", "pomdp_2cam"],
+                           runs=RUNS, seed=0, jobs=JOBS, profile=PROFILE)
 print(summary_line(kidnap))
 display(Markdown(metrics_table(kidnap, timing=False)))
 
@@ -362,29 +390,70 @@ plt.show()
 # global change of brightness, not shadows and a change of colour.
 
 # %%
-changed = LocalizationScenario("pca_room", n_steps=0, light="changed")
-view_training, _ = scenario.reset(seed=SEED)
-view_changed, _ = changed.reset(seed=SEED)          # same seed: same start, same pose
-fig, axes = plt.subplots(1, 2, figsize=(6.5, 2.4))
-for ax, view, light in zip(axes, (view_training, view_changed), ("training", "changed")):
-    ax.imshow(view.forward, cmap="gray", vmin=0, vmax=255)
-    ax.set_title(f"{light} light", fontsize=9); ax.set_xticks([]); ax.set_yticks([])
-plt.show()
+if SIM:
+    changed = LocalizationScenario("pca_room", n_steps=0, light="changed")
+    view_training, _ = scenario.reset(seed=SEED)
+    view_changed, _ = changed.reset(seed=SEED)          # same seed: same start, same pose
+    fig, axes = plt.subplots(1, 2, figsize=(6.5, 2.4))
+    for ax, view, light in zip(axes, (view_training, view_changed), ("training", "changed")):
+        ax.imshow(view.forward, cmap="gray", vmin=0, vmax=255)
+        ax.set_title(f"{light} light", fontsize=9); ax.set_xticks([]); ax.set_yticks([])
+    plt.show()
 
-rates = {light: scenario.recognition_rate(light) for light in ("training", "changed")}
-paper = {"training": 0.36, "changed": 0.10}
-for light, rate in rates.items():
-    print(f"PCA alone, {light:8s} light: {rate:6.1%} of {space.n_states} states "
-          f"(the paper: about {paper[light]:.0%})")
-assert rates["changed"] < rates["training"], rates
-changed.close()
+    rates = {light: scenario.recognition_rate(light) for light in ("training", "changed")}
+    paper = {"training": 0.36, "changed": 0.10}
+    for light, rate in rates.items():
+        print(f"PCA alone, {light:8s} light: {rate:6.1%} of {space.n_states} states "
+              f"(the paper: about {paper[light]:.0%})")
+    assert rates["changed"] < rates["training"], rates
+    changed.close()
+else:
+    print("PyBullet is not installed: the views and the test base under both lights are rendered live, skipped")
+
 
 # %%
-dark = compare("localization-changed-light", estimators=["nearest", "growing", "pomdp", "pomdp_2cam"],
-               runs=RUNS, seed=0, jobs=JOBS, profile=PROFILE)
+dark = compare_or_replay("localization-changed-light", estimators=["nearest", "growing", "pomdp", "pomdp_2cam"],
+                         runs=RUNS, seed=0, jobs=JOBS, profile=PROFILE)
 print(summary_line(dark))
 display(Markdown(metrics_table(dark, timing=False)))
-scenario.close()
+if SIM:
+    scenario.close()
+
+# %% [markdown]
+# ## 6b. Interactive: the report's viewers, and a short episode to rerun
+#
+# `probrob compare localization` also writes `report.html` (one offline page: the sortable table,
+# the errors and spreads over time, the belief with a step slider and a play button, the
+# world in 3-D); `probrob report results.json` rebuilds it from the results document.
+# `show_report` shows the same figures here (zoom, hover, click the legend to toggle an
+# estimator). The panel below reruns a short episode with the values you pick.
+
+# %%
+from probrob.report.notebook import rerun_panel, show_report
+
+show_report(doc, ["belief", "world"]);
+
+# %%
+import ipywidgets as widgets
+
+
+def short_localization(cameras: int, softmax: bool, seed: int) -> dict:
+    """One fast episode of the POMDP localizer with one or two cameras (softmax kernel or not)."""
+    name = "pomdp" + ("_2cam" if cameras == 2 else "") + ("_softmax" if softmax else "")
+    return compare("localization", estimators=[name, "nearest"], runs=1, seed=seed, profile="fast")
+
+
+panel = rerun_panel(
+    short_localization,
+    cameras=widgets.Dropdown(options=[1, 2], value=2, description="cameras"),
+    softmax=widgets.Checkbox(value=False, description="softmax kernel (image noise)"),
+    seed=widgets.IntSlider(value=0, min=0, max=20, description="seed"))
+display(panel)
+if SIM:   # the panel renders new episodes: PyBullet
+    short = panel.rerun()
+    assert "pomdp_2cam" in short["estimators"]
+else:
+    print("the panel reruns rendered episodes: it needs PyBullet (pip install 'probrob[sim]')")
 
 # %% [markdown]
 # ## 7. Where to go next

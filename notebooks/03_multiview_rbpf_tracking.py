@@ -48,7 +48,10 @@ import numpy as np
 from IPython.display import Markdown, display
 from scipy.spatial.transform import Rotation
 
+from probrob.viz.notebook import have_sim
+
 FAST = os.environ.get("PROBROB_FAST", "0") == "1"
+SIM = have_sim()   # PyBullet installed (probrob[sim])? Without it: the shipped recordings
 PROFILE = "fast" if FAST else "full"   # the comparisons' size (`probrob list` shows each's)
 SEED = 0
 OBJECT = "duck"                      # one of the eight objects of worlds/tracking_table.toml
@@ -72,14 +75,27 @@ print(f"FAST={FAST}: {STEP_DEG:g} degree grid, M = {N_PARTICLES}, {N_STEPS} step
 # camera that detects the object in the first frame, comes from the detections.
 
 # %%
-from probrob.sim.tracking import TrackingScenario
 from probrob.tracking import FULL_GRID, RotationGrid
 
-grid = RotationGrid(STEP_DEG)
-scenario = TrackingScenario("tracking_table", OBJECT, n_steps=N_STEPS, grid=grid)
-observation, info = scenario.reset(seed=SEED)
-config = scenario.config
-prior = scenario.prior
+if SIM:
+    from probrob.sim.tracking import TrackingScenario
+
+    grid = RotationGrid(STEP_DEG)
+    scenario = TrackingScenario("tracking_table", OBJECT, n_steps=N_STEPS, grid=grid)
+    observation, info = scenario.reset(seed=SEED)
+    config = scenario.config
+    prior = scenario.prior
+else:   # run 0 of the shipped recording of `probrob compare tracking --fast`, and its models
+    from probrob.recordings import EpisodePlayback, shipped
+
+    scenario = EpisodePlayback(shipped("tracking"))
+    grid, OBJECT = scenario.grid, scenario.object_name
+    N_STEPS = scenario.n_steps         # the recorded episode's (fast mode's) length
+    observation, info = scenario.reset()
+    config = scenario.config           # what the filters read of it: crop_size_m, robot_camera
+    prior = scenario.prior
+    print("PyBullet is not installed: the episode and the codebook come from the recording shipped "
+          "with probrob (the rendered viewpoints of sections 1 and 2 are skipped)")
 print(scenario)
 print("prior components (robot camera frame, m):")
 for name, mean, cov in zip(prior.names, prior.means, prior.covs):
@@ -100,6 +116,7 @@ fig.suptitle(f"step 0: the {OBJECT} from the three cameras (orange: the crop abo
 fig.tight_layout()
 plt.show()
 
+
 # %% [markdown]
 # ## 1. The orientation grid and the codebook
 #
@@ -116,9 +133,10 @@ plt.show()
 # encoder.
 
 # %%
-from probrob.sim.tracking import render_view_crops
-
-codebook, encoder = scenario.codebook()              # rendered once, then read from the cache
+if SIM:
+    codebook, encoder = scenario.codebook()              # rendered once, then read from the cache
+else:
+    codebook, encoder = scenario.codebook("pca")         # as the recorded filters asked for it
 print(f"this grid: {grid.shape} = {grid.n_rotations:,} rotations from {grid.n_views:,} renders")
 print(f"the paper's grid: {FULL_GRID.shape} = {FULL_GRID.n_rotations:,} rotations from "
       f"{FULL_GRID.n_views:,} renders")
@@ -126,22 +144,28 @@ print(f"codebook: {codebook.n_rotations:,} rows x {codebook.embedding_dim} dims,
       f"{codebook.nbytes / 1e6:.1f} MB (the 5 degree grid: "
       f"{FULL_GRID.n_rotations * codebook.embedding_dim * 4 / 1e6:.1f} MB), key {codebook.key}")
 
-views = render_view_crops(scenario.spec, OBJECT, grid, distance_m=config.codebook_distance_m,
-                          crop_size_m=config.crop_size_m, crop_pixels=config.crop_pixels)
-elev_rows = np.linspace(0, grid.n_elevation - 1, 5).astype(int)
-az_cols = np.arange(0, grid.n_azimuth, max(1, grid.n_azimuth // 8))
-fig, axes = plt.subplots(len(elev_rows), len(az_cols), figsize=(1.3 * len(az_cols), 1.4 * len(elev_rows)))
-for r, e in enumerate(elev_rows):
-    for c_, a in enumerate(az_cols):
-        axes[r, c_].imshow(views[e * grid.n_azimuth + a], cmap="gray", vmin=0, vmax=1)
-        axes[r, c_].set_xticks([]); axes[r, c_].set_yticks([])
-        if c_ == 0:
-            axes[r, c_].set_ylabel(f"el {np.degrees(grid.elevations()[e]):.0f}", fontsize=8)
-        if r == 0:
-            axes[r, c_].set_title(f"az {np.degrees(grid.azimuths()[a]):.0f}", fontsize=8)
-fig.suptitle("rendered viewpoints (in-plane 0), the codebook's input")
-fig.tight_layout()
-plt.show()
+if SIM:
+    from probrob.sim.tracking import render_view_crops
+
+    views = render_view_crops(scenario.spec, OBJECT, grid, distance_m=config.codebook_distance_m,
+                              crop_size_m=config.crop_size_m, crop_pixels=config.crop_pixels)
+    elev_rows = np.linspace(0, grid.n_elevation - 1, 5).astype(int)
+    az_cols = np.arange(0, grid.n_azimuth, max(1, grid.n_azimuth // 8))
+    fig, axes = plt.subplots(len(elev_rows), len(az_cols), figsize=(1.3 * len(az_cols), 1.4 * len(elev_rows)))
+    for r, e in enumerate(elev_rows):
+        for c_, a in enumerate(az_cols):
+            axes[r, c_].imshow(views[e * grid.n_azimuth + a], cmap="gray", vmin=0, vmax=1)
+            axes[r, c_].set_xticks([]); axes[r, c_].set_yticks([])
+            if c_ == 0:
+                axes[r, c_].set_ylabel(f"el {np.degrees(grid.elevations()[e]):.0f}", fontsize=8)
+            if r == 0:
+                axes[r, c_].set_title(f"az {np.degrees(grid.azimuths()[a]):.0f}", fontsize=8)
+    fig.suptitle("rendered viewpoints (in-plane 0), the codebook's input")
+    fig.tight_layout()
+    plt.show()
+else:
+    print("PyBullet is not installed: the viewpoints are rendered live, skipped")
+
 
 # %% [markdown]
 # One viewpoint's in-plane bins are rotations of its crop; the encoder's first principal
@@ -152,33 +176,37 @@ plt.show()
 # has to carry as several modes.
 
 # %%
-from probrob.tracking import rotate_crop
-from probrob.tracking.kernels import cosine_similarity
+if SIM:
+    from probrob.tracking import rotate_crop
+    from probrob.tracking.kernels import cosine_similarity
 
-view = (grid.n_elevation // 2 + 1) * grid.n_azimuth + grid.n_azimuth // 6
-fig, axes = plt.subplots(2, 6, figsize=(11, 4))
-for k, ax in enumerate(axes[0]):
-    i = k * grid.n_inplane // 6
-    ax.imshow(rotate_crop(views[view], grid.crop_angle_deg(i)), cmap="gray", vmin=0, vmax=1)
-    ax.set_title(f"in-plane bin {i}", fontsize=8)
-components = encoder.pca_.components_
-for k, ax in enumerate(axes[1]):
-    v = components[k].reshape(encoder.crop_shape)
-    ax.imshow(v, cmap="RdBu_r", vmin=-np.abs(v).max(), vmax=np.abs(v).max())
-    ax.set_title(f"component {k + 1}", fontsize=8)
-for ax in axes.ravel():
-    ax.set_xticks([]); ax.set_yticks([])
-fig.tight_layout()
-plt.show()
+    view = (grid.n_elevation // 2 + 1) * grid.n_azimuth + grid.n_azimuth // 6
+    fig, axes = plt.subplots(2, 6, figsize=(11, 4))
+    for k, ax in enumerate(axes[0]):
+        i = k * grid.n_inplane // 6
+        ax.imshow(rotate_crop(views[view], grid.crop_angle_deg(i)), cmap="gray", vmin=0, vmax=1)
+        ax.set_title(f"in-plane bin {i}", fontsize=8)
+    components = encoder.pca_.components_
+    for k, ax in enumerate(axes[1]):
+        v = components[k].reshape(encoder.crop_shape)
+        ax.imshow(v, cmap="RdBu_r", vmin=-np.abs(v).max(), vmax=np.abs(v).max())
+        ax.set_title(f"component {k + 1}", fontsize=8)
+    for ax in axes.ravel():
+        ax.set_xticks([]); ax.set_yticks([])
+    fig.tight_layout()
+    plt.show()
 
-ring = grid.index(grid.n_elevation // 2 + 1, np.arange(grid.n_azimuth), 0)   # one elevation, in-plane 0
-S_ring = cosine_similarity(codebook.embeddings[ring], codebook.embeddings[ring])
-fig, ax = plt.subplots(figsize=(4.4, 3.8))
-im = ax.imshow(S_ring, cmap="viridis", extent=(0, 360, 360, 0))
-ax.set_xlabel("azimuth (deg)"); ax.set_ylabel("azimuth (deg)")
-ax.set_title("cosine similarity of codebook rows, one elevation ring", fontsize=9)
-fig.colorbar(im, ax=ax)
-plt.show()
+    ring = grid.index(grid.n_elevation // 2 + 1, np.arange(grid.n_azimuth), 0)   # one elevation, in-plane 0
+    S_ring = cosine_similarity(codebook.embeddings[ring], codebook.embeddings[ring])
+    fig, ax = plt.subplots(figsize=(4.4, 3.8))
+    im = ax.imshow(S_ring, cmap="viridis", extent=(0, 360, 360, 0))
+    ax.set_xlabel("azimuth (deg)"); ax.set_ylabel("azimuth (deg)")
+    ax.set_title("cosine similarity of codebook rows, one elevation ring", fontsize=9)
+    fig.colorbar(im, ax=ax)
+    plt.show()
+else:
+    print("PyBullet is not installed: the in-plane crops are rendered live, skipped")
+
 
 # %% [markdown]
 # ## 2. The likelihood: cosine similarity, the mapping $\Phi$ and the sum over the codebook
@@ -209,44 +237,48 @@ plt.show()
 # (`DenoisingAutoencoder`, the `*_dae` estimators of the comparison).
 
 # %%
-from probrob.tracking import CropAugmenter
+if SIM:
+    from probrob.tracking import CropAugmenter
 
-rng = np.random.default_rng(SEED)
-picks = rng.integers(0, grid.n_rotations, 200)
-e_bin, a_bin, i_bin = grid.unravel(picks)
-clean = np.stack([rotate_crop(views[e * grid.n_azimuth + a], grid.crop_angle_deg(i))
-                  for e, a, i in zip(e_bin, a_bin, i_bin)])
-spoilers = {
-    "noise, misplaced crop": CropAugmenter(noise_std=0.03, gain_range=(1.0, 1.0), bias_range=(0.0, 0.0),
-                                           occlusion_prob=0.0, clutter_prob=0.0, shift_fraction=0.05,
-                                           scale_range=(0.95, 1.05)),
-    "+ light change, occluder": CropAugmenter(noise_std=0.03, gain_range=(0.7, 1.3), bias_range=(-0.1, 0.1),
-                                              occlusion_prob=0.5, clutter_prob=0.0, shift_fraction=0.05,
-                                              scale_range=(0.95, 1.05)),
-}
-fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(11, 3.2))
-for k, (label, spoil) in enumerate(spoilers.items()):
-    S = cosine_similarity(encoder.encode(spoil(clean, rng)), codebook.embeddings)   # (200, n_rotations)
-    own = S[np.arange(len(picks)), picks]
-    mask = np.ones(S.shape, dtype=bool)
-    mask[np.arange(len(picks)), picks] = False
-    best = np.argmax(S, axis=1)
-    angle = np.degrees((grid.rotations(best) * grid.rotations(picks).inv()).magnitude())
-    print(f"{label}: similarity to its own row, median {np.median(own):.3f}; to every other row, "
-          f"median {np.median(S[mask]):.3f}; the most similar row is the truth's bin or a neighbour "
-          f"(within {1.5 * grid.step_deg:g} deg) for {np.mean(angle <= 1.5 * grid.step_deg):.0%} of "
-          f"the crops, more than 120 deg off for {np.mean(angle > 120):.0%}")
-    if k == 0:
-        ax0.hist(S[mask], bins=80, density=True, color="0.7", label="other rows")
-    ax0.hist(own, bins=30, density=True, histtype="step", lw=2, color=f"C{k}", label=f"own row: {label}")
-    ax1.hist(angle, bins=np.arange(0, 181, grid.step_deg / 2), histtype="step", lw=2, color=f"C{k}",
-             label=label)
-ax0.set_xlabel("cosine similarity"); ax0.legend(fontsize=7)
-ax0.set_title("spoiled crops against the codebook", fontsize=9)
-ax1.set_xlabel("angle between the most similar row and the truth (deg)"); ax1.legend(fontsize=7)
-ax1.set_title("right, a neighbour, or an ambiguity", fontsize=9)
-fig.tight_layout()
-plt.show()
+    rng = np.random.default_rng(SEED)
+    picks = rng.integers(0, grid.n_rotations, 200)
+    e_bin, a_bin, i_bin = grid.unravel(picks)
+    clean = np.stack([rotate_crop(views[e * grid.n_azimuth + a], grid.crop_angle_deg(i))
+                      for e, a, i in zip(e_bin, a_bin, i_bin)])
+    spoilers = {
+        "noise, misplaced crop": CropAugmenter(noise_std=0.03, gain_range=(1.0, 1.0), bias_range=(0.0, 0.0),
+                                               occlusion_prob=0.0, clutter_prob=0.0, shift_fraction=0.05,
+                                               scale_range=(0.95, 1.05)),
+        "+ light change, occluder": CropAugmenter(noise_std=0.03, gain_range=(0.7, 1.3), bias_range=(-0.1, 0.1),
+                                                  occlusion_prob=0.5, clutter_prob=0.0, shift_fraction=0.05,
+                                                  scale_range=(0.95, 1.05)),
+    }
+    fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(11, 3.2))
+    for k, (label, spoil) in enumerate(spoilers.items()):
+        S = cosine_similarity(encoder.encode(spoil(clean, rng)), codebook.embeddings)   # (200, n_rotations)
+        own = S[np.arange(len(picks)), picks]
+        mask = np.ones(S.shape, dtype=bool)
+        mask[np.arange(len(picks)), picks] = False
+        best = np.argmax(S, axis=1)
+        angle = np.degrees((grid.rotations(best) * grid.rotations(picks).inv()).magnitude())
+        print(f"{label}: similarity to its own row, median {np.median(own):.3f}; to every other row, "
+              f"median {np.median(S[mask]):.3f}; the most similar row is the truth's bin or a neighbour "
+              f"(within {1.5 * grid.step_deg:g} deg) for {np.mean(angle <= 1.5 * grid.step_deg):.0%} of "
+              f"the crops, more than 120 deg off for {np.mean(angle > 120):.0%}")
+        if k == 0:
+            ax0.hist(S[mask], bins=80, density=True, color="0.7", label="other rows")
+        ax0.hist(own, bins=30, density=True, histtype="step", lw=2, color=f"C{k}", label=f"own row: {label}")
+        ax1.hist(angle, bins=np.arange(0, 181, grid.step_deg / 2), histtype="step", lw=2, color=f"C{k}",
+                 label=label)
+    ax0.set_xlabel("cosine similarity"); ax0.legend(fontsize=7)
+    ax0.set_title("spoiled crops against the codebook", fontsize=9)
+    ax1.set_xlabel("angle between the most similar row and the truth (deg)"); ax1.legend(fontsize=7)
+    ax1.set_title("right, a neighbour, or an ambiguity", fontsize=9)
+    fig.tight_layout()
+    plt.show()
+else:
+    print("PyBullet is not installed: the augmented crops are rendered live, skipped")
+
 
 # %% [markdown]
 # A miss by one bin costs little: the blur and the next frames fix it. Misses far away --
@@ -263,7 +295,7 @@ plt.show()
 
 # %%
 from probrob.tracking.crops import crop_at, crop_boxes, ray_rotation
-from probrob.tracking.kernels import observation_likelihood, rotation_likelihood
+from probrob.tracking.kernels import cosine_similarity, observation_likelihood, rotation_likelihood
 
 robot = observation.views[0]
 R_true = Rotation.from_rotvec(info["truth"][3:6])
@@ -299,6 +331,7 @@ for ax, values, title in ((axes[1], s, "cosine similarity s_j"),
     fig.colorbar(im, ax=ax)
 fig.tight_layout()
 plt.show()
+
 
 # %% [markdown]
 # ## 3. The filter on one episode: single view against multi-view
@@ -359,6 +392,7 @@ for k in range(len(episode)):
                 f"{inf['translation_unimodal']} | {inf.get('fusion_case', '-')} |")
 display(Markdown("\n".join(rows)))
 
+
 # %%
 fig, axes = plt.subplots(1, 5, figsize=(17, 3.2), sharex=True)
 panels = [("t_err", "translation error (mm)"), ("r_err", "orientation error (deg)"),
@@ -373,6 +407,7 @@ axes[4].axhline(0.0, color="0.5", lw=0.8)            # 0: as likely as under a u
 fig.suptitle(f"one approach to the {OBJECT} (seed {SEED}): robot camera only against all three cameras")
 fig.tight_layout()
 plt.show()
+
 
 # %% [markdown]
 # The uncertainty panels are the estimate's own spreads: the square root of the trace of the
@@ -428,6 +463,7 @@ for name in runs:
 fig.tight_layout()
 plt.show()
 
+
 # %% [markdown]
 # ## 5. The comparison: `probrob compare tracking`
 #
@@ -443,18 +479,20 @@ plt.show()
 # machine.
 
 # %%
-from probrob.experiments import compare, summary_line
+from probrob.experiments import summary_line
 from probrob.experiments.tracking import tracking_table
+from probrob.viz.notebook import compare_or_replay
 from probrob.viz.tracking import add_bars, errors_over_time
 
-doc = compare("tracking", runs=RUNS, seed=0, jobs=1, profile=PROFILE)
+doc = compare_or_replay("tracking", runs=RUNS, seed=0, jobs=1, profile=PROFILE)
 print(summary_line(doc))
 display(Markdown(tracking_table(doc)))
 
 # %%
 display(errors_over_time(doc))
 display(add_bars(doc))
-scenario.close()
+if SIM:
+    scenario.close()
 
 # %% [markdown]
 # ## 6. Where to go next
@@ -473,3 +511,41 @@ scenario.close()
 # * A harder object: `OBJECT = "mug"` (its handle is hidden from some sides) or a nearly
 #   symmetric one, `"cube"` or `"soccerball"`, whose orientation error is large while ADD-S
 #   stays small.
+
+# %% [markdown]
+# ## 9. Interactive: the report's viewers, and a short episode to rerun
+#
+# `probrob compare tracking` also writes `report.html` (one offline page: the sortable table,
+# the errors and spreads over time, the belief with a step slider and a play button, the
+# world in 3-D); `probrob report results.json` rebuilds it from the results document.
+# `show_report` shows the same figures here (zoom, hover, click the legend to toggle an
+# estimator). The panel below reruns a short episode with the values you pick.
+
+# %%
+from probrob.report.notebook import rerun_panel, show_report
+
+show_report(doc, ["belief", "world"]);
+
+# %%
+import ipywidgets as widgets
+
+
+def short_tracking(cameras: int, obj: str, seed: int) -> dict:
+    """One fast tracking episode: the single-view filter (1 camera) or the multi-view (3)."""
+    name = "single_view" if cameras == 1 else "multi_view"
+    return compare("tracking", estimators=[name], runs=1, seed=seed, profile="fast",
+                   options={"objects": (obj,)})
+
+
+panel = rerun_panel(
+    short_tracking,
+    cameras=widgets.Dropdown(options=[1, 3], value=3, description="cameras"),
+    obj=widgets.Dropdown(options=["duck", "cube", "mug", "teddy"], value="duck", description="object"),
+    seed=widgets.IntSlider(value=0, min=0, max=20, description="seed"))
+display(panel)
+if SIM:   # the panel renders new episodes: PyBullet
+    short = panel.rerun()
+    assert list(short["estimators"]) == ["multi_view"]
+else:
+    print("the panel reruns rendered episodes: it needs PyBullet (pip install 'probrob[sim]')")
+

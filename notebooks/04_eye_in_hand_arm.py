@@ -45,9 +45,10 @@ from probrob.arm.trajectories import Trajectory
 from probrob.core.se3 import invert
 from probrob.geometry.dh import IRB120, forward_kinematics, link_frames
 from probrob.geometry.jacobian import geometric_jacobian, numerical_jacobian
-from probrob.sim.arm import ArmCellScenario
+from probrob.viz.notebook import have_sim
 
 FAST = os.environ.get("PROBROB_FAST", "0") == "1"
+SIM = have_sim()   # PyBullet installed (probrob[sim])? Without it: the shipped recording
 SEED = 0
 STRIDE = 6                          # every 6th sample of the 30 Hz motion: 5 frames per second
 N_STEPS = 12 if FAST else 80        # frames after the first (the whole Move_lin is 330)
@@ -67,11 +68,27 @@ print(f"FAST={FAST}: {N_STEPS} steps of Move_lin at stride {STRIDE}")
 # pose, it gives the camera pose: $T_{bc} = T_{bB}\, T_{cB}^{-1}$.
 
 # %%
-scenario = ArmCellScenario("arm_cell", "move_lin", n_steps=N_STEPS, stride=STRIDE)
-frame, info = scenario.reset(seed=SEED)
-print(scenario, "\nK =\n", scenario.K)
+if SIM:
+    from probrob.sim.arm import ArmCellScenario
 
-board_pose = estimate_board_pose(frame.rgb[..., ::-1], scenario.board, scenario.K)  # OpenCV wants BGR
+    scenario = ArmCellScenario("arm_cell", "move_lin", n_steps=N_STEPS, stride=STRIDE)
+    frame, info = scenario.reset(seed=SEED)
+    DT = scenario.dt
+else:   # the episode of the shipped recording of `probrob compare arm --fast` (Move_lin, stride 6)
+    from probrob.recordings import EpisodePlayback, shipped
+
+    def true_poses(q, t):   # what the simulator's info reports beside the joints
+        T_base_flange = forward_kinematics(IRB120, q)
+        return {"T_base_flange": T_base_flange, "T_base_camera": T_base_flange @ T_flange_camera}
+
+    scenario = EpisodePlayback(shipped("arm"), info=true_poses)
+    T_flange_camera = scenario.T_flange_camera
+    frame, info = scenario.reset()
+    DT = scenario.describe["dt_s"]
+    print("PyBullet is not installed: the frames come from the recording shipped with probrob")
+print(scenario, "\nK =\n", frame.K)
+
+board_pose = estimate_board_pose(frame.rgb[..., ::-1], scenario.board, frame.K)  # OpenCV wants BGR
 assert board_pose is not None, "the head-down camera must see the board"
 T_base_camera = scenario.T_base_board @ invert(board_pose.T_camera_board)
 T_true = info["T_base_camera"]
@@ -82,7 +99,7 @@ print(f"{board_pose.n_corners} corners, reprojection RMS {board_pose.reprojectio
 # the detected corners, reprojected with the estimated board pose
 P = scenario.board.corner_points()[board_pose.corner_ids]
 Pc = P @ board_pose.T_camera_board[:3, :3].T + board_pose.T_camera_board[:3, 3]
-uv = Pc @ scenario.K.T
+uv = Pc @ frame.K.T
 uv = uv[:, :2] / uv[:, 2:]
 fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(11, 4))
 ax0.imshow(frame.rgb)
@@ -183,7 +200,7 @@ def run(tracker):
 
 
 runs = {tracker: run(tracker) for tracker in ("slam", "vo")}
-t = np.arange(scenario.n_steps + 1) * scenario.dt
+t = np.arange(scenario.n_steps + 1) * DT
 fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(11, 3.8))
 cams, truth, _ = runs["slam"]
 ax0.plot(truth[:, 0, 3], truth[:, 1, 3], "k-", lw=3, alpha=0.4, label="truth")
@@ -194,6 +211,7 @@ ax0.set_xlabel("x (m)"); ax0.set_ylabel("y (m)"); ax0.set_title("camera position
 ax0.legend(); ax0.axis("equal")
 ax1.set_xlabel("t (s)"); ax1.set_ylabel("camera position error (mm)"); ax1.legend()
 plt.show()
+
 
 # %% [markdown]
 # ## 5. Table I's columns for this run
@@ -208,9 +226,12 @@ plt.show()
 # numbers).
 
 # %%
-tr = scenario.trajectory
-i = np.arange(scenario.n_steps + 1) * scenario.stride        # the samples the episode rendered
-episode = Trajectory(tr.name, tr.t[i], tr.q[i], tr.T_flange[i], tr.segment[i], tr.active[i])
+if SIM:
+    tr = scenario.trajectory
+    i = np.arange(scenario.n_steps + 1) * scenario.stride        # the samples the episode rendered
+    episode = Trajectory(tr.name, tr.t[i], tr.q[i], tr.T_flange[i], tr.segment[i], tr.active[i])
+else:
+    episode = scenario.context[0]     # the same samples, as the recording keeps them for the metrics
 reports = {tracker: evaluate_scenario(episode, joints, forward_kinematics(IRB120, joints))
            for tracker, (_, _, joints) in runs.items()}
 
@@ -229,6 +250,40 @@ display(Markdown("\n".join(lines)))
 print({tracker: None if r.crosstalk is None else round(r.crosstalk, 1) for tracker, r in reports.items()},
       "crosstalk (mrad/m)")
 assert reports["slam"].metrics.joints_mrad < 20.0, "SLAM + IK should stay well under the paper's 23 mrad here"
+
+
+# %% [markdown]
+# ## 5b. Interactive: the report's viewers, and a short episode to rerun
+#
+# `probrob compare arm` also writes `report.html` (one offline page: the sortable table,
+# the errors and spreads over time, the belief with a step slider and a play button, the
+# world in 3-D); `probrob report results.json` rebuilds it from the results document.
+# `show_report` shows the same figures here (zoom, hover, click the legend to toggle an
+# estimator). The panel below reruns a short episode with the values you pick.
+
+# %%
+import ipywidgets as widgets
+
+from probrob.experiments import compare
+from probrob.report.notebook import rerun_panel
+
+
+def short_arm(motion: str, seed: int) -> dict:
+    """One fast eye-in-hand episode of the chosen motion (the world's cameras and the flange paths)."""
+    return compare(motion, runs=1, seed=seed, profile="fast")
+
+
+panel = rerun_panel(
+    short_arm,
+    motion=widgets.Dropdown(options=["arm", "arm_move_rot", "arm_move_j", "arm_move_rnd"], value="arm",
+                            description="motion"),
+    seed=widgets.IntSlider(value=0, min=0, max=20, description="seed"))
+display(panel)
+if SIM:   # the panel renders new episodes: PyBullet
+    short = panel.rerun()
+    assert short["scene"]["trajectories"]["truth"], "the flange path is in the document"
+else:
+    print("the panel reruns rendered episodes: it needs PyBullet (pip install 'probrob[sim]')")
 
 # %% [markdown]
 # ## 6. Where to go next

@@ -1,4 +1,4 @@
-"""The ``probrob`` command: list, compare, bench, exercise.
+"""The ``probrob`` command: list, compare, report, bench, exercise.
 
 Errors a user can cause (an unknown scenario or estimator, a missing or malformed world
 file, a bad option value) end as one line on stderr, ``probrob: error: ...``, and exit
@@ -228,6 +228,9 @@ def compare_cmd(scenario: str, estimators: tuple[str, ...], runs: int | None, se
         doc = compare(spec, names, runs=runs, seed=seed, jobs=jobs, dask_scheduler=dask_scheduler,
                       world=world, options=options, profile=profile, fast=fast,
                       progress=_interactive(), runs_dir=out / "runs", resume=resume)
+    from probrob.report import add_report
+
+    add_report(doc, out, html=not no_figures)   # report.html; the document gains the world's scene
     if no_figures:
         write_json(doc, out / "results.json")
         write_text_atomic(out / "table.md", f"{summary_line(doc)}\n\n{results_table(doc)}")
@@ -336,6 +339,10 @@ _register_formats(main, _one_line_errors)
 from probrob.exercises.grading.cli import add_commands as _add_grading_commands  # noqa: E402
 
 _add_grading_commands(exercise_group, _one_line_errors)   # grade, new, gradescope-bundle
+
+from probrob.report.command import register as _register_report  # noqa: E402
+
+_register_report(main, _one_line_errors)
 
 
 if __name__ == "__main__":  # pragma: no cover

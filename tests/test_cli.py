@@ -86,7 +86,7 @@ def test_compare_writes_report_json_and_prints_table(runner, walk_registered, tm
     assert list(doc["estimators"]) == ["kalman", "grid"] and doc["runs"] == 2 and doc["seed"] == 4
     assert doc["n_steps"] == 12                                   # --fast
     assert {p.name for p in out.iterdir()} == {"results.json", "table.md", "error_over_time.png",
-                                               "belief_snapshots.png", "belief.gif", "runs"}
+                                               "belief_snapshots.png", "belief.gif", "report.html", "runs"}
     assert sorted(p.name for p in (out / "runs").iterdir()) == [      # each run, as it finished
         "comparison.json", "run-0000.json", "run-0001.json"]
 
