@@ -64,6 +64,7 @@ def test_a_killed_comparison_resumes_to_the_uninterrupted_results(tmp_path, unin
     result = CliRunner().invoke(main, ["compare", *ARGS, "--out", str(out), "--resume"])
     assert result.exit_code == 0, result.output
     doc = read_json(out / "results.json")
+    doc.pop("scene", None)                  # the command adds the world's scene for report.html
     assert metrics_equal(doc, uninterrupted), diff_results(doc, uninterrupted)[:5]
     after = {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("run-*.json")}
     assert len(after) == 12
