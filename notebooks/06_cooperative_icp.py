@@ -423,6 +423,8 @@ show_report(doc, ["belief"]);
 # %%
 import ipywidgets as widgets
 
+from probrob.viz.notebook import have_sim
+
 
 def short_team(dataset: str, seed: int) -> dict:
     """The fast cooperative comparison on one data set (its first snapshot, three robots)."""
@@ -435,7 +437,7 @@ panel = rerun_panel(
                              value="coop_room", description="data set"),
     seed=widgets.IntSlider(value=SEED, min=0, max=20, description="seed"))
 display(panel)
-if SIM:   # the panel renders new episodes: PyBullet
+if have_sim():   # the panel renders new episodes: PyBullet
     short = panel.rerun()
     assert short["estimators"]
 else:

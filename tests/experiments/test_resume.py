@@ -141,6 +141,8 @@ QUICK_CASES = ("corridor_fast", "recovery_fast", "recovery_nbv_fast")
 def test_saved_and_resumed_runs_give_the_recorded_metrics(tmp_path, case):
     """Runs saved to disk and read back, and a comparison resumed from half of them, give
     the recorded results of tests/test_recorded_metrics.py bit for bit."""
+    if (why := RECORDED.library_change()) is not None:
+        pytest.skip(why)
     recorded = json.loads((RECORDED.BASELINE / f"{case}.json").read_text(encoding="utf-8"))
     scenario, kwargs = RECORDED.CASES[case]
     runs = tmp_path / "runs"
