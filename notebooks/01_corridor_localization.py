@@ -275,6 +275,8 @@ show_report(doc, ["belief", "world"]);
 # %%
 import ipywidgets as widgets
 
+from probrob.experiments import compare
+
 from probrob.corridor import ParticleFilter
 
 

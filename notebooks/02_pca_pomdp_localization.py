@@ -436,6 +436,8 @@ show_report(doc, ["belief", "world"]);
 # %%
 import ipywidgets as widgets
 
+from probrob.experiments import compare
+
 
 def short_localization(cameras: int, softmax: bool, seed: int) -> dict:
     """One fast episode of the POMDP localizer with one or two cameras (softmax kernel or not)."""

@@ -529,6 +529,8 @@ show_report(doc, ["belief", "world"]);
 # %%
 import ipywidgets as widgets
 
+from probrob.experiments import compare
+
 
 def short_tracking(cameras: int, obj: str, seed: int) -> dict:
     """One fast tracking episode: the single-view filter (1 camera) or the multi-view (3)."""
@@ -543,9 +545,9 @@ panel = rerun_panel(
     obj=widgets.Dropdown(options=["duck", "cube", "mug", "teddy"], value="duck", description="object"),
     seed=widgets.IntSlider(value=0, min=0, max=20, description="seed"))
 display(panel)
-if SIM:   # the panel renders new episodes: PyBullet
+if SIM and not FAST:   # the panel renders new episodes (PyBullet); not in the tests' fast mode
     short = panel.rerun()
     assert list(short["estimators"]) == ["multi_view"]
-else:
+elif not SIM:
     print("the panel reruns rendered episodes: it needs PyBullet (pip install 'probrob[sim]')")
 

@@ -423,6 +423,7 @@ show_report(doc, ["belief"]);
 # %%
 import ipywidgets as widgets
 
+from probrob.experiments import compare
 from probrob.viz.notebook import have_sim
 
 
