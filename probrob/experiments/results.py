@@ -35,8 +35,9 @@ import numpy as np
 
 from probrob.experiments.outputs import write_text_atomic
 
-#: Top-level keys that describe the machine or the clock rather than the results.
-NON_RESULT_KEYS = ("versions",)
+#: Top-level keys that describe the machine or the clock rather than the results, and
+#: ``scene``: the world's 3-D drawing that ``probrob compare`` adds for report.html.
+NON_RESULT_KEYS = ("versions", "scene")
 
 
 def to_jsonable(obj: Any) -> Any:
@@ -113,7 +114,8 @@ def read_json(path: str | os.PathLike) -> dict:
 
 
 def strip_timing(doc: dict) -> dict:
-    """A JSON-able copy of ``doc`` without ``timing`` and ``versions`` (what is compared)."""
+    """A JSON-able copy of ``doc`` without ``timing``, ``versions`` and ``scene`` (what is
+    compared)."""
     clean = to_jsonable(doc)
     for key in NON_RESULT_KEYS:
         clean.pop(key, None)
@@ -125,7 +127,8 @@ def strip_timing(doc: dict) -> dict:
 def metrics_equal(doc_a: dict, doc_b: dict) -> bool:
     """Whether two documents hold the same results, bit for bit, timing aside.
 
-    Compares everything but ``estimators.*.timing`` and ``versions`` after the same JSON
+    Compares everything but ``estimators.*.timing``, ``versions`` and the drawing's
+    ``scene`` after the same JSON
     normalisation (so a document read back from disk equals the one written, and NaN
     equals NaN).
     """
