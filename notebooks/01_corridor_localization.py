@@ -295,10 +295,10 @@ panel = rerun_panel(
     bandwidth_m=widgets.FloatSlider(value=0.02, min=0.0, max=0.3, step=0.01, description="kernel (m)"),
     seed=widgets.IntSlider(value=SEED, min=0, max=20, description="seed"))
 display(panel)
-if SIM:   # the panel renders new episodes: PyBullet
+if SIM and not FAST:   # the panel renders new episodes (PyBullet); not in the tests' fast mode
     short = panel.rerun()
     assert set(short["estimators"]) == {"grid", "my_particle"}
-else:
+elif not SIM:
     print("the panel reruns rendered episodes: it needs PyBullet (pip install 'probrob[sim]')")
 
 # %% [markdown]
