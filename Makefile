@@ -6,7 +6,8 @@
 # PyBullet 3.2.7 (the `sim` extra) has wheels for 3.10 and 3.11 and is built from source
 # (a C++ compiler, about 10 minutes) on 3.12 and 3.13.
 
-PYTHON ?= $(shell command -v python3.11 || command -v python3.10 || command -v python3.12 || command -v python3.13 || command -v python3)
+# (a candidate must run: a pyenv shim exists for versions that pyenv has but has not selected)
+PYTHON ?= $(shell for p in python3.11 python3.10 python3.12 python3.13 python3; do command -v $$p >/dev/null 2>&1 && $$p -c 'import venv' >/dev/null 2>&1 && { command -v $$p; break; }; done)
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.probrob-installed
