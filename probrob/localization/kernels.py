@@ -201,6 +201,21 @@ def belief_predict(log_belief: ArrayLike, T_a: sp.spmatrix) -> NDArray[np.float6
         return np.log(T_a.T @ b) + m                     # log sum_{s'} T(s, s', a) B(s')
 
 
+def mix_uniform(log_belief: ArrayLike, eps: float) -> NDArray[np.float64]:
+    """log of ``(1 - eps) B(s) + eps / n`` for a normalised log-belief, shape (n,).
+
+    The kidnapped robot's prediction (Thrun, Burgard & Fox, *Probabilistic Robotics*,
+    Section 8.3.5): no state falls below ``eps / n``, so a few observations can move the
+    belief anywhere. ``eps = 0`` returns the belief.
+    """
+    lb = np.asarray(log_belief, dtype=np.float64)
+    if not 0.0 <= eps < 1.0:
+        raise ValueError(f"eps: expected a number in [0, 1), got {eps!r}")
+    if eps == 0.0:
+        return lb.copy()
+    return np.logaddexp(lb + np.log1p(-eps), np.log(eps / lb.size))
+
+
 def belief_update(log_prior: ArrayLike, log_likelihood: ArrayLike) -> NDArray[np.float64]:
     """log B_t(s) = log K + log O(s) + log prior(s), shape (n,).
 

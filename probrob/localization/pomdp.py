@@ -5,7 +5,18 @@
     two cameras: O(s) ~ (1 / d_1(s)) * (1 / d_2(s))                     (Section 5)
 
 Beyond the paper, ``kernel`` chooses another link from distance to likelihood (Gaussian or
-softmax, with a scale fit by :func:`~probrob.localization.kernels.fit_temperature`).
+softmax, with a scale fit by :func:`~probrob.localization.kernels.fit_temperature`), and
+``kidnap_probability`` ``eps`` mixes a uniform belief into every prediction,
+
+    B^-_t(s) = (1 - eps) sum_{s'} T(s, s', a) B_{t-1}(s') + eps / |S|
+
+the transition model of a robot that may be carried anywhere (Thrun, Burgard & Fox,
+*Probabilistic Robotics*, Section 8.3.5, the kidnapped robot problem; Fox, Burgard & Thrun,
+"Markov localization for mobile robots in dynamic environments", JAIR 1999, Section 2.6).
+The paper's robot "even if it is totally lost in the environment, can be located in few
+steps" (Section 4): with ``eps = 0`` a belief that was sure of a state for a long time
+gives every other state ``1e-9`` or less, and an observation likelihood that is only mildly
+peaked needs many steps to overcome that.
 """
 
 from __future__ import annotations
@@ -17,7 +28,7 @@ import numpy as np
 from probrob.localization._base import CameraImages, GridLocalizer
 from probrob.localization.beliefs import PoseGridBelief
 from probrob.localization.kernels import (ObservationKernel, belief_predict, belief_update,
-                                          log_observation, two_camera_log_likelihood)
+                                          log_observation, mix_uniform, two_camera_log_likelihood)
 from probrob.localization.space_model import EigenspaceModel
 from probrob.localization.states import GridStateSpace
 from probrob.localization.transitions import TransitionModel
@@ -34,6 +45,10 @@ class POMDPLocalizer(GridLocalizer):
     kernel : ObservationKernel, default INVERSE
     kernel_scale : float, optional
         sigma (GAUSSIAN) or tau (SOFTMAX); required for those.
+    kidnap_probability : float, default 0
+        ``eps`` in [0, 1): the prior probability per step that the robot was carried to
+        a state the moves do not explain; the prediction is mixed with ``eps`` of a uniform
+        belief (module docstring). 0 is the paper's filter.
 
     References
     ----------
@@ -43,12 +58,13 @@ class POMDPLocalizer(GridLocalizer):
     def __init__(self, state_space: GridStateSpace, transitions: TransitionModel,
                  space_model: EigenspaceModel,
                  kernel: ObservationKernel = ObservationKernel.INVERSE,
-                 kernel_scale: float | None = None) -> None:
+                 kernel_scale: float | None = None, kidnap_probability: float = 0.0) -> None:
         self.state_space = state_space
         self.transitions = transitions
         self.space_model = space_model
         self.kernel = kernel
         self.kernel_scale = kernel_scale
+        self.kidnap_probability = kidnap_probability
 
     def _reset(self, prior: Any, rng: np.random.Generator) -> PoseGridBelief:
         if not isinstance(self.kernel, ObservationKernel):
@@ -58,11 +74,18 @@ class POMDPLocalizer(GridLocalizer):
                 and self.kernel_scale > 0):
             raise ValueError(f"kernel_scale: expected a positive scale for {self.kernel.value}, "
                              f"got {self.kernel_scale}")
+        eps = self.kidnap_probability
+        if isinstance(eps, bool) or not isinstance(eps, (int, float, np.floating)) \
+                or not 0.0 <= eps < 1.0:
+            raise ValueError(f"kidnap_probability: expected a number in [0, 1), got {eps!r}")
         return super()._reset(prior, rng)
 
     def _predict(self, control: Any) -> PoseGridBelief:
         T = self.transitions.matrix(self._action(control))
-        return self._belief(belief_predict(self.belief_.log_p, T))   # sum_{s'} T B_{t-1}
+        log_p = belief_predict(self.belief_.log_p, T)                 # sum_{s'} T B_{t-1}
+        if self.kidnap_probability > 0:
+            log_p = mix_uniform(log_p, float(self.kidnap_probability))
+        return self._belief(log_p)
 
     def _log_likelihood(self, observation: Any) -> np.ndarray:
         obs = CameraImages.coerce(observation)
@@ -78,7 +101,7 @@ class TwoCameraPOMDPLocalizer(POMDPLocalizer):
 
     Parameters
     ----------
-    state_space, transitions, space_model, kernel, kernel_scale
+    state_space, transitions, space_model, kernel, kernel_scale, kidnap_probability
         As :class:`POMDPLocalizer` (``space_model`` is the forward camera's database).
     side_space_model : EigenspaceModel, optional
         The side camera's own database. If omitted, the forward database is reused, as
@@ -98,8 +121,9 @@ class TwoCameraPOMDPLocalizer(POMDPLocalizer):
                  side_space_model: EigenspaceModel | None = None,
                  side_heading_offset: int = 2,
                  kernel: ObservationKernel = ObservationKernel.INVERSE,
-                 kernel_scale: float | None = None) -> None:
-        super().__init__(state_space, transitions, space_model, kernel, kernel_scale)
+                 kernel_scale: float | None = None, kidnap_probability: float = 0.0) -> None:
+        super().__init__(state_space, transitions, space_model, kernel, kernel_scale,
+                         kidnap_probability)
         self.side_space_model = side_space_model
         self.side_heading_offset = side_heading_offset
 

@@ -232,3 +232,26 @@ def test_conformance_suite(world, rng):
                                  prior=steps[0][2])
     for name in ("static", "growing", "pseudo_mdp"):
         testing.check_estimator(all_estimators(world)[name], known)
+
+
+def test_kidnap_probability_mixes_a_uniform_belief_into_the_prediction(world, rng):
+    from probrob.localization.kernels import mix_uniform
+
+    lb = np.log(np.array([0.7, 0.2, 0.1, 0.0]) + 1e-300)
+    np.testing.assert_allclose(np.exp(mix_uniform(lb, 0.2)), 0.8 * np.exp(lb) + 0.05)
+    np.testing.assert_array_equal(mix_uniform(lb, 0.0), lb)
+    _, steps = episode(world, rng, 12)
+    kidnapped = POMDPLocalizer(world.space, world.transitions, world.model, kidnap_probability=0.05)
+    paper = POMDPLocalizer(world.space, world.transitions, world.model)
+    start = steps[0][2]
+    for est in (kidnapped, paper):
+        est.reset(prior=start)
+        est.predict(steps[1][0])
+    n = world.space.n_states
+    assert np.exp(kidnapped.belief_.log_p).min() >= 0.05 / n * (1 - 1e-9)       # no state below eps / n
+    assert np.exp(paper.belief_.log_p).min() < 1e-9
+    np.testing.assert_allclose(np.exp(kidnapped.belief_.log_p),
+                               0.95 * np.exp(paper.belief_.log_p) + 0.05 / n, rtol=1e-9)
+    for bad in (-0.1, 1.0, "0.1", True):
+        with pytest.raises(ValueError, match="kidnap_probability"):
+            POMDPLocalizer(world.space, world.transitions, world.model, kidnap_probability=bad).reset()
