@@ -134,6 +134,10 @@ class ScenarioSpec:
         Public facts the metrics need beyond the episode (a state space, the kidnapping
         step), evaluated on the live scenario after recording; when given, ``metrics`` is
         called as ``metrics(result, context)``.
+    begin_run : callable ``(scenario, run: int) -> None`` or None
+        Called on the live scenario with the run's index (0, 1, ...) before its episode is
+        recorded, for a scenario that must cover a set of cases evenly over the runs (the
+        tracking scenario tracks object ``run % 8``); the run's seed draws the rest.
     snapshot : callable ``(belief) -> dict`` or None
         Replaces :func:`probrob.experiments.snapshots.snapshot` for this scenario's belief
         snapshots (JSON-able; keep the generic keys so the generic figures still draw).
@@ -176,6 +180,7 @@ class ScenarioSpec:
     describe: Callable[[Any], dict] | None = None
     prior: Callable[[Any], Any] | None = None
     metrics_context: Callable[[Any], Any] | None = None
+    begin_run: Callable[[Any, int], None] | None = None
     snapshot: Callable[[Any], dict] | None = None
     table: str | Callable[[dict], str] | None = None
     run: str | Callable[..., dict] | None = None

@@ -193,6 +193,8 @@ def live_scenario(spec: ScenarioSpec, run_seed: np.random.SeedSequence, world: s
     scenario = spec.make_scenario(world, options, profile)
     try:
         _check_scenario(spec, scenario)
+        if spec.begin_run is not None:     # run i is child i of SeedSequence(seed): its last key
+            spec.begin_run(scenario, int(run_seed.spawn_key[-1]) if run_seed.spawn_key else 0)
         yield scenario_seed(run_seed), scenario
     finally:
         scenario.close()

@@ -23,8 +23,10 @@ same code path, :class:`~probrob.tracking.MultiViewRBPF`):
   separates misplaced crops less (best similarity at 2-5 cm offsets 0.90 vs 0.82 of the
   centred crop's), which costs the single view its translation.
 
-Runs: each run tracks one object, ``objects[scenario_seed % 8]`` (the run's seed chooses;
-``--option objects=duck,mug`` restricts the pool, :class:`TrackingOptions`). The profiles
+Runs: run ``i`` tracks object ``objects[i % 8]`` (:meth:`TrackingScenario.select_run
+<probrob.sim.tracking.TrackingScenario.select_run>` through the spec's ``begin_run``; the
+run's seed draws the rest), so 32 runs see each object 4 times;
+``--option objects=duck,mug`` restricts the pool (:class:`TrackingOptions`). The profiles
 (:data:`TRACKING_PROFILES`): ``fast`` uses duck and cube, 4 steps, the 15 degree grid and 20
 particles; ``full`` 12 steps, the paper's 5 degree grid (191,808 rotations; 1 min 22 s for
 ``--runs 16 --jobs 2`` on 2 cores, codebooks included), 100 particles; M = 50 locks the
@@ -37,7 +39,11 @@ estimate's uncertainty), ``orientation_loglik_{final,mean}`` (log R_t(bin of the
 rotation) + log N, 0 = uniform, floored at -30), ``add_final_mm``, ``adds_final_mm``,
 ``add_mean_mm``, ``adds_mean_mm`` (ADD / ADD-S over the visual mesh vertices),
 ``converge_steps`` (first step after which translation < 30 mm and orientation < 30 deg
-stay, ``n`` if never), ``object_index``, ``widened_updates`` / ``skipped_updates``
+stay, ``n`` if never), ``translation_coverage_95`` (the fraction of the converged steps,
+``converge_steps`` on, whose true translation lies inside the 95 % ellipsoid of the
+filter's particle Gaussian, ``d^2 <= chi2_3(0.95) = 7.81``; NaN if it never converges) with
+``coverage_steps`` and ``coverage_inside`` (the counts, for pooling over runs: a calibrated
+filter gives 0.95), ``object_index``, ``widened_updates`` / ``skipped_updates``
 (updates whose fused likelihood underflowed, retried wider / skipped: the filter's
 ``underflow_widening``), and the per-step traces ``t_err_mm_kk`` / ``r_err_deg_kk``, the
 uncertainties ``t_spread_mm_kk`` / ``r_spread_deg_kk`` and the
@@ -45,7 +51,8 @@ orientation log-likelihood ``loglik_kk`` (kk = 00..n) for the figures.
 
 How the runner's channels are used: :class:`TrackingRBPF` (the filter, its prior restricted
 to its cameras) records the state ``(t, rotvec, translation spread (m), orientation spread
-(deg), widened updates, skipped updates)`` and, as ``log_prob``, the orientation
+(deg), widened updates, skipped updates, particle mean (3), upper triangle of the particle
+covariance (6, m^2))`` and, as ``log_prob``, the orientation
 log-likelihood of the truth.
 """
 
@@ -68,7 +75,7 @@ from probrob.experiments.registry import ScenarioSpec, register_scenario
 from probrob.experiments.scenarios import steps_to_threshold
 from probrob.tracking import MultiViewRBPF, RotationGrid, TranslationPrior
 
-__all__ = ["TrackingRBPF", "make_tracking", "multi_view", "single_view", "multi_view_dae",
+__all__ = ["TrackingRBPF", "make_tracking", "pooled_coverage", "translation_mahalanobis2", "multi_view", "single_view", "multi_view_dae",
            "single_view_dae", "tracking_metrics", "pose_errors", "add_metrics",
            "tracking_table", "single_view_better", "TrackingOptions", "TrackingProfile",
            "TRACKING_PROFILES"]
@@ -148,8 +155,29 @@ class TrackingRBPF(MultiViewRBPF):
         e = super().estimate()
         extra = [e.info[k] for k in ("translation_spread_m", "orientation_spread_deg",
                                      "widened_updates", "skipped_updates")]
-        return Estimate(np.concatenate([e.state, extra]), None, e.spread,
+        cov = np.asarray(e.belief.translation_cov(), dtype=np.float64)
+        gauss = [np.asarray(e.belief.translation_mean(), dtype=np.float64), cov[_UPPER]]
+        return Estimate(np.concatenate([e.state, extra, *gauss]), None, e.spread,
                         _OrientationDensity(e.belief), e.info)
+
+
+#: The upper triangle of a 3 x 3 covariance (xx, xy, xz, yy, yz, zz), as the state stores it.
+_UPPER = np.triu_indices(3)
+#: Squared Mahalanobis radius of the 95 % ellipsoid of a 3-D Gaussian (chi-square, 3 dof).
+CHI2_3_95 = 7.814727903251178
+
+
+def translation_mahalanobis2(states: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """Squared Mahalanobis distance of the true translation from the filter's particle
+    Gaussian, per row of the recorded state (mean in columns 10-12, the covariance's upper
+    triangle in 13-18, metres); a singular covariance is regularised by 1e-12 m^2."""
+    s = np.asarray(states, dtype=np.float64)
+    d = np.asarray(truth, dtype=np.float64)[:, :3] - s[:, 10:13]
+    cov = np.zeros((len(s), 3, 3))
+    cov[:, _UPPER[0], _UPPER[1]] = s[:, 13:19]
+    cov[:, _UPPER[1], _UPPER[0]] = s[:, 13:19]
+    cov += 1e-12 * np.eye(3)
+    return np.einsum("ki,ki->k", d, np.linalg.solve(cov, d[:, :, None])[:, :, 0])
 
 
 # -- scenario and estimators -----------------------------------------------------------------
@@ -214,6 +242,11 @@ def multi_view_dae(scenario: Any) -> TrackingRBPF:
 def single_view_dae(scenario: Any) -> TrackingRBPF:
     """The robot camera only, de-noising auto-encoder codebook."""
     return _filter(scenario, (scenario.config.robot_camera,), "dae")
+
+
+def select_run(scenario: Any, run: int) -> None:
+    """The ``begin_run`` hook: run ``run`` tracks ``objects[run % len(objects)]``."""
+    scenario.select_run(run)
 
 
 def tracking_prior(scenario: Any) -> TranslationPrior:
@@ -305,6 +338,9 @@ def tracking_metrics(result: EpisodeResult, context: dict) -> dict[str, float]:
                      for s, t in zip(result.states, result.truth)])
     ll = np.maximum(np.asarray(result.log_probs, float), LOGLIK_FLOOR)
     both = np.maximum(trans / TRANSLATION_CONVERGED_MM, rot / ORIENTATION_CONVERGED_DEG)
+    converge = steps_to_threshold(both, 1.0)
+    after = (np.arange(len(both)) >= converge) & (both < 1.0)        # the converged steps
+    inside = translation_mahalanobis2(result.states, result.truth) <= CHI2_3_95
     out = {"object_index": float(context["object_index"]),
            "translation_error_final_mm": trans[-1], "translation_error_mean_mm": trans.mean(),
            "orientation_error_final_deg": rot[-1], "orientation_error_mean_deg": rot.mean(),
@@ -313,7 +349,10 @@ def tracking_metrics(result: EpisodeResult, context: dict) -> dict[str, float]:
            "orientation_loglik_final": ll[-1], "orientation_loglik_mean": ll.mean(),
            "add_final_mm": adds[-1, 0], "adds_final_mm": adds[-1, 1],
            "add_mean_mm": adds[:, 0].mean(), "adds_mean_mm": adds[:, 1].mean(),
-           "converge_steps": float(steps_to_threshold(both, 1.0)),
+           "converge_steps": float(converge),
+           "coverage_steps": float(after.sum()),
+           "coverage_inside": float(np.sum(inside & after)),
+           "translation_coverage_95": float(np.mean(inside[after])) if after.any() else math.nan,
            "widened_updates": result.states[-1, 8], "skipped_updates": result.states[-1, 9]}
     for k in range(len(trans)):
         out[f"t_err_mm_{k:02d}"] = trans[k]
@@ -335,7 +374,8 @@ _COLUMNS = (("translation_error_final_mm", "t err (mm)"),
             ("orientation_loglik_final", "log R(true)"),
             ("translation_spread_final_mm", "t spread (mm)"),
             ("orientation_spread_final_deg", "R spread (deg)"),
-            ("converge_steps", "steps to converge"))
+            ("converge_steps", "steps to converge"),
+            ("translation_coverage_95", "t in 95 %"))
 
 
 def per_object(doc: dict, estimator: str, key: str) -> dict[str, list[float]]:
@@ -364,12 +404,19 @@ def tracking_table(doc: dict, *, digits: int = 3) -> str:
         for est in ests:
             vals = []
             for key, _ in _COLUMNS:
+                if key == "translation_coverage_95":        # pooled over converged steps
+                    vals.append(fmt(pooled_coverage(doc, est, None if obj == "all" else [obj])))
+                    continue
                 runs = doc["estimators"][est]["metrics"][key]["runs"] if obj == "all" \
                     else per_object(doc, est, key)[obj]
                 vals.append(fmt(float(np.mean(runs))))
             n = len(doc["estimators"][est]["metrics"]["object_index"]["runs"]) if obj == "all" \
                 else len(per_object(doc, est, "object_index")[obj])
             rows.append(f"| {obj} | {est} | {n} | " + " | ".join(vals) + " |")
+    rows.append("")
+    rows.append("True translation inside the filter's 95 % ellipsoid, pooled over the converged "
+                "steps of all runs: " + ", ".join(
+                    f"{est} {fmt(pooled_coverage(doc, est))}" for est in ests) + ".")
     for multi, single in _PAIRS:
         if {multi, single} <= set(ests):
             better = single_view_better(doc, multi, single)
@@ -380,6 +427,15 @@ def tracking_table(doc: dict, *, digits: int = 3) -> str:
                         + (": " + ", ".join(f"run {i} ({o}: {fmt(s)} vs {fmt(m)} mm)"
                                             for i, o, s, m in better) if better else "."))
     return "\n".join(rows) + "\n"
+
+
+def pooled_coverage(doc: dict, estimator: str, objects: Any = None) -> float:
+    """``sum coverage_inside / sum coverage_steps`` over the runs (of ``objects`` only, if
+    given): the fraction of all converged steps with the truth in the 95 % ellipsoid."""
+    inside, steps = (per_object(doc, estimator, k) for k in ("coverage_inside", "coverage_steps"))
+    keep = list(inside) if objects is None else [o for o in objects if o in inside]
+    n = sum(sum(steps[o]) for o in keep)
+    return sum(sum(inside[o]) for o in keep) / n if n else math.nan
 
 
 _PAIRS = (("multi_view", "single_view"), ("multi_view_dae", "single_view_dae"))
@@ -419,6 +475,7 @@ TRACKING = register_scenario(ScenarioSpec(
     describe=describe_tracking,
     prior=tracking_prior,
     metrics_context=tracking_context,
+    begin_run=select_run,
     snapshot=snapshot_tracking,
     options=TrackingOptions,
     profiles=TRACKING_PROFILES,

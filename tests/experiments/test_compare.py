@@ -192,3 +192,25 @@ def test_a_scenario_without_the_declared_attributes_is_a_clear_error():
                                       "make_scenario": lambda world, options, profile: NoWorldPath(3)})
     with pytest.raises(ValueError, match="returned a NoWorldPath without world_path"):
         compare(spec, runs=1)
+
+
+def test_begin_run_gets_each_run_index_before_its_episode():
+    seen = []
+
+    class Numbered(RandomWalkScenario):
+        def reset(self, seed=None):
+            seen.append(("reset", getattr(self, "run", None)))
+            return super().reset(seed)
+
+    def begin(scenario, run):
+        scenario.run = run
+        seen.append(("begin", run))
+
+    spec = walk_fakes.ScenarioSpec(**{**WALK.__dict__, "begin_run": begin,
+                                      "make_scenario": lambda world, options, profile: Numbered(3)})
+    doc = compare(spec, {"kf": lambda s: WalkKalman()}, runs=3, seed=5)
+    assert seen == [("begin", 0), ("reset", 0), ("begin", 1), ("reset", 1), ("begin", 2), ("reset", 2)]
+    plain = compare(walk_fakes.ScenarioSpec(**{**spec.__dict__, "begin_run": None}),
+                    {"kf": lambda s: WalkKalman()}, runs=3, seed=5)
+    for key, m in plain["estimators"]["kf"]["metrics"].items():          # the seeds are unchanged
+        np.testing.assert_array_equal(doc["estimators"]["kf"]["metrics"][key]["runs"], m["runs"])

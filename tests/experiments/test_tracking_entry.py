@@ -95,6 +95,27 @@ def test_pose_errors_against_matrices(rng):
         np.testing.assert_allclose(trans[k], 1e3 * np.linalg.norm(s[k, :3] - t[k, :3]))
 
 
+def test_translation_coverage_against_a_loop(rng):
+    from probrob.experiments.tracking import CHI2_3_95, pooled_coverage, translation_mahalanobis2
+
+    n = 6
+    states, truth, expected = np.zeros((n, 19)), np.zeros((n, 6)), []
+    for k in range(n):
+        A = rng.normal(size=(3, 3)) * 0.01
+        cov = A @ A.T + 1e-5 * np.eye(3)
+        mean, t = rng.normal(size=3), rng.normal(size=3)
+        t = mean + (0.3 + k) * np.linalg.cholesky(cov) @ rng.normal(size=3)
+        states[k, 10:13], states[k, 13:19], truth[k, :3] = mean, cov[np.triu_indices(3)], t
+        expected.append((t - mean) @ np.linalg.inv(cov) @ (t - mean))
+    np.testing.assert_allclose(translation_mahalanobis2(states, truth), expected, rtol=1e-6)
+    assert CHI2_3_95 == pytest.approx(7.8147, abs=1e-4)
+    doc = {"scenario_info": {"objects": ["duck", "cube"]}, "estimators": {"mv": {"metrics": {
+        "object_index": {"runs": [0, 1, 1]}, "coverage_inside": {"runs": [9, 1, 0]},
+        "coverage_steps": {"runs": [10, 4, 0]}}}}}
+    assert pooled_coverage(doc, "mv") == pytest.approx(10 / 14)       # pooled, not averaged
+    assert pooled_coverage(doc, "mv", ["cube"]) == pytest.approx(1 / 4)
+
+
 @pytest.fixture(scope="module")
 def synthetic_setup():
     grid = RotationGrid(30.0)

@@ -84,6 +84,15 @@ def test_object_chosen_by_seed_and_bad_arguments(tmp_path):
         assert sc.object_name == "mug"
         sc.reset(seed=2)
         assert sc.object_name == "duck"
+        sc.select_run(5)                       # the run's index chooses, not the seed
+        sc.reset(seed=2)
+        assert sc.object_name == "mug"
+        sc.select_run(4)
+        sc.reset(seed=3)
+        assert sc.object_name == "duck"
+        for bad in (-1, 1.5, True):
+            with pytest.raises(ValueError, match="run"):
+                sc.select_run(bad)
     finally:
         sc.close()
     with pytest.raises(ValueError, match="object"):

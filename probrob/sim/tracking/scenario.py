@@ -127,7 +127,8 @@ class TrackingScenario(ScenarioBase):
     world : str or path
         A world with a ``[tracking]`` table (default ``"tracking_table"``).
     object : str or None
-        The tracked body; ``None``: ``objects[seed % len(objects)]`` at each ``reset``
+        The tracked body; ``None``: ``objects[run % len(objects)]`` after
+        :meth:`select_run`, else ``objects[seed % len(objects)]``, at each ``reset``
         (``objects`` defaults to the world's ``[tracking] objects``).
     n_steps : int
         Steps after the first observation.
@@ -172,6 +173,7 @@ class TrackingScenario(ScenarioBase):
                 if name not in self.config.objects:
                     raise ValueError(f"{arg}: expected names from {self.config.objects}, got {name!r}")
         self.objects, self._fixed_object = pool, object
+        self._run: int | None = None
         default = (self.config.robot_camera, *self.config.external_cameras)
         self.cameras = default if cameras is None else tuple(cameras)
         if self.config.robot_camera not in self.cameras or not set(self.cameras) <= set(default):
@@ -184,6 +186,14 @@ class TrackingScenario(ScenarioBase):
         self.encoder, self.encoder_options = EncoderKind(encoder), encoder_options
         self._open_world(self.spec)
         self._models: dict[str, tuple] = {}
+
+    def select_run(self, run: int) -> None:
+        """Track ``objects[run % len(objects)]`` from the next :meth:`reset` on (unless an
+        ``object`` was given): ``len(objects)`` consecutive runs see every object once,
+        whatever their seeds (a seed's residue modulo 8 is not balanced over a few runs)."""
+        if isinstance(run, bool) or not isinstance(run, (int, np.integer)) or run < 0:
+            raise ValueError(f"run: expected a non-negative integer, got {run!r}")
+        self._run = int(run)
 
     @classmethod
     def read_config(cls, spec: Any, **extra: Any) -> TrackingConfig:
@@ -238,6 +248,8 @@ class TrackingScenario(ScenarioBase):
         s_path, s_odo, s_cam = self._begin_episode(seed, 3)
         if self._fixed_object is not None:
             self.object_name = self._fixed_object
+        elif self._run is not None:
+            self.object_name = self.objects[self._run % len(self.objects)]
         else:
             k = int(seed) if isinstance(seed, (int, np.integer)) else \
                 int(np.random.default_rng(s_path).integers(1 << 30))
