@@ -108,6 +108,33 @@ def test_room_is_the_papers_test_area():
     assert set(config.lights["changed"]) >= {"direction", "color", "ambient", "diffuse"}
 
 
+def test_hall_is_the_rooms_grid_with_repeated_and_symmetric_walls():
+    spec = read_world_file(worlds_dir() / "pca_hall.toml")
+    room = read_localization_config(read_world_file(worlds_dir() / "pca_room.toml"))
+    config = read_localization_config(spec)
+    assert config.state_space().same_as(room.state_space()) and config.cameras == room.cameras
+    assert config.lights["training"] == room.lights["training"] and config.lights["changed"]["shadow"]
+    bodies = {b.name: b for b in spec.bodies}
+    for i in range(3):                  # the same window on both long walls, mirrored
+        n, s = bodies[f"window_n{i}"], bodies[f"window_s{2 - i}"]
+        assert n.size == s.size and n.position[0] + s.position[0] == pytest.approx(6.0)
+        assert n.position[1] + s.position[1] == pytest.approx(3.0)
+    w, e = bodies["door_w"], bodies["door_e"]
+    assert w.size == e.size and w.position[0] + e.position[0] == pytest.approx(6.0)
+    assert len({tuple(b.color) for b in spec.bodies if b.group == "wall"}) == 1
+
+
+@pytest.mark.slow
+def test_hall_is_as_hard_as_the_papers_test_area():
+    """PCA alone on the test base: the paper's "near 36 %" and 10 %, within 5 points."""
+    from probrob.experiments.localization import recognition_rates
+    from probrob.sim.localization import LocalizationScenario
+
+    with LocalizationScenario("pca_hall") as scenario:
+        rates = recognition_rates(scenario)
+    assert abs(rates["training"] - 0.36) <= 0.05 and abs(rates["changed"] - 0.10) <= 0.05, rates
+
+
 def test_office_blocked_cells_are_its_desks_and_pillars():
     spec = read_world_file(worlds_dir() / "pca_office.toml")
     space = read_localization_config(spec).state_space()
