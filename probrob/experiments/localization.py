@@ -19,7 +19,9 @@ Estimators (all through the :class:`~probrob.core.Estimator` interface, same spa
 ``nearest``, ``static``, ``growing``, ``pseudo_mdp``, ``pomdp`` (eq. 3, ``O ~ 1/d``),
 ``pomdp_2cam`` (the product of both cameras' ``1/d``, the side camera read off the forward
 database as the paper does) and, beyond the paper, ``pomdp_softmax`` and
-``pomdp_2cam_softmax`` (``O = softmax(-d / tau)``). The growing neighbourhood's threshold
+``pomdp_2cam_softmax`` (``O = softmax(-d / tau)``). Every POMDP mixes
+``KIDNAP_PROBABILITY`` of a uniform belief into its prediction (a robot that may be
+carried anywhere, :class:`~probrob.localization.POMDPLocalizer`). The growing neighbourhood's threshold
 and the softmax ``tau`` are fitted on a calibration base (positions shifted within the
 cells, ``seed=123``, training light), never on the episodes:
 ``threshold = quantile(diag(D), 0.9)``, ``tau = fit_temperature(D, arange(n)).scale``.
@@ -49,6 +51,13 @@ CALIBRATION_SEED = 123
 RELOCALIZE_HOLD = 3
 #: The paper's PCA-alone recognition rates (Section 6), for the scenario facts.
 PAPER_RECOGNITION_RATE = {"training": 0.36, "changed": 0.10}
+#: The POMDPs' ``kidnap_probability`` (uniform mass mixed into every prediction) and
+#: ``kidnap_on_surprise``: chosen by hand on ``pca_room``'s kidnapping (20 runs, seed 0;
+#: eps = 0.01 / 0.05 / 0.1 gave the two-camera 1/d POMDP 6.5 / 5.0 / 4.5 steps to
+#: relocalize, 12.8 without), the same for every POMDP and every scenario; mixing only on
+#: a surprise gave the softmax POMDPs under the changed light no relief (docs/localization.md).
+KIDNAP_PROBABILITY = 0.05
+KIDNAP_ON_SURPRISE = False
 
 _MEMO: dict[tuple, Any] = {}
 _MODELS: "weakref.WeakKeyDictionary[Any, LocalizationModels]" = weakref.WeakKeyDictionary()
@@ -159,9 +168,12 @@ def _pomdp(scenario: Any, two_cameras: bool, softmax: bool) -> Any:
     if two_cameras:
         return TwoCameraPOMDPLocalizer(m.state_space, m.transitions, m.space_model,
                                        side_heading_offset=m.side_heading_offset,
-                                       kernel=kernel, kernel_scale=scale)
+                                       kernel=kernel, kernel_scale=scale,
+                                       kidnap_probability=KIDNAP_PROBABILITY,
+                                       kidnap_on_surprise=KIDNAP_ON_SURPRISE)
     return POMDPLocalizer(m.state_space, m.transitions, m.space_model, kernel=kernel,
-                          kernel_scale=scale)
+                          kernel_scale=scale, kidnap_probability=KIDNAP_PROBABILITY,
+                          kidnap_on_surprise=KIDNAP_ON_SURPRISE)
 
 
 def make_pomdp(scenario: Any) -> Any:

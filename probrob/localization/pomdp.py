@@ -24,6 +24,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from scipy.special import logsumexp
 
 from probrob.localization._base import CameraImages, GridLocalizer
 from probrob.localization.beliefs import PoseGridBelief
@@ -49,6 +50,13 @@ class POMDPLocalizer(GridLocalizer):
         ``eps`` in [0, 1): the prior probability per step that the robot was carried to
         a state the moves do not explain; the prediction is mixed with ``eps`` of a uniform
         belief (module docstring). 0 is the paper's filter.
+    kidnap_on_surprise : bool, default False
+        Mix only when the observation is a surprise: when the predicted belief explains it
+        worse than a uniform belief would, ``sum_s B^-(s) O(s) < mean_s O(s)`` (a
+        re-localisation trigger, like the growing neighbourhood's "the robot estimates its
+        state is not sure enough", Section 3, without its threshold). A likelihood that is
+        over-confident under another light then does not pull the belief to a look-alike
+        state while the robot is where it thinks.
 
     References
     ----------
@@ -58,13 +66,15 @@ class POMDPLocalizer(GridLocalizer):
     def __init__(self, state_space: GridStateSpace, transitions: TransitionModel,
                  space_model: EigenspaceModel,
                  kernel: ObservationKernel = ObservationKernel.INVERSE,
-                 kernel_scale: float | None = None, kidnap_probability: float = 0.0) -> None:
+                 kernel_scale: float | None = None, kidnap_probability: float = 0.0,
+                 kidnap_on_surprise: bool = False) -> None:
         self.state_space = state_space
         self.transitions = transitions
         self.space_model = space_model
         self.kernel = kernel
         self.kernel_scale = kernel_scale
         self.kidnap_probability = kidnap_probability
+        self.kidnap_on_surprise = kidnap_on_surprise
 
     def _reset(self, prior: Any, rng: np.random.Generator) -> PoseGridBelief:
         if not isinstance(self.kernel, ObservationKernel):
@@ -78,12 +88,14 @@ class POMDPLocalizer(GridLocalizer):
         if isinstance(eps, bool) or not isinstance(eps, (int, float, np.floating)) \
                 or not 0.0 <= eps < 1.0:
             raise ValueError(f"kidnap_probability: expected a number in [0, 1), got {eps!r}")
+        if not isinstance(self.kidnap_on_surprise, (bool, np.bool_)):
+            raise ValueError(f"kidnap_on_surprise: expected a bool, got {self.kidnap_on_surprise!r}")
         return super()._reset(prior, rng)
 
     def _predict(self, control: Any) -> PoseGridBelief:
         T = self.transitions.matrix(self._action(control))
         log_p = belief_predict(self.belief_.log_p, T)                 # sum_{s'} T B_{t-1}
-        if self.kidnap_probability > 0:
+        if self.kidnap_probability > 0 and not self.kidnap_on_surprise:
             log_p = mix_uniform(log_p, float(self.kidnap_probability))
         return self._belief(log_p)
 
@@ -93,7 +105,11 @@ class POMDPLocalizer(GridLocalizer):
 
     def _update(self, observation: Any) -> PoseGridBelief:
         log_o = self._log_likelihood(observation)                     # log O(s)
-        return self._belief(belief_update(self.belief_.log_p, log_o))  # K O(s) prior(s)
+        log_prior = self.belief_.log_p
+        if self.kidnap_probability > 0 and self.kidnap_on_surprise and \
+                logsumexp(log_prior + log_o) < logsumexp(log_o) - np.log(log_o.size):
+            log_prior = mix_uniform(log_prior, float(self.kidnap_probability))
+        return self._belief(belief_update(log_prior, log_o))          # K O(s) prior(s)
 
 
 class TwoCameraPOMDPLocalizer(POMDPLocalizer):
@@ -101,7 +117,7 @@ class TwoCameraPOMDPLocalizer(POMDPLocalizer):
 
     Parameters
     ----------
-    state_space, transitions, space_model, kernel, kernel_scale, kidnap_probability
+    state_space, transitions, space_model, kernel, kernel_scale, kidnap_probability, kidnap_on_surprise
         As :class:`POMDPLocalizer` (``space_model`` is the forward camera's database).
     side_space_model : EigenspaceModel, optional
         The side camera's own database. If omitted, the forward database is reused, as
@@ -121,9 +137,10 @@ class TwoCameraPOMDPLocalizer(POMDPLocalizer):
                  side_space_model: EigenspaceModel | None = None,
                  side_heading_offset: int = 2,
                  kernel: ObservationKernel = ObservationKernel.INVERSE,
-                 kernel_scale: float | None = None, kidnap_probability: float = 0.0) -> None:
+                 kernel_scale: float | None = None, kidnap_probability: float = 0.0,
+                 kidnap_on_surprise: bool = False) -> None:
         super().__init__(state_space, transitions, space_model, kernel, kernel_scale,
-                         kidnap_probability)
+                         kidnap_probability, kidnap_on_surprise)
         self.side_space_model = side_space_model
         self.side_heading_offset = side_heading_offset
 

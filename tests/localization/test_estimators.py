@@ -255,3 +255,27 @@ def test_kidnap_probability_mixes_a_uniform_belief_into_the_prediction(world, rn
     for bad in (-0.1, 1.0, "0.1", True):
         with pytest.raises(ValueError, match="kidnap_probability"):
             POMDPLocalizer(world.space, world.transitions, world.model, kidnap_probability=bad).reset()
+
+
+def test_kidnap_on_surprise_mixes_only_when_the_belief_explains_the_image_worse_than_uniform(world, rng):
+    _, steps = episode(world, rng, 3)
+    start, (a, obs, s1) = steps[0][2], steps[1]
+    base = [(s, world.observe(s, np.random.default_rng(99))) for s in range(world.space.n_states)]
+    fit = fit_temperature(np.stack([world.model.distances(x) for _, x in base]),
+                          np.array([s for s, _ in base]))
+    args = (world.space, world.transitions, world.model, ObservationKernel.SOFTMAX, fit.scale)
+    paper = POMDPLocalizer(*args)
+    always = POMDPLocalizer(*args, kidnap_probability=0.05)
+    surprise = POMDPLocalizer(*args, kidnap_probability=0.05, kidnap_on_surprise=True)
+    for est in (paper, always, surprise):
+        est.reset(prior=start)
+        est.step(a, obs)                                   # where the moves say: no surprise
+    np.testing.assert_array_equal(surprise.belief_.log_p, paper.belief_.log_p)
+    assert not np.allclose(always.belief_.log_p, paper.belief_.log_p)
+    far = int(np.argmax(world.space.rows_of != world.space.rows_of[s1]))   # carried away
+    image = (world.observe(far, rng), world.observe(int(world.space.rotated(2)[far]), rng))
+    for est in (paper, surprise):
+        est.step(a, image)
+    assert surprise.belief_.log_p[far] > paper.belief_.log_p[far] + 5
+    with pytest.raises(ValueError, match="kidnap_on_surprise"):
+        POMDPLocalizer(*args, kidnap_on_surprise="yes").reset()
