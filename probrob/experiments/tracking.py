@@ -39,8 +39,9 @@ estimate's uncertainty), ``orientation_loglik_{final,mean}`` (log R_t(bin of the
 rotation) + log N, 0 = uniform, floored at -30), ``add_final_mm``, ``adds_final_mm``,
 ``add_mean_mm``, ``adds_mean_mm`` (ADD / ADD-S over the visual mesh vertices),
 ``converge_steps`` (first step after which translation < 30 mm and orientation < 30 deg
-stay, ``n`` if never), ``translation_coverage_95`` (the fraction of the converged steps,
-``converge_steps`` on, whose true translation lies inside the 95 % ellipsoid of the
+stay, ``n`` if never), ``translation_coverage_95`` (the fraction of the steps after the translation
+converged -- error below 30 mm from then on; the orientation is left out, a symmetric
+object's need not converge -- whose true translation lies inside the 95 % ellipsoid of the
 filter's particle Gaussian, ``d^2 <= chi2_3(0.95) = 7.81``; NaN if it never converges) with
 ``coverage_steps`` and ``coverage_inside`` (the counts, for pooling over runs: a calibrated
 filter gives 0.95), ``object_index``, ``widened_updates`` / ``skipped_updates``
@@ -220,8 +221,30 @@ def _filter(scenario: Any, cameras: Any, encoder: str = "pca") -> TrackingRBPF:
         codebook, enc = scenario.codebook("dae", DAE_FAST_OPTIONS if fast else DAE_OPTIONS,
                                           n_train=DAE_TRAIN[profile.dae])
     codebook.check_matches(object_name=scenario.object_name, grid=scenario.grid)
+    alpha = 1.0 / (len(scenario.cameras) if cameras is None else len(cameras))
     return TrackingRBPF(codebook, enc, cameras=cameras, n_particles=profile.n_particles,
-                        crop_size_m=scenario.config.crop_size_m)
+                        crop_size_m=scenario.config.crop_size_m,
+                        likelihood_sigma=tempered_sigma(alpha))
+
+
+#: The filters' kernel width of one view (PoseRBPF's sigma while tracking).
+LIKELIHOOD_SIGMA = 0.05
+
+
+def tempered_sigma(alpha: float, sigma: float = LIKELIHOOD_SIGMA) -> float:
+    """The kernel width that raises the fused likelihood to the power ``alpha``.
+
+    The filter fuses ``log L = sum_c -(s_c / s_max,c - 1)^2 / (2 sigma^2)`` over its views as
+    if they were independent; they are not (one object model, one codebook, and the
+    external cameras placed in the robot camera frame by the same noisy odometry), and
+    with three views the product is so sharp that one translation particle takes all the
+    weight (spread 2-3 mm against errors of 7-40 mm). ``alpha log L`` is the same sum with
+    ``sigma / sqrt(alpha)``; the comparison uses ``alpha = 1 / K`` for K views (the fused
+    evidence counted as one view's), so the single view keeps ``sigma``.
+    """
+    if not 0 < alpha <= 1:
+        raise ValueError(f"alpha: expected a tempering exponent in (0, 1], got {alpha!r}")
+    return sigma / math.sqrt(alpha)
 
 
 def multi_view(scenario: Any) -> TrackingRBPF:
@@ -339,7 +362,10 @@ def tracking_metrics(result: EpisodeResult, context: dict) -> dict[str, float]:
     ll = np.maximum(np.asarray(result.log_probs, float), LOGLIK_FLOOR)
     both = np.maximum(trans / TRANSLATION_CONVERGED_MM, rot / ORIENTATION_CONVERGED_DEG)
     converge = steps_to_threshold(both, 1.0)
-    after = (np.arange(len(both)) >= converge) & (both < 1.0)        # the converged steps
+    # coverage counts the steps after the translation alone converged (a symmetric object's
+    # orientation error need not fall)
+    t_converge = steps_to_threshold(trans, TRANSLATION_CONVERGED_MM)
+    after = (np.arange(len(trans)) >= t_converge) & (trans < TRANSLATION_CONVERGED_MM)
     inside = translation_mahalanobis2(result.states, result.truth) <= CHI2_3_95
     out = {"object_index": float(context["object_index"]),
            "translation_error_final_mm": trans[-1], "translation_error_mean_mm": trans.mean(),

@@ -158,3 +158,15 @@ def test_cli_prints_the_table(tmp_path):
     assert result.exit_code == 0, result.output
     assert "| all | multi_view |" in result.output and "| all | single_view |" in result.output
     assert (tmp_path / "results.json").is_file()
+
+
+def test_tempered_sigma_raises_the_fused_likelihood_to_alpha():
+    from probrob.experiments.tracking import LIKELIHOOD_SIGMA, tempered_sigma
+
+    s = np.array([0.7, 0.9, 1.0])
+    log_l = lambda sigma: -(s - 1.0) ** 2 / (2 * sigma ** 2)
+    np.testing.assert_allclose(log_l(tempered_sigma(1 / 3)), log_l(LIKELIHOOD_SIGMA) / 3)
+    assert tempered_sigma(1.0) == LIKELIHOOD_SIGMA
+    for bad in (0.0, 1.5):
+        with pytest.raises(ValueError, match="alpha"):
+            tempered_sigma(bad)
