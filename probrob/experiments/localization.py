@@ -316,6 +316,55 @@ def localization_metrics(episode: EpisodeResult, context: LocalizationContext) -
     return out
 
 
+# -- table ---------------------------------------------------------------------------------
+def _values(doc: dict, name: str, metric: str) -> np.ndarray:
+    entry = doc["estimators"][name]["metrics"].get(metric)
+    runs = [] if entry is None else entry["runs"]
+    return np.array([np.nan if v is None else v for v in runs], dtype=np.float64)
+
+
+def _mean_std(v: np.ndarray) -> str:
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return "n/a"
+    std = float(v.std(ddof=1)) if v.size > 1 else 0.0
+    return "0" if not v.any() else f"{v.mean():.3g} ± {std:.2g}"
+
+
+def localization_table(doc: dict) -> str:
+    """Markdown, one row per method (docs/localization.md's layout): bad estimation rate,
+    wrong cell rate, recalibrations and teleports per run, efficiency pooled over the runs
+    (``sum recalibrations / sum bad estimations``), position error (m), means ± standard
+    deviations over the runs; with a kidnapping also the runs relocalized and the steps to
+    relocalize."""
+    names = list(doc["estimators"])
+    kidnap = any("steps_to_relocalize" in doc["estimators"][n]["metrics"] for n in names)
+    cols = ["bad estimation rate", "wrong cell rate", "recalibrations per run", "efficiency",
+            "teleports per run", "position error (m)"]
+    cols += ["relocalized", "steps to relocalize"] if kidnap else []
+    rows = ["| method | " + " | ".join(cols) + " |", "| --- |" + " ---: |" * len(cols)]
+    for n in names:
+        bad, recal = _values(doc, n, "bad_estimations"), _values(doc, n, "recalibrations")
+        eff = np.nansum(recal) / np.nansum(bad) if np.nansum(bad) > 0 else np.nan
+        cells = [_mean_std(_values(doc, n, k)) for k in ("bad_estimation_rate", "bad_position_rate",
+                                                         "recalibrations")]
+        cells += ["n/a" if not np.isfinite(eff) else f"{eff:.2f}",
+                  _mean_std(_values(doc, n, "teleports")),
+                  _mean_std(_values(doc, n, "mean_position_error_m"))]
+        if kidnap:
+            ok = _values(doc, n, "relocalized")
+            cells += [f"{int(np.nansum(ok))} of {ok.size}",
+                      _mean_std(_values(doc, n, "steps_to_relocalize"))]
+        rows.append(f"| {n} | " + " | ".join(cells) + " |")
+    info = doc.get("scenario_info") or {}
+    if "recognition_rate_training" in info:
+        rows += ["", f"PCA alone on the test base of {info.get('world_name', 'the world')}: "
+                 f"{100 * info['recognition_rate_training']:.1f} % under the training light, "
+                 f"{100 * info['recognition_rate_changed']:.1f} % under the changed light "
+                 "(the paper: near 36 % and 10 %)."]
+    return "\n".join(rows) + "\n"
+
+
 # -- registration ---------------------------------------------------------------------------
 _COMMON = dict(estimators=ESTIMATORS, default_estimators=tuple(ESTIMATORS),
                metrics=localization_metrics, metrics_context=localization_context,
@@ -323,6 +372,7 @@ _COMMON = dict(estimators=ESTIMATORS, default_estimators=tuple(ESTIMATORS),
                figures="probrob.viz.localization:localization_figures",
                error=position_error_m, error_label="position error (m)",
                describe=describe_localization, snapshot=cell_snapshot,
+               table="probrob.experiments.localization:localization_table",
                profiles=LOCALIZATION_PROFILES)
 _METHODS = "nearest image, static/growing neighbourhood, pseudo-MDP, POMDP 1/2 cameras (+softmax)"
 

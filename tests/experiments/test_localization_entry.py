@@ -214,3 +214,22 @@ def test_cli_compare_writes_the_localization_figures(tmp_path):
     with Image.open(out / "localization_belief_map.gif") as gif:
         assert gif.n_frames == 21
     assert "bad_estimation_rate" in result.output
+
+
+def test_localization_table_is_the_docs_layout():
+    from probrob.experiments.localization import localization_table
+
+    runs = lambda *v: {"runs": list(v)}
+    doc = {"scenario_info": {"world_name": "pca_hall", "recognition_rate_training": 0.389,
+                             "recognition_rate_changed": 0.125},
+           "estimators": {"pomdp": {"metrics": {
+               "bad_estimation_rate": runs(0.1, 0.3), "bad_position_rate": runs(0.0, 0.0),
+               "recalibrations": runs(1.0, 3.0), "bad_estimations": runs(2.0, 6.0),
+               "teleports": runs(0.0, 0.0), "mean_position_error_m": runs(0.2, 0.4),
+               "relocalized": runs(1.0, 0.0), "steps_to_relocalize": runs(2.0, None)}}}}
+    lines = localization_table(doc).splitlines()
+    assert lines[0].startswith("| method | bad estimation rate |") and "steps to relocalize" in lines[0]
+    assert lines[2] == "| pomdp | 0.2 ± 0.14 | 0 | 2 ± 1.4 | 0.50 | 0 | 0.3 ± 0.14 | 1 of 2 | 2 ± 0 |"
+    assert "38.9 %" in lines[-1] and "12.5 %" in lines[-1]
+    del doc["estimators"]["pomdp"]["metrics"]["steps_to_relocalize"]
+    assert "relocalized" not in localization_table(doc).splitlines()[0]
