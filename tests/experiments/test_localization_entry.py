@@ -229,7 +229,7 @@ def test_localization_table_is_the_docs_layout():
                "relocalized": runs(1.0, 0.0), "steps_to_relocalize": runs(2.0, None)}}}}
     lines = localization_table(doc).splitlines()
     assert lines[0].startswith("| method | bad estimation rate |") and "steps to relocalize" in lines[0]
-    assert lines[2] == "| pomdp | 0.2 ± 0.14 | 0 | 2 ± 1.4 | 0.50 | 0 | 0.3 ± 0.14 | 1 of 2 | 2 ± 0 |"
+    assert lines[2] == "| pomdp | 0.200 ± 0.14 | 0 | 2.00 ± 1.4 | 0.50 | 0 | 0.300 ± 0.14 | 1 of 2 | 2.00 ± 0.0 |"
     assert "38.9 %" in lines[-1] and "12.5 %" in lines[-1]
     del doc["estimators"]["pomdp"]["metrics"]["steps_to_relocalize"]
     assert "relocalized" not in localization_table(doc).splitlines()[0]
