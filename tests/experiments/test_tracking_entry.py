@@ -143,7 +143,7 @@ def test_single_view_is_the_multi_view_filter_on_the_robot_view(synthetic_setup)
         a = single.step(c, o)
         b = multi.step(c, o.views[:1])
         np.testing.assert_allclose(a.state, b.state)
-    assert a.state.shape == (10,) and np.isfinite(a.log_prob(np.r_[seq.truths[-1][:3, 3],
+    assert a.state.shape == (19,) and np.isfinite(a.log_prob(np.r_[seq.truths[-1][:3, 3],
                                                                      0.1, 0.2, 0.3]))
 
 
