@@ -328,7 +328,7 @@ def _mean_std(v: np.ndarray) -> str:
     if v.size == 0:
         return "n/a"
     std = float(v.std(ddof=1)) if v.size > 1 else 0.0
-    return "0" if not v.any() else f"{v.mean():#.3g} ± {std:#.2g}"
+    return "0" if not v.any() else f"{v.mean():#.3g} ± " + f"{std:#.2g}".rstrip(".")
 
 
 def localization_table(doc: dict) -> str:
