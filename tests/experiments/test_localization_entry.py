@@ -213,7 +213,7 @@ def test_cli_compare_writes_the_localization_figures(tmp_path):
 
     with Image.open(out / "localization_belief_map.gif") as gif:
         assert gif.n_frames == 21
-    assert "bad_estimation_rate" in result.output
+    assert "| method | bad estimation rate |" in result.output        # localization_table
 
 
 def test_localization_table_is_the_docs_layout():
