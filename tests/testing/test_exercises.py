@@ -109,9 +109,11 @@ def test_check_stops_a_looping_solution_and_what_it_started(tmp_path):
     path = start_exercise("bayes_update", tmp_path)
     path.write_text(LOOPING)
     start = time.monotonic()
-    with pytest.raises(ExerciseTimeout, match=r"bayes_update.*did not finish within 3 s"):
-        check_exercise("bayes_update", tmp_path, pytest_args=["-q"], timeout_s=3)
-    assert time.monotonic() - start < 3 + 20                  # the limit, plus start-up
+    # the limit counts from the start of the check's process, so it must cover pytest's and
+    # probrob's start-up on a loaded machine (over 3 s at a load of 12) before the loop begins
+    with pytest.raises(ExerciseTimeout, match=r"bayes_update.*did not finish within 10 s"):
+        check_exercise("bayes_update", tmp_path, pytest_args=["-q"], timeout_s=10)
+    assert time.monotonic() - start < 10 + 20                 # the limit, plus clean-up
     pid = int((tmp_path / "child.pid").read_text())
     deadline = time.monotonic() + 5
     while _alive(pid) and time.monotonic() < deadline:
