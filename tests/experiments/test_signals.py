@@ -30,9 +30,12 @@ def _start(out: Path, *extra: str) -> subprocess.Popen:
     env = {**os.environ, "PYTHONPATH": f"{ROOT}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
     cmd = [sys.executable, "-m", "probrob", "compare", "corridor", "--fast", "--runs", str(RUNS),
            "--out", str(out), "--no-figures", *extra]
-    # a session of its own, so that a failing test can still clean up the whole group
+    # a session of its own, so that a failing test can still clean up the whole group; SIGINT
+    # as a terminal gives it (a pytest-xdist worker ignores SIGINT, and an ignored SIGINT is
+    # inherited and kept by Python: the comparison would rightly not react to it)
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=env, start_new_session=True)
+                            env=env, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def _tree(proc: psutil.Process) -> set[psutil.Process]:
