@@ -29,6 +29,7 @@ import pybullet as p
 from numpy.typing import ArrayLike, NDArray
 
 from probrob.core.seeding import RNGLike, as_generator
+from probrob.sim.rgbd_sensor import Calibration, degrade_rgbd, draw_calibration
 from probrob.sim.transforms import invert_pose, pose_matrix
 from probrob.sim.worldfile import CameraSpec, NoiseSpec
 
@@ -182,8 +183,12 @@ class Camera:
     Attributes
     ----------
     K : ndarray of shape (3, 3)
+        The true intrinsics (the renders use them).
     width, height : int
     near, far : float
+    calibration : Calibration or None
+        With a ``[cameras.sensor]`` model: this run's calibration errors, drawn by
+        :meth:`reset` (:func:`probrob.sim.rgbd_sensor.draw_calibration`); None without one.
     """
 
     def __init__(self, spec: CameraSpec, mount: Mount, world: Any) -> None:
@@ -199,11 +204,29 @@ class Camera:
             self.K, self.width, self.height, self.near, self.far).T.ravel().tolist()
         self._flags = (p.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX
                        if spec.segmentation == "link" else 0)
-        self._rng = as_generator(0)
+        self.reset(0)
 
     def reset(self, rng: RNGLike = None) -> None:
-        """Give the camera its noise generator (an int, SeedSequence or Generator)."""
+        """Give the camera its noise generator (an int, SeedSequence or Generator).
+
+        With a sensor model, the run's calibration errors are drawn from it first.
+        """
         self._rng = as_generator(rng)
+        self.calibration: Calibration | None = None
+        if self.spec.sensor is not None:
+            self.calibration = draw_calibration(self.spec.sensor, self.K, self._rng)
+
+    @property
+    def K_calibrated(self) -> NDArray[np.float64]:
+        """The intrinsics a user is told (3, 3): ``K`` with this run's calibration error."""
+        return self.K.copy() if self.calibration is None else self.calibration.K_calibrated.copy()
+
+    @property
+    def mount_from_camera_calibrated(self) -> NDArray[np.float64]:
+        """The mount-to-camera (hand-eye) transform a user is told (4, 4), with this run's error."""
+        if self.calibration is None:
+            return self.mount_from_camera.copy()
+        return self.mount_from_camera @ self.calibration.hand_eye_error
 
     @property
     def pose(self) -> NDArray[np.float64]:
@@ -213,6 +236,10 @@ class Camera:
 
     def render(self) -> Frame:
         """Render RGB, metric depth and segmentation now (TinyRenderer), with camera noise.
+
+        With a sensor model (``[cameras.sensor]``) the clean depth and colour go through
+        :func:`probrob.sim.rgbd_sensor.degrade_rgbd` first (depth 0 = no return, also
+        where nothing was hit), then through the ``[cameras.noise]`` model.
 
         Raises
         ------
@@ -234,6 +261,10 @@ class Camera:
         depth = depth_from_zbuffer(np.asarray(zbuffer, dtype=np.float32).reshape(shape),
                                    self.near, self.far)
         seg = np.asarray(seg, dtype=np.int32).reshape(shape)
+        if self.spec.sensor is not None:
+            clean = np.where(depth >= 0.999 * self.far, 0.0, depth)
+            depth, rgb = degrade_rgbd(clean, rgb, self.K, self.spec.sensor, self._rng,
+                                      calibration=self.calibration)
         rgb, depth = apply_noise(rgb, depth, self.spec.noise, self._rng)
         return Frame(rgb=rgb, depth=depth, seg=seg)
 

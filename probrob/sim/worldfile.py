@@ -51,6 +51,8 @@ unless the key ends in ``_deg``, colours RGB or RGBA in ``[0, 1]``)::
     gain = 1.0                   # exposure gain (multiplies RGB)
     gain_std = 0.0               # per-frame log-normal gain jitter
     depth_std_m = 0.0            # Gaussian depth noise
+    [cameras.sensor]             # a realistic Kinect v2: the fields of RGBDSensorModel
+    model = "kinect_v2"          # (probrob.sim.rgbd_sensor), their defaults when absent
 
     [lights]
     direction = [0.3, -1.0, 1.5]
@@ -85,6 +87,7 @@ from probrob.core.errors import WorldError
 from probrob.geometry.camera import intrinsics_parts
 from probrob.sim.assets import check_texture, check_urdf_assets
 from probrob.sim.paths import resolve_asset
+from probrob.sim.rgbd_sensor import SENSOR_FIELDS, RGBDSensorModel, read_sensor_table
 from probrob.sim.schema import Field, check_table, check_table_list, world_error
 from probrob.sim.transforms import pose_matrix, quaternion_from_rpy, rotation_look_at
 
@@ -146,6 +149,7 @@ _CAMERA_FIELDS = {
     "up": Field("vector", (0.0, 0.0, 1.0), length=3),
     "segmentation": Field("str", "body", choices=("body", "link")),
     "noise": Field("table", None),
+    "sensor": Field("table", None),
     **_POSE_FIELDS,
 }
 
@@ -170,7 +174,8 @@ _LIGHT_FIELDS = {
 _TOP_LEVEL = ("world", "bodies", "robot", "robots", "cameras", "lights")
 #: The keys of each table of a world file, by the table's name (``bodies`` for each entry).
 TABLE_FIELDS = {"world": _WORLD_FIELDS, "bodies": _BODY_FIELDS, "robot": _ROBOT_FIELDS,
-                "cameras": _CAMERA_FIELDS, "cameras.noise": _NOISE_FIELDS, "lights": _LIGHT_FIELDS}
+                "cameras": _CAMERA_FIELDS, "cameras.noise": _NOISE_FIELDS, "cameras.sensor": SENSOR_FIELDS,
+                "lights": _LIGHT_FIELDS}
 
 
 @dataclass(frozen=True)
@@ -263,6 +268,7 @@ class CameraSpec:
     link: str | None = None
     segmentation: str = "body"
     noise: NoiseSpec = field(default_factory=NoiseSpec)
+    sensor: RGBDSensorModel | None = None
 
     @property
     def K(self) -> NDArray[np.float64]:
@@ -407,11 +413,13 @@ def _read_camera(values: dict, where: str, file: Path, robot_names: list[str]) -
     noise = NoiseSpec()
     if values["noise"] is not None:
         noise = NoiseSpec(**check_table(values["noise"], _NOISE_FIELDS, where=f"{where}.noise", file=file))
+    sensor = None if values["sensor"] is None else \
+        read_sensor_table(values["sensor"], f"{where}.sensor", file)
     return CameraSpec(name=values["name"], width=values["width"], height=values["height"],
                       fx=fx, fy=fy, cx=cx, cy=cy, near=values["near"], far=values["far"],
                       mount=mount, position=values["position"],
                       orientation=_orientation(values, where, file), robot=robot, link=link,
-                      segmentation=values["segmentation"], noise=noise)
+                      segmentation=values["segmentation"], noise=noise, sensor=sensor)
 
 
 def _check_unique(names: list[tuple[str, str]], file: Path) -> None:
