@@ -34,12 +34,12 @@ dropouts                         no return (depth 0) with probability
                                  ``glancing_end_deg`` (Sarbolandi et al. 2015, secs. 4.4
                                  and 4.6: low reflectivity and grazing angles lose the
                                  signal)
-colour-depth misregistration     the colour is resampled as seen by a colour camera whose
-                                 pose relative to the depth camera is off by a per-run
-                                 rigid error (``misregistration_std_m``,
+colour-depth misregistration     the depth is registered to the colour image (whose pixels,
+                                 K and pose are the camera's) through an extrinsic that is
+                                 off by a per-run rigid error (``misregistration_std_m``,
                                  ``misregistration_std_deg``): the registration of the two
                                  cameras is itself a calibration (Lachat et al. 2015,
-                                 sec. 2.2)
+                                 sec. 2.2); the colour stays sharp
 ===============================  ==========================================================
 
 Per-run calibration errors (:func:`draw_calibration`): the intrinsics the user is told
@@ -69,7 +69,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.ndimage import map_coordinates, maximum_filter, minimum_filter
+from scipy.ndimage import maximum_filter, minimum_filter
 from scipy.spatial.transform import Rotation
 
 from probrob.core.seeding import RNGLike, as_generator
@@ -98,8 +98,8 @@ class RGBDSensorModel:
     depth_bias_std_m: float = 0.002
     quantization_m: float = 0.001
     dropout_prob: float = 0.002
-    dark_dropout_prob: float = 0.3
-    dark_luminance: float = 0.1
+    dark_dropout_prob: float = 0.2
+    dark_luminance: float = 0.05
     glancing_start_deg: float = 70.0
     glancing_end_deg: float = 88.0
     misregistration_std_m: float = 0.002
@@ -287,24 +287,24 @@ def dropout_probability(theta: ArrayLike, luminance: ArrayLike,
     return np.clip(model.dropout_prob + model.dark_dropout_prob * dark + glancing, 0.0, 1.0)
 
 
-def _misregister(rgb: NDArray[np.uint8], depth: NDArray[np.float64], K: NDArray[np.float64],
-                 E: NDArray[np.float64]) -> NDArray[np.uint8]:
-    """Colour resampled where a colour camera at pose ``E`` (in the depth frame) sees each
-    depth pixel's point: ``rgb'(u, v) = rgb(pi(K E^-1 X(u, v)))`` (bilinear); pixels without
-    depth use the median depth."""
-    ok = np.isfinite(depth) & (depth > 0)
-    z = np.where(ok, depth, np.median(depth[ok]) if ok.any() else 1.0)
-    X = _vertices(z, K)
-    R, t = E[:3, :3], E[:3, 3]
-    Xc = (X - t) @ R                                    # E^-1 X = R^T (X - t)
-    zc = np.maximum(Xc[..., 2], 1e-6)
-    u = K[0, 0] * Xc[..., 0] / zc + K[0, 2]
-    v = K[1, 1] * Xc[..., 1] / zc + K[1, 2]
-    out = np.empty_like(rgb)
-    for c in range(rgb.shape[2]):
-        out[..., c] = np.clip(np.rint(map_coordinates(rgb[..., c].astype(np.float32), [v, u],
-                                                      order=1, mode="nearest")), 0, 255)
-    return out
+def _misregister(depth: NDArray[np.float64], guide: NDArray[np.float64], K: NDArray[np.float64],
+                 E: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Depth registered to the colour camera with a wrong extrinsic ``E`` (the colour camera's
+    pose in the depth camera's frame, where the registration assumed the identity).
+
+    For colour pixel ``x`` with point ``X_c = g(x) K^-1 x`` (``g`` the clean depth), the
+    depth pixel is ``x_d = pi(K E X_c)`` (nearest) and ``z'(x) = z(x_d)``: the value is kept,
+    as a driver's registration keeps the sensor's millimetres. Pixels without clean depth
+    use the median depth for ``g``.
+    """
+    h, w = depth.shape
+    ok = guide > 0
+    g = np.where(ok, guide, np.median(guide[ok]) if ok.any() else 1.0)
+    Xd = _vertices(g, K) @ E[:3, :3].T + E[:3, 3]                    # E X_c
+    zd = np.maximum(Xd[..., 2], 1e-6)
+    cols = np.clip(np.rint(K[0, 0] * Xd[..., 0] / zd + K[0, 2]), 0, w - 1).astype(np.intp)
+    rows = np.clip(np.rint(K[1, 1] * Xd[..., 1] / zd + K[1, 2]), 0, h - 1).astype(np.intp)
+    return depth[rows, cols]
 
 
 def degrade_rgbd(depth: ArrayLike, rgb: ArrayLike, K: ArrayLike, model: RGBDSensorModel,
@@ -334,7 +334,7 @@ def degrade_rgbd(depth: ArrayLike, rgb: ArrayLike, K: ArrayLike, model: RGBDSens
     depth : ndarray of shape (H, W), float32
         Degraded depth, 0 where there is no return.
     rgb : ndarray of shape (H, W, 3), uint8
-        The colour as registered to the depth (misregistered by the calibration's error).
+        The colour (a copy: the depth is registered to it, with the calibration's error).
     """
     rng = as_generator(rng)
     z0 = np.asarray(depth, dtype=np.float64)
@@ -383,6 +383,6 @@ def degrade_rgbd(depth: ArrayLike, rgb: ArrayLike, K: ArrayLike, model: RGBDSens
     p_drop = dropout_probability(theta, luminance, model)
     z[rng.random((h, w)) < p_drop] = 0.0
     z[z < 0] = 0.0
-    out_rgb = colour.copy() if np.allclose(calibration.registration_error, np.eye(4)) else \
-        _misregister(colour, z0, K, calibration.registration_error)
-    return z.astype(np.float32), out_rgb
+    if not np.array_equal(calibration.registration_error, np.eye(4)):
+        z = _misregister(z, z0, K, calibration.registration_error)
+    return z.astype(np.float32), colour.copy()

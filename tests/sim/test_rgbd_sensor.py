@@ -135,14 +135,18 @@ def test_dropout_rate_rises_with_incidence_angle_and_darkness():
     assert np.mean(z == 0) == pytest.approx(0.01, abs=0.005)  # a bright wall: the base rate
 
 
-def test_misregistration_shifts_the_colour_by_the_parallax():
-    stripes = np.zeros((H, W, 3), dtype=np.uint8)
-    stripes[:, ::8] = 255
+def test_misregistration_shifts_the_depth_by_the_parallax():
+    v, u = np.indices((H, W))
+    ridged = 1.0 + 0.001 * (u % 8 == 0)                       # depth ridges every 8 columns
     E = np.eye(4)
-    E[0, 3] = 0.01                                            # colour camera 1 cm to the right
-    _, rgb = degrade_rgbd(np.full((H, W), 1.0), stripes, K, OFF, rng=0, calibration=_no_error(E=E))
-    # at 1 m, fx = 300: 3 px of parallax, rgb'(u) = rgb(u - 3)
-    np.testing.assert_array_equal(rgb[:, 10:-10], np.roll(stripes, 3, axis=1)[:, 10:-10])
+    E[0, 3] = 0.01                                            # colour camera 1 cm off in x
+    z, rgb = degrade_rgbd(ridged, GREY, K, OFF, rng=0, calibration=_no_error(E=E))
+    # at 1 m, fx = 300: 3 px of parallax, z'(u) = z(u + 3); the colour is untouched
+    np.testing.assert_allclose(z[:, 10:-10], np.roll(ridged, -3, axis=1)[:, 10:-10], atol=1e-6)
+    np.testing.assert_array_equal(rgb, GREY)
+    E[:3, 3] = (0.0, 0.0, 0.02)                               # along the axis: no parallax
+    z, _ = degrade_rgbd(ridged, GREY, K, OFF, rng=0, calibration=_no_error(E=E))
+    np.testing.assert_allclose(z[100:140, 150:170], ridged[100:140, 150:170], atol=1e-6)
 
 
 def test_calibration_errors_follow_their_distributions():

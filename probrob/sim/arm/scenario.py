@@ -26,6 +26,13 @@ rate. The episode::
 * ``info["truth"]`` (joints) and ``info["T_base_camera"]``, ``info["T_base_flange"]``
   (true poses) are the ground truth; the runner keeps ``info`` from the estimators.
 
+A realistic camera (``[cameras.sensor]``, ``worlds/arm_cell_realistic.toml``) renders
+through the Kinect v2 model of :mod:`probrob.sim.rgbd_sensor`, and each ``reset(seed)``
+draws the run's calibration errors: the K and the T_flange_camera the estimators are
+told carry its intrinsics and hand-eye errors, and T_base_board a board-pose error (the
+manually measured marker pose of the paper's sec. V-C) with ``board_pose_std_m`` per axis
+and ``board_pose_std_deg`` per rotation axis of ``[arm_cell]``. The renders use the truth.
+
 What an estimator may know (calibration, not truth): :attr:`ArmCellScenario.board`,
 :attr:`T_base_board`, :attr:`T_flange_camera`, :attr:`K`, :attr:`dh` and
 :attr:`q_ik_seed` (the world file's ``q_ik_seed``: a nominal posture for the first IK solve,
@@ -46,6 +53,7 @@ from probrob.arm.slam.rgbd import RGBDFrame
 from probrob.arm.trajectories import Trajectory, move_j, move_lin, move_rnd, move_rot
 from probrob.geometry.dh import DH_TABLES, forward_kinematics
 from probrob.sim.scenario import ScenarioBase, check_count, setting, table_errors
+from probrob.sim.rgbd_sensor import offset_transform
 from probrob.sim.schema import world_error
 from probrob.sim.transforms import invert_pose
 
@@ -67,6 +75,8 @@ class ArmCellConfig:
     q_start: tuple[float, ...] | None = setting("vector", None, length=(6, 7))
     q_ik_seed: tuple[float, ...] | None = setting("vector", None, length=(6, 7))
     rate_hz: float = setting("float", 30.0, minimum=1e-3)
+    board_pose_std_m: float = setting("float", 0.0, minimum=0.0)
+    board_pose_std_deg: float = setting("float", 0.0, minimum=0.0)
 
 
 #: The paper's four motions by keyword.
@@ -200,9 +210,19 @@ class ArmCellScenario(ScenarioBase):
         T_world_base = self.robot.base_pose
         self._T_base_world = invert_pose(T_world_base)
         board = next(b for b in world.spec.bodies if b.name == cfg.board_body)
-        self.T_base_board = self._T_base_world @ board.pose
-        self.T_flange_camera = self.camera.mount_from_camera.copy()
-        self.K = self.camera.K.copy()
+        self._T_base_board_true = self._T_base_world @ board.pose
+        self._calibrate(None)
+
+    def _calibrate(self, board_seed: np.random.SeedSequence | None) -> None:
+        """The calibrations an estimator is told: the camera's (its run's errors, if it has a
+        sensor model) and the board pose, off by a drawn error when ``board_seed`` is given."""
+        self.T_flange_camera = self.camera.mount_from_camera_calibrated
+        self.K = self.camera.K_calibrated
+        self.T_base_board = self._T_base_board_true.copy()
+        cfg = self.config
+        if board_seed is not None and (cfg.board_pose_std_m > 0 or cfg.board_pose_std_deg > 0):
+            self.T_base_board = self.T_base_board @ offset_transform(
+                cfg.board_pose_std_m, cfg.board_pose_std_deg, np.random.default_rng(board_seed))
 
     # -- episode ------------------------------------------------------------------------
     def _observe(self) -> tuple[RGBDFrame, dict[str, Any]]:
@@ -229,8 +249,9 @@ class ArmCellScenario(ScenarioBase):
             ``"truth"`` (joints, (n_joints,)), ``"T_base_camera"``, ``"T_base_flange"`` ((4, 4)),
             ``"t"`` (s), ``"step"``, ``"segment"`` and ``"active"`` (of the trajectory).
         """
-        (camera_seed,) = self._begin_episode(seed, 1)
+        camera_seed, board_seed = self._begin_episode(seed, 2)
         self.camera.reset(camera_seed)
+        self._calibrate(board_seed)
         return self._observe()
 
     def step(self) -> tuple[float, RGBDFrame, dict]:

@@ -33,9 +33,15 @@ Depth: the TinyRenderer's metric depth plus
 (:func:`quantize_depth`: steps of c z^2, c = 2.85e-3 /m gives 7 cm at 5 m, Khoshelham &
 Elberink 2012), with dropouts, then masked to the range.
 
+A camera with a ``[cameras.sensor]`` table (the ``coop_*_realistic`` worlds) renders
+through the Kinect v2 model of :mod:`probrob.sim.rgbd_sensor` instead (set the table's
+``depth_noise_scale``, ``hole_fraction`` and ``depth_quantization`` to 0 there), and the
+estimators get its calibrated K, with this run's intrinsics error.
+
 Seeding: ``reset(seed)`` gives each (data set, snapshot) its own child seed, split into
 the robot jitter and the depth noise, so the same worlds and seed give the same frames,
-bit for bit, whatever else was rendered.
+bit for bit, whatever else was rendered; each data set's sensor models draw their
+calibration and noise from one more child seed per data set.
 """
 
 from __future__ import annotations
@@ -222,11 +228,12 @@ class CooperativeScenario(ScenarioBase):
     def reset(self, seed: int | np.random.SeedSequence | None = None
               ) -> tuple[TeamObservation, dict]:
         """Render every snapshot of the episode; return the first."""
-        seeds = self._begin_episode(seed, len(self.steps))
+        seeds = self._begin_episode(seed, len(self.steps) + len(self.configs))
         episode = []
         for k, config in enumerate(self.configs):
             world = World(self.specs[k], gui=self.gui)
             try:
+                self._reset_sensors(world, config, seeds[len(self.steps) + k])
                 for t, (kk, s) in enumerate(self.steps):
                     if kk == k:
                         episode.append(self._snapshot(world, config, self.team_sizes[k],
@@ -246,6 +253,16 @@ class CooperativeScenario(ScenarioBase):
         """Drop the episode (safe twice; each data set's world is closed after rendering)."""
         super().close()
         self._episode = None
+
+    @staticmethod
+    def _reset_sensors(world: World, config: CooperativeConfig,
+                       seed: np.random.SeedSequence) -> None:
+        """Each camera with a sensor model (``[cameras.sensor]``) draws this run's calibration
+        and its noise stream from its own child of ``seed``; other cameras are left alone."""
+        for cam_name, cam_seed in zip(config.cameras, child_seeds(seed, len(config.cameras))):
+            cam = world.camera(cam_name)
+            if cam.spec.sensor is not None:
+                cam.reset(cam_seed)
 
     def _snapshot(self, world: World, config: CooperativeConfig, n: int,
                   seed: np.random.SeedSequence, k: int, s: int) -> tuple[TeamObservation, dict]:
@@ -272,7 +289,7 @@ class CooperativeScenario(ScenarioBase):
             z.setflags(write=False)
             rgb = frame.rgb.copy()
             rgb.setflags(write=False)
-            K = np.array(cam.K, dtype=np.float64)
+            K = np.array(cam.K_calibrated, dtype=np.float64)     # as calibrated, not the truth
             K.setflags(write=False)
             rgbs.append(rgb)
             depths.append(z)
