@@ -102,12 +102,12 @@ class RGBDSensorModel:
     dark_luminance: float = 0.05
     glancing_start_deg: float = 70.0
     glancing_end_deg: float = 88.0
-    misregistration_std_m: float = 0.002
+    misregistration_std_m: float = 0.002        # per run: the colour-depth registration
     misregistration_std_deg: float = 0.2
-    intrinsics_rel_std: float = 0.0
-    principal_point_std_px: float = 0.0
-    hand_eye_std_m: float = 0.0
-    hand_eye_std_deg: float = 0.0
+    intrinsics_rel_std: float = 0.0             # per run: fx, fy told (1 + e) times off
+    principal_point_std_px: float = 0.0         # per run: cx, cy told off by this (px)
+    hand_eye_std_m: float = 0.0                 # per run: the mount transform told, per axis
+    hand_eye_std_deg: float = 0.0               # ... and per rotation axis
 
     def __post_init__(self) -> None:
         if self.model != "kinect_v2":

@@ -1,0 +1,109 @@
+"""Print the clean-versus-realistic tables of docs/cooperative.md and docs/arm.md.
+
+Each table is drawn from ``probrob compare ... --json`` documents only (the commands are in
+those pages, beside the tables)::
+
+    python docs/realistic_tables.py cooperative coop_clean.json coop_realistic.json
+    python docs/realistic_tables.py arm arm_clean.json,arm_move_rot_clean.json,... \\
+        arm_realistic.json,arm_move_rot_realistic.json,...
+
+(for the arm, the documents of Move_lin, Move_rot, Move_J and Move_rnd, in that order).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+from probrob.experiments.cooperative import PAPER_TABLE
+
+#: Our data sets and the paper's data set each is modelled on (the world files' comments).
+DATASETS = {"room": 1, "lab": 3, "corridor": 2, "clutter": 4, "far": 5}
+COOP_METHODS = ("bidirectional_icp", "forward_icp", "point_to_point_icp", "ransac_only")
+#: Table I of the eye-in-hand paper: Joints (mrad) and TR (mm) per motion, then Moves.
+ARM_PAPER = {"Move_lin": (13.90, 2.59), "Move_rot": (20.56, 4.22), "Move_J": (29.38, 6.05),
+             "Move_rnd": (25.40, 13.09)}
+ARM_METHODS = ("slam_ik", "vo_ik", "slam_ik_kalman")
+
+
+def _mean(doc: dict, estimator: str, key: str) -> float:
+    metric = doc["estimators"].get(estimator, {}).get("metrics", {}).get(key)
+    return math.nan if metric is None or metric.get("mean") is None else float(metric["mean"])
+
+
+def _fmt(v: float, digits: int = 3) -> str:
+    return "n/a" if not math.isfinite(v) else f"{v:.{digits}g}"
+
+
+def _key(doc: dict, dataset: str) -> str:
+    """The metric prefix of ``dataset`` in ``doc`` (``lab`` or ``lab_realistic``)."""
+    first = next(iter(doc["estimators"].values()))["metrics"]
+    for prefix in (dataset, f"{dataset}_realistic"):
+        if f"{prefix}_location_error_mm" in first:
+            return prefix
+    raise ValueError(f"documents: no data set {dataset!r} in the results")
+
+
+def cooperative_tables(clean: dict, real: dict) -> str:
+    rows = ["| data set (paper's) | range mean, clean / realistic / paper (m) | location (mm), "
+            "clean / realistic / paper | orientation (deg), clean / realistic / paper |",
+            "|---|---|---|---|"]
+    for d, paper in DATASETS.items():
+        kc, kr = _key(clean, d), _key(real, d)
+        _, mean, loc, ori, _ = PAPER_TABLE[paper - 1]
+        rows.append(
+            f"| {d} ({paper}) | {_fmt(_mean(clean, 'bidirectional_icp', kc + '_range_mean_m'))} / "
+            f"{_fmt(_mean(real, 'bidirectional_icp', kr + '_range_mean_m'))} / {mean} | "
+            f"{_fmt(_mean(clean, 'bidirectional_icp', kc + '_location_error_mm'))} / "
+            f"**{_fmt(_mean(real, 'bidirectional_icp', kr + '_location_error_mm'))}** / {loc} | "
+            f"{_fmt(_mean(clean, 'bidirectional_icp', kc + '_orientation_error_deg'))} / "
+            f"**{_fmt(_mean(real, 'bidirectional_icp', kr + '_orientation_error_deg'))}** / {ori} |")
+    rows += ["", "| data set | " + " | ".join(f"`{m}` (mm / deg)" for m in COOP_METHODS)
+             + " | localized / robots |", "|---|" + "---|" * (len(COOP_METHODS) + 1)]
+    for d in DATASETS:
+        k = _key(real, d)
+        cells = [f"{_fmt(_mean(real, m, k + '_location_error_mm'))} / "
+                 f"{_fmt(_mean(real, m, k + '_orientation_error_deg'))}" for m in COOP_METHODS]
+        loc = (f"{_fmt(_mean(real, 'bidirectional_icp', k + '_robots_localized'))} / "
+               f"{_fmt(_mean(real, 'bidirectional_icp', k + '_robots_total'))}")
+        rows.append(f"| {d} (realistic) | " + " | ".join(cells) + f" | {loc} |")
+    return "\n".join(rows) + "\n"
+
+
+def arm_tables(clean: list[dict], real: list[dict]) -> str:
+    rows = ["| motion | Joints (mrad), clean / realistic / paper | realistic / paper | "
+            "TR (mm), clean / realistic / paper | realistic / paper |",
+            "|---|---|---:|---|---:|"]
+    for (name, (pj, pt)), c, r in zip(ARM_PAPER.items(), clean, real):
+        j_c, j_r = _mean(c, "slam_ik", "joints_rms_mrad"), _mean(r, "slam_ik", "joints_rms_mrad")
+        t_c, t_r = _mean(c, "slam_ik", "tr_rms_mm"), _mean(r, "slam_ik", "tr_rms_mm")
+        rows.append(f"| {name} | {_fmt(j_c)} / **{_fmt(j_r)}** / {pj} | {j_r / pj:.2f} | "
+                    f"{_fmt(t_c)} / **{_fmt(t_r)}** / {pt} | {t_r / pt:.2f} |")
+    rows += ["", "| motion (realistic) | " + " | ".join(f"`{m}` Joints / TR" for m in ARM_METHODS)
+             + " | `slam_ik` bias / std (mrad) |", "|---|" + "---|" * (len(ARM_METHODS) + 1)]
+    for name, r in zip(ARM_PAPER, real):
+        cells = [f"{_fmt(_mean(r, m, 'joints_rms_mrad'))} / {_fmt(_mean(r, m, 'tr_rms_mm'))}"
+                 for m in ARM_METHODS]
+        split = (f"{_fmt(_mean(r, 'slam_ik', 'joints_bias_mrad'))} / "
+                 f"{_fmt(_mean(r, 'slam_ik', 'joints_std_mrad'))}")
+        rows.append(f"| {name} | " + " | ".join(cells) + f" | {split} |")
+    return "\n".join(rows) + "\n"
+
+
+def main(argv: list[str]) -> None:
+    if len(argv) != 3 or argv[0] not in ("cooperative", "arm"):
+        raise SystemExit(__doc__)
+    kind, clean, real = argv
+
+    def load(paths: str) -> list[dict]:
+        return [json.load(open(p)) for p in paths.split(",")]
+
+    if kind == "cooperative":
+        print(cooperative_tables(load(clean)[0], load(real)[0]), end="")
+    else:
+        print(arm_tables(load(clean), load(real)), end="")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
