@@ -25,10 +25,10 @@ def _generator():
 GEN = _generator()
 
 
-@pytest.mark.parametrize("name", GEN.COOPERATIVE + GEN.ARM)
-def test_realistic_world_is_its_clean_world_plus_the_sensor(name):
+@pytest.mark.parametrize("name, variant", GEN.VARIANTS)
+def test_realistic_world_is_its_clean_world_plus_the_sensor(name, variant):
     """Re-run worlds/assets/make_realistic_worlds.py if this fails (a clean world changed)."""
-    assert (WORLDS / f"{name}_realistic.toml").read_text() == GEN.realistic(name)
+    assert (WORLDS / f"{name}_{variant}.toml").read_text() == GEN.realistic(name, variant)
 
 
 def test_coop_lab_realistic_depth_has_the_models_statistics():

@@ -1,5 +1,9 @@
 """Write the ``*_realistic.toml`` variants of the cooperative data sets and the arm cell.
 
+The cooperative data sets also get a ``*_sensor_only.toml`` variant: the same sensor without
+its per-run errors (no calibration, registration or temperature error), which separates
+what the sensor's noise costs from what the calibration costs.
+
 Run from anywhere: ``python worlds/assets/make_realistic_worlds.py``. Each variant is its
 clean world file, unchanged but for a ``[cameras.sensor]`` table on every camera (the
 Kinect v2 model of ``probrob.sim.rgbd_sensor``) and, in the cooperative data sets, the
@@ -36,9 +40,16 @@ SENSOR = {
     "intrinsics_rel_std": "0.005              # per run: fx, fy told 0.5 % off",
     "principal_point_std_px": "1.5",
 }
+#: The per-run errors of SENSOR, switched off in the ``_sensor_only`` variants.
+PER_RUN = ("depth_bias_std_m", "misregistration_std_m", "misregistration_std_deg",
+           "intrinsics_rel_std", "principal_point_std_px")
+SENSOR_ONLY = {k: ("0.0" if k in PER_RUN else v) for k, v in SENSOR.items()}
 ARM_SENSOR = {**SENSOR, "hand_eye_std_m": "0.002", "hand_eye_std_deg": "0.3"}
 ARM_TABLE = {"board_pose_std_m": "0.003              # per run: the measured marker pose",
              "board_pose_std_deg": "0.3"}
+#: (clean world, variant) of every file written.
+VARIANTS = tuple((n, v) for n in COOPERATIVE for v in ("realistic", "sensor_only")) + \
+    tuple((n, "realistic") for n in ARM)
 COOPERATIVE_TABLE = {"depth_noise_scale": "0.0", "hole_fraction": "0.0", "depth_quantization": "0.0"}
 
 
@@ -79,27 +90,30 @@ def _set_keys(text: str, table: str, values: dict[str, str]) -> str:
     return text[:start] + body + text[end:]
 
 
-def realistic(name: str) -> str:
-    """The text of ``worlds/<name>_realistic.toml``."""
+def realistic(name: str, variant: str = "realistic") -> str:
+    """The text of ``worlds/<name>_<variant>.toml`` (``"realistic"`` or ``"sensor_only"``)."""
     text = (WORLDS / f"{name}.toml").read_text()
-    header = (f"# The realistic variant of worlds/{name}.toml, written by "
+    errors = ("with per-run calibration errors" if variant == "realistic" else
+              "without per-run errors")
+    header = (f"# The {variant} variant of worlds/{name}.toml, written by "
               f"worlds/assets/make_realistic_worlds.py\n# (do not edit: edit the clean world "
               f"and re-run): every camera is the Kinect v2 model of\n# probrob.sim.rgbd_sensor, "
-              f"with per-run calibration errors.\n#\n")
-    text = re.sub(r'^name = "([^"]+)"', rf'name = "\1_realistic"', text, count=1, flags=re.MULTILINE)
+              f"{errors}.\n#\n")
+    text = re.sub(r'^name = "([^"]+)"', rf'name = "\1_{variant}"', text, count=1, flags=re.MULTILINE)
     text = re.sub(r'^description = "', 'description = "Realistic Kinect v2: ', text, count=1,
                   flags=re.MULTILINE)
     # the Gaussian depth noise of [cameras.noise] is the sensor model's axial noise now
     text = re.sub(r"^depth_std_m = .*$", "depth_std_m = 0.0", text, flags=re.MULTILINE)
     if name in ARM:
         return header + _set_keys(_with_sensor(text, ARM_SENSOR), "arm_cell", ARM_TABLE)
-    return header + _set_keys(_with_sensor(text, SENSOR), "cooperative", COOPERATIVE_TABLE)
+    sensor = SENSOR if variant == "realistic" else SENSOR_ONLY
+    return header + _set_keys(_with_sensor(text, sensor), "cooperative", COOPERATIVE_TABLE)
 
 
 def main() -> None:
-    for name in COOPERATIVE + ARM:
-        path = WORLDS / f"{name}_realistic.toml"
-        path.write_text(realistic(name))
+    for name, variant in VARIANTS:
+        path = WORLDS / f"{name}_{variant}.toml"
+        path.write_text(realistic(name, variant))
         print(f"wrote {path}")
 
 
