@@ -3,9 +3,9 @@
 Each table is drawn from ``probrob compare ... --json`` documents only (the commands are in
 those pages, beside the tables)::
 
-    python docs/realistic_tables.py cooperative coop_clean.json coop_realistic.json
-    python docs/realistic_tables.py arm arm_clean.json,arm_move_rot_clean.json,... \\
-        arm_realistic.json,arm_move_rot_realistic.json,...
+    python docs/realistic_tables.py cooperative coop_clean.json,coop_sensor_only.json \
+        coop_realistic.json
+    python docs/realistic_tables.py arm arm_realistic.json,arm_move_rot_realistic.json,...
 
 (for the arm, the documents of Move_lin, Move_rot, Move_J and Move_rnd, in that order).
 """
@@ -39,70 +39,70 @@ def _fmt(v: float, digits: int = 3) -> str:
 def _key(doc: dict, dataset: str) -> str:
     """The metric prefix of ``dataset`` in ``doc`` (``lab`` or ``lab_realistic``)."""
     first = next(iter(doc["estimators"].values()))["metrics"]
-    for prefix in (dataset, f"{dataset}_realistic"):
+    for prefix in (dataset, f"{dataset}_realistic", f"{dataset}_sensor_only"):
         if f"{prefix}_location_error_mm" in first:
             return prefix
     raise ValueError(f"documents: no data set {dataset!r} in the results")
 
 
-def cooperative_tables(clean: dict, real: dict) -> str:
-    rows = ["| data set (paper's) | range mean, clean / realistic / paper (m) | location (mm), "
-            "clean / realistic / paper | orientation (deg), clean / realistic / paper |",
+def cooperative_tables(clean: dict, sensor_only: dict, real: dict) -> str:
+    docs = (clean, sensor_only, real)
+    rows = ["| data set (paper's) | range mean (m), ours / paper | location (mm), clean / sensor "
+            "only / realistic / paper | orientation (deg), clean / sensor only / realistic / paper |",
             "|---|---|---|---|"]
     for d, paper in DATASETS.items():
-        kc, kr = _key(clean, d), _key(real, d)
         _, mean, loc, ori, _ = PAPER_TABLE[paper - 1]
-        rows.append(
-            f"| {d} ({paper}) | {_fmt(_mean(clean, 'bidirectional_icp', kc + '_range_mean_m'))} / "
-            f"{_fmt(_mean(real, 'bidirectional_icp', kr + '_range_mean_m'))} / {mean} | "
-            f"{_fmt(_mean(clean, 'bidirectional_icp', kc + '_location_error_mm'))} / "
-            f"**{_fmt(_mean(real, 'bidirectional_icp', kr + '_location_error_mm'))}** / {loc} | "
-            f"{_fmt(_mean(clean, 'bidirectional_icp', kc + '_orientation_error_deg'))} / "
-            f"**{_fmt(_mean(real, 'bidirectional_icp', kr + '_orientation_error_deg'))}** / {ori} |")
-    rows += ["", "| data set | " + " | ".join(f"`{m}` (mm / deg)" for m in COOP_METHODS)
-             + " | localized / robots |", "|---|" + "---|" * (len(COOP_METHODS) + 1)]
-    for d in DATASETS:
-        k = _key(real, d)
-        cells = [f"{_fmt(_mean(real, m, k + '_location_error_mm'))} / "
-                 f"{_fmt(_mean(real, m, k + '_orientation_error_deg'))}" for m in COOP_METHODS]
-        loc = (f"{_fmt(_mean(real, 'bidirectional_icp', k + '_robots_localized'))} / "
-               f"{_fmt(_mean(real, 'bidirectional_icp', k + '_robots_total'))}")
-        rows.append(f"| {d} (realistic) | " + " | ".join(cells) + f" | {loc} |")
+
+        def cell(key: str) -> str:
+            values = [_fmt(_mean(doc, "bidirectional_icp", f"{_key(doc, d)}_{key}")) for doc in docs]
+            return f"{values[0]} / {values[1]} / **{values[2]}**"
+
+        rng = _fmt(_mean(real, "bidirectional_icp", f"{_key(real, d)}_range_mean_m"))
+        rows.append(f"| {d} ({paper}) | {rng} / {mean} | {cell('location_error_mm')} / {loc} | "
+                    f"{cell('orientation_error_deg')} / {ori} |")
+    for label, doc in (("sensor only", sensor_only), ("realistic", real)):
+        rows += ["", f"| data set ({label}) | " + " | ".join(f"`{m}` (mm / deg)" for m in COOP_METHODS)
+                 + " | localized / robots |", "|---|" + "---|" * (len(COOP_METHODS) + 1)]
+        for d in DATASETS:
+            k = _key(doc, d)
+            cells = [f"{_fmt(_mean(doc, m, k + '_location_error_mm'))} / "
+                     f"{_fmt(_mean(doc, m, k + '_orientation_error_deg'))}" for m in COOP_METHODS]
+            loc = (f"{_fmt(_mean(doc, 'bidirectional_icp', k + '_robots_localized'))} / "
+                   f"{_fmt(_mean(doc, 'bidirectional_icp', k + '_robots_total'))}")
+            rows.append(f"| {d} | " + " | ".join(cells) + f" | {loc} |")
     return "\n".join(rows) + "\n"
 
 
-def arm_tables(clean: list[dict], real: list[dict]) -> str:
-    rows = ["| motion | Joints (mrad), clean / realistic / paper | realistic / paper | "
-            "TR (mm), clean / realistic / paper | realistic / paper |",
-            "|---|---|---:|---|---:|"]
-    for (name, (pj, pt)), c, r in zip(ARM_PAPER.items(), clean, real):
-        j_c, j_r = _mean(c, "slam_ik", "joints_rms_mrad"), _mean(r, "slam_ik", "joints_rms_mrad")
-        t_c, t_r = _mean(c, "slam_ik", "tr_rms_mm"), _mean(r, "slam_ik", "tr_rms_mm")
-        rows.append(f"| {name} | {_fmt(j_c)} / **{_fmt(j_r)}** / {pj} | {j_r / pj:.2f} | "
-                    f"{_fmt(t_c)} / **{_fmt(t_r)}** / {pt} | {t_r / pt:.2f} |")
-    rows += ["", "| motion (realistic) | " + " | ".join(f"`{m}` Joints / TR" for m in ARM_METHODS)
-             + " | `slam_ik` bias / std (mrad) |", "|---|" + "---|" * (len(ARM_METHODS) + 1)]
+def arm_tables(real: list[dict]) -> str:
+    rows = ["| motion | runs | `slam_ik` Joints (mrad), realistic / paper | ratio | "
+            "TR (mm), realistic / paper | ratio | bias / std of Joints (mrad) |",
+            "|---|---:|---|---:|---|---:|---|"]
+    for (name, (pj, pt)), r in zip(ARM_PAPER.items(), real):
+        j_r, t_r = _mean(r, "slam_ik", "joints_rms_mrad"), _mean(r, "slam_ik", "tr_rms_mm")
+        split = (f"{_fmt(_mean(r, 'slam_ik', 'joints_bias_mrad'))} / "
+                 f"{_fmt(_mean(r, 'slam_ik', 'joints_std_mrad'))}")
+        rows.append(f"| {name} | {r['runs']} | **{_fmt(j_r)}** / {pj} | {j_r / pj:.2f} | "
+                    f"**{_fmt(t_r)}** / {pt} | {t_r / pt:.2f} | {split} |")
+    rows += ["", "| motion (realistic) | " + " | ".join(f"`{m}` Joints (mrad) / TR (mm)"
+                                                      for m in ARM_METHODS) + " |",
+             "|---|" + "---|" * len(ARM_METHODS)]
     for name, r in zip(ARM_PAPER, real):
         cells = [f"{_fmt(_mean(r, m, 'joints_rms_mrad'))} / {_fmt(_mean(r, m, 'tr_rms_mm'))}"
                  for m in ARM_METHODS]
-        split = (f"{_fmt(_mean(r, 'slam_ik', 'joints_bias_mrad'))} / "
-                 f"{_fmt(_mean(r, 'slam_ik', 'joints_std_mrad'))}")
-        rows.append(f"| {name} | " + " | ".join(cells) + f" | {split} |")
+        rows.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(rows) + "\n"
 
 
 def main(argv: list[str]) -> None:
-    if len(argv) != 3 or argv[0] not in ("cooperative", "arm"):
-        raise SystemExit(__doc__)
-    kind, clean, real = argv
-
     def load(paths: str) -> list[dict]:
         return [json.load(open(p)) for p in paths.split(",")]
 
-    if kind == "cooperative":
-        print(cooperative_tables(load(clean)[0], load(real)[0]), end="")
+    if len(argv) == 3 and argv[0] == "cooperative":
+        print(cooperative_tables(*load(argv[1]), load(argv[2])[0]), end="")
+    elif len(argv) == 2 and argv[0] == "arm":
+        print(arm_tables(load(argv[1])), end="")
     else:
-        print(arm_tables(load(clean), load(real)), end="")
+        raise SystemExit(__doc__)
 
 
 if __name__ == "__main__":

@@ -41,6 +41,7 @@ from probrob.sim.camera import (  # noqa: E402  (after the check above, on purpo
     view_matrix_from_pose,
 )
 from probrob.sim.paths import resolve_world_path, worlds_dir
+from probrob.sim.rgbd_sensor import Calibration, RGBDSensorModel, degrade_rgbd, draw_calibration
 from probrob.sim.robots import BaseMount, LinkMount, Robot, WorldMount
 from probrob.sim.world import World, load_world
 from probrob.sim.worldfile import (
@@ -52,5 +53,5 @@ __all__ = [
     "view_matrix_from_pose", "resolve_world_path", "worlds_dir",
     "BaseMount", "LinkMount", "Robot", "WorldMount", "World", "load_world",
     "BodySpec", "CameraSpec", "LightSpec", "NoiseSpec", "RobotSpec", "WorldSpec",
-    "read_world_file",
+    "read_world_file", "RGBDSensorModel", "Calibration", "degrade_rgbd", "draw_calibration",
 ]

@@ -8,7 +8,7 @@ Conventions
 - Pixels: ``u`` is the column, ``v`` the row, pixel centres at integers (OpenCV), so
   a point at ``K @ p_c / z`` lands in pixel ``(round(v), round(u))`` of ``rgb[v, u]``.
 - Depth: metric distance along the optical axis (the camera-frame ``z``), metres, float32;
-  ``far`` where nothing was hit.
+  ``far`` where nothing was hit (0, no return, with a ``[cameras.sensor]`` model).
 - Segmentation: pybullet's body unique id per pixel (``-1`` for background), int32; with
   ``segmentation = "link"`` in the world file, ``body + ((link + 1) << 24)`` (decode with
   :func:`decode_segmentation`).
