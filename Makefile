@@ -27,16 +27,23 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/probrob compare corridor --runs $(RUNS) --jobs 2 --out $(OUT) --json $(OUT)/results.json
 
+# The suite runs in WORKERS processes (pytest-xdist, the test extra), one test file per
+# worker at a time (module fixtures are built once); WORKERS=0 runs it in this process.
+WORKERS ?= 2
+PYTEST  := $(BIN)/python -m pytest -q -n $(WORKERS) --dist loadfile
+
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(PYTEST)
 
 # The quick job on another Python, without PyBullet (CI runs it on 3.12):
 #   make test-quick PYTHON=python3.12 VENV=.venv-py3.12 EXTRAS=test
+# (the kernels of every lecture, the recordings, every exercise's reference and the notebooks
+# on the shipped recordings: what differs between Pythons; the rest runs in `make test`)
 QUICK_TESTS ?= tests/core tests/geometry tests/corridor tests/localization tests/tracking \
-	tests/arm tests/cooperative tests/recovery tests/testing tests/exercises_grading tests/recordings \
+	tests/arm tests/cooperative tests/recordings tests/testing/test_exercises.py::test_reference_passes \
 	tests/test_notebooks.py
 test-quick: $(STAMP)
-	$(BIN)/python -m pytest -q $(QUICK_TESTS)
+	$(PYTEST) $(QUICK_TESTS)
 
 docs: $(STAMP)
 	$(BIN)/sphinx-build -W -b html docs docs/_build/html
