@@ -78,9 +78,15 @@ def test_start_then_check_round_trip(exercise, tmp_path):
     path = start_exercise(exercise.id, student)
     assert path == student / f"{exercise.id}.py"
     assert path.read_text() == exercise.stub_path.read_text()
-    assert check_exercise(exercise.id, student, pytest_args=["-q"]) == pytest.ExitCode.TESTS_FAILED
+    # (that the untouched stub fails every test is test_untouched_stub_fails_every_test's, in
+    # this process; through the check's child process it is checked once, below)
     path.write_text(_reference_solution(exercise))
     assert check_exercise(exercise.id, student, pytest_args=["-q"]) == pytest.ExitCode.OK
+
+
+def test_check_of_a_just_started_exercise_fails(tmp_path):
+    start_exercise("bayes_update", tmp_path)
+    assert check_exercise("bayes_update", tmp_path, pytest_args=["-q"]) == pytest.ExitCode.TESTS_FAILED
 
 
 #: A solution that never returns, after starting a process of its own (whose pid it writes
