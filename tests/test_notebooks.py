@@ -6,17 +6,14 @@ interpreter's environment (the ipykernel installed next to it, not a user kernel
 A notebook passes when no cell raises; the notebooks assert their own sanity checks
 (for example that the grid filter localizes on the synthetic episode).
 
-The docs test runs ``sphinx-build -W`` on a copy of ``docs/`` (so the autosummary pages it
-generates do not land in the checkout); notebooks are not executed by Sphinx
-(``nb_execution_mode = "off"``).
+The docs test reads the session's one ``sphinx-build -W`` of a copy of ``docs/`` (the
+``docs_build`` fixture of ``tests/conftest.py``, which the browser test reads too); notebooks
+are not executed by Sphinx (``nb_execution_mode = "off"``).
 """
 
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import subprocess
 import sys
 from pathlib import Path
 
@@ -83,20 +80,9 @@ def test_notebook_runs_in_fast_mode(path, tmp_path, monkeypatch):
     nbformat.write(nb, tmp_path / path.name)
 
 
-def test_docs_build_without_warnings(tmp_path):
-    pytest.importorskip("sphinx")
-    pytest.importorskip("myst_nb")
-    pytest.importorskip("latex2mathml", reason="the docs extra's latex2mathml typesets the math "
-                        "(docs/_ext/mathml.py)")
-    src = tmp_path / "docs"
-    shutil.copytree(ROOT / "docs", src, ignore=shutil.ignore_patterns("_build", "generated"))
-    out = tmp_path / "html"
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
-    proc = subprocess.run(
-        [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html", str(src), str(out)],
-        capture_output=True, text=True, env=env, timeout=600,
-    )
-    assert proc.returncode == 0, f"sphinx-build -W failed:\n{proc.stdout[-4000:]}\n{proc.stderr[-4000:]}"
+def test_docs_build_without_warnings(docs_build):
+    assert docs_build.returncode == 0, f"sphinx-build -W failed:\n{docs_build.output}"
+    out = docs_build.html
     for page in ("index", "architecture", "notation", "corridor", "exercises", "api"):
         assert (out / f"{page}.html").is_file(), f"{page}.html was not built"
     api = (out / "api.html").read_text(encoding="utf-8")
