@@ -14,9 +14,12 @@ once per pass. These loops do several operations per pass instead:
   :func:`normalise_accumulate` -- PoseRBPF's likelihood, the Bayes update and the marginal
   in two passes over a row instead of nine.
 
-``exp`` is :func:`exp_nonpositive` (range reduction by ln 2 and a degree-7 polynomial,
-vectorised by LLVM; numba's own ``math.exp`` calls libm once per element, 13 times slower
-here). It is held against ``numpy.exp`` to 3e-7 relative on [-87, 0] in the tests.
+``exp`` is :func:`exp_nonpositive` (range reduction by ln 2, a degree-7 polynomial and
+2^n from exponent bits, vectorised by LLVM; numba's own ``math.exp`` calls libm once per
+element, 13 times slower here). It is held against ``numpy.exp`` to 3e-7 relative on
+[-87, 0] in the tests. The likelihood kernels compute a chunk's products (fast-math,
+vectorised), then add them to eta' in one fixed order (:data:`_STRICT`), so the sum does
+not depend on how LLVM unrolls the loop.
 
 Every kernel releases the GIL (``nogil``), so the filter's threads run them in parallel, and
 is cached on disk by numba (``cache=True``) after its first compilation.
@@ -25,7 +28,9 @@ is cached on disk by numba (``cache=True``) after its first compilation.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
 
 __all__ = ["blur_histogram", "exp_nonpositive", "likelihood_times_prior", "log_likelihood2",
            "add_log_likelihood", "exp_times_prior", "normalise_accumulate"]
@@ -41,12 +46,31 @@ _LN2 = np.float32(np.log(2.0))
 _LOG2E = np.float32(1.0 / np.log(2.0))
 
 
+@intrinsic
+def _pow2_neg(typingctx, m):
+    """``2^-m`` of an int32 ``m`` in [0, 126], exact: the float32 whose exponent bits are
+    ``127 - m`` (a shift and a bit cast, one vector instruction each)."""
+    if m != types.int32:
+        return None
+    sig = types.float32(types.int32)
+
+    def codegen(context, builder, signature, args):
+        bits = builder.shl(builder.sub(ir.Constant(ir.IntType(32), 127), args[0]),
+                           ir.Constant(ir.IntType(32), 23))
+        return builder.bitcast(bits, ir.FloatType())
+
+    return sig, codegen
+
+
 @njit(inline="always", nogil=True, fastmath=_FASTMATH, boundscheck=False, error_model="numpy")
 def exp_nonpositive(x):
     """``exp(x)`` of a float32 ``x`` in [-87, 0] (the callers clamp to [-60, 0]).
 
     x = n ln 2 + r with |r| <= ln 2 / 2, e^r by its Taylor polynomial of degree 7 (error
-    below 3e-9), 2^n by the binary digits of -n (0..127) as products of exact powers of two.
+    below 3e-9), times 2^n built from its exponent bits (:func:`_pow2_neg`). The product
+    is exact (a normal float32 times a power of two), so this is bit for bit the product
+    by the binary digits of -n that it replaces, a quarter of the time (no per-digit
+    select); NaN stays NaN.
     """
     n = np.floor(x * _LOG2E + np.float32(0.5))
     r = x - n * _LN2
@@ -58,22 +82,7 @@ def exp_nonpositive(x):
     p = p * r + np.float32(0.5)
     p = p * r + np.float32(1.0)
     p = p * r + np.float32(1.0)
-    m = np.int32(-n)
-    if m & 1:
-        p *= np.float32(0.5)
-    if m & 2:
-        p *= np.float32(0.25)
-    if m & 4:
-        p *= np.float32(2.0 ** -4)
-    if m & 8:
-        p *= np.float32(2.0 ** -8)
-    if m & 16:
-        p *= np.float32(2.0 ** -16)
-    if m & 32:
-        p *= np.float32(2.0 ** -32)
-    if m & 64:
-        p *= np.float32(2.0 ** -64)
-    return p
+    return p * _pow2_neg(np.int32(-n))
 
 
 @njit(**_OPTS)
@@ -199,21 +208,68 @@ def blur_histogram(h, out, k, n_e, n_a, n_i, floor):
 
 
 # -- likelihood and Bayes update -------------------------------------------------------------
+#: Bins per chunk of the likelihood kernels (8 kB of float32, in L1): each chunk's products
+#: are computed (vectorised, fast-math), then added to the sum in a fixed order.
+_CHUNK = 2048
+#: The float64 sum eta' of a row's float32 products, in one fixed order: lane k = j mod 8
+#: adds bins j = k, k + 8, ... in turn, then ((a0 + a4) + (a2 + a6)) + ((a1 + a5) + (a3 +
+#: a7)), then the last n mod 8 bins one by one (the order LLVM's vectorised reduction of
+#: 8 float32 lanes used before these kernels fixed it; without fast-math flags, so LLVM may
+#: not change it with the loop around it).
+_STRICT = dict(nogil=True, cache=True, boundscheck=False, error_model="numpy")
+
+
+@njit(inline="always", **_STRICT)
+def _lane_sums(x, start, stop, a0, a1, a2, a3, a4, a5, a6, a7):
+    """The eight lanes' sums after bins ``start .. stop - 1`` (``stop - start`` a multiple
+    of 8, ``start`` of lane 0)."""
+    for j in range(start, stop, 8):
+        a0 += np.float64(x[j])
+        a1 += np.float64(x[j + 1])
+        a2 += np.float64(x[j + 2])
+        a3 += np.float64(x[j + 3])
+        a4 += np.float64(x[j + 4])
+        a5 += np.float64(x[j + 5])
+        a6 += np.float64(x[j + 6])
+        a7 += np.float64(x[j + 7])
+    return a0, a1, a2, a3, a4, a5, a6, a7
+
+
+@njit(inline="always", **_STRICT)
+def _lanes_total(x, start, a0, a1, a2, a3, a4, a5, a6, a7):
+    """The lanes combined, then bins ``start ..`` of ``x`` added one by one."""
+    eta = ((a0 + a4) + (a2 + a6)) + ((a1 + a5) + (a3 + a7))
+    for j in range(start, x.size):
+        eta += np.float64(x[j])
+    return eta
+
+
 @njit(**_OPTS)
-def likelihood_times_prior(L, prior, scale, top, best, lo):
-    """``L_j <- exp(max(scale (L_j - top)^2 - best, lo)) prior_j`` in place, ``L`` holding
-    one camera's similarities s_j on entry (PoseRBPF's likelihood relative to the row's
-    best, times the prior); returns the sum (float64). In place, as separate input and
-    output rows that LLVM cannot prove apart would run its scalar loop."""
-    eta = 0.0
+def _likelihood_chunk(L, prior, scale, top, best, lo):
     for j in range(L.size):
         v = L[j] - top
         x = scale * v * v - best
         x = lo if x < lo else x                              # (NaN stays NaN)
-        p = exp_nonpositive(x) * prior[j]
-        L[j] = p
-        eta += np.float64(p)
-    return eta
+        L[j] = exp_nonpositive(x) * prior[j]
+
+
+@njit(**_STRICT)
+def likelihood_times_prior(L, prior, scale, top, best, lo):
+    """``L_j <- exp(max(scale (L_j - top)^2 - best, lo)) prior_j`` in place, ``L`` holding
+    one camera's similarities s_j on entry (PoseRBPF's likelihood relative to the row's
+    best, times the prior); returns the sum (float64, in the order of :data:`_STRICT`). In
+    place, as separate input and output rows that LLVM cannot prove apart would run its
+    scalar loop."""
+    n = L.size
+    a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
+    n8 = n - n % 8 if n >= 8 else 0
+    for j0 in range(0, n8, _CHUNK):                           # products, then their sums
+        j1 = min(j0 + _CHUNK, n8)                             # (the chunk in L1)
+        _likelihood_chunk(L[j0:j1], prior[j0:j1], scale, top, best, lo)
+        a0, a1, a2, a3, a4, a5, a6, a7 = _lane_sums(L, j0, j1, a0, a1, a2, a3, a4, a5, a6,
+                                                    a7)
+    _likelihood_chunk(L[n8:], prior[n8:], scale, top, best, lo)
+    return _lanes_total(L, n8, a0, a1, a2, a3, a4, a5, a6, a7)
 
 
 @njit(**_OPTS)
@@ -243,16 +299,27 @@ def add_log_likelihood(L, s, scale, top):
 
 
 @njit(**_OPTS)
-def exp_times_prior(L, prior, best, lo):
-    """``L_j <- exp(max(L_j - best, lo)) prior_j`` in place; returns the sum (float64)."""
-    eta = 0.0
+def _exp_chunk(L, prior, best, lo):
     for j in range(L.size):
         x = L[j] - best
         x = lo if x < lo else x
-        p = exp_nonpositive(x) * prior[j]
-        L[j] = p
-        eta += np.float64(p)
-    return eta
+        L[j] = exp_nonpositive(x) * prior[j]
+
+
+@njit(**_STRICT)
+def exp_times_prior(L, prior, best, lo):
+    """``L_j <- exp(max(L_j - best, lo)) prior_j`` in place; returns the sum (float64, in
+    the order of :data:`_STRICT`)."""
+    n = L.size
+    a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
+    n8 = n - n % 8 if n >= 8 else 0
+    for j0 in range(0, n8, _CHUNK):
+        j1 = min(j0 + _CHUNK, n8)
+        _exp_chunk(L[j0:j1], prior[j0:j1], best, lo)
+        a0, a1, a2, a3, a4, a5, a6, a7 = _lane_sums(L, j0, j1, a0, a1, a2, a3, a4, a5, a6,
+                                                    a7)
+    _exp_chunk(L[n8:], prior[n8:], best, lo)
+    return _lanes_total(L, n8, a0, a1, a2, a3, a4, a5, a6, a7)
 
 
 @njit(**_OPTS)

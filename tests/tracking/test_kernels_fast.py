@@ -145,3 +145,60 @@ def test_fused_update_keeps_nan_similarities_nan(rng):
         log_eta = fused_bayes_rows(prior, sims, 0.05, [0.9] * len(sims),
                                    row_max=[np.nanmax(s, axis=1)] * len(sims))
         assert np.isnan(log_eta[1]) and np.all(np.isfinite(log_eta[[0, 2]]))
+
+
+def test_compiled_exp_is_the_product_of_power_of_two_digits_bit_for_bit(rng):
+    """exp(x) = e^r 2^n: the power of two built from exponent bits gives the same bits as the
+    product by -n's binary digits (exact powers of two, one at a time) that it replaced."""
+    from probrob.tracking import jit
+
+    x = np.concatenate([-rng.uniform(0, 87, 100_000), [-0.0, -1e-30, -60.0, -87.0]])
+    x = x.astype(np.float32)
+    got = np.empty_like(x)
+    jit._exp_array(x, got)
+    m = (-np.floor(x * jit._LOG2E + np.float32(0.5))).astype(np.int64)
+    assert m.min() == 0 and m.max() == 126
+    e_r = got * np.ldexp(np.float32(1.0), m).astype(np.float32)    # exact: times 2^m
+    assert np.all((e_r > 0.70) & (e_r < 1.42))                     # e^r, |r| <= ln 2 / 2
+    want = e_r.astype(np.float32)
+    for bit in range(7):                                           # the digit-by-digit product
+        want = np.where(m & (1 << bit), want * np.float32(2.0 ** -(1 << bit)), want)
+    assert np.array_equal(got.view(np.uint32), want.astype(np.float32).view(np.uint32))
+
+
+def _lane_order_sum(p):
+    """The float64 sum of float32 products in the order the update kernels fix: lane k = j
+    mod 8 over the first n - n mod 8 bins, lanes combined pairwise, then the rest in turn."""
+    n8 = p.size - p.size % 8 if p.size >= 8 else 0
+    lanes = [0.0] * 8
+    for j in range(n8):
+        lanes[j % 8] += float(p[j])
+    a = lanes
+    eta = ((a[0] + a[4]) + (a[2] + a[6])) + ((a[1] + a[5]) + (a[3] + a[7]))
+    for j in range(n8, p.size):
+        eta += float(p[j])
+    return eta
+
+
+@pytest.mark.parametrize("n", [5, 8, 1008, 2053, 4101])
+def test_likelihood_kernels_sum_their_products_in_the_fixed_lane_order(rng, n):
+    """Per bin the products exp(max(log L - best, lo)) P^- (to float32 rounding of exp), and
+    eta' exactly the fixed-order sum of those products, whatever the chunking (a reordered
+    sum moves eta' in its last bits, and with it every weight)."""
+    from probrob.tracking import jit
+
+    s = rng.uniform(-0.2, 0.95, n).astype(np.float32)
+    prior = rng.random(n).astype(np.float32)
+    prior /= prior.sum()
+    top, scale = np.float32(0.95), np.float32(-0.5 / (0.05 * 0.95) ** 2)
+    best = np.float32(scale * (s.max() - top) ** 2)
+    L = s.copy()
+    eta = jit.likelihood_times_prior(L, prior, scale, top, best, np.float32(-60.0))
+    log_l = np.maximum(scale * (s.astype(np.float64) - top) ** 2 - best, -60.0)
+    np.testing.assert_allclose(L, np.exp(log_l) * prior, rtol=3e-5, atol=0)   # x ~ 60 in f32
+    assert eta == _lane_order_sum(L)
+    x = (scale * (s - top) ** 2).astype(np.float32)
+    X = x.copy()
+    eta2 = jit.exp_times_prior(X, prior, np.float32(x.max()), np.float32(-60.0))
+    np.testing.assert_allclose(X, np.exp(np.maximum(x - x.max(), -60.0)) * prior, rtol=3e-5)
+    assert eta2 == _lane_order_sum(X)
