@@ -34,6 +34,17 @@ in tables of a few hundred numbers. A pole's ``n_azimuth`` viewpoints are one ra
 their bins repeat the same ``n_inplane`` rotations (``R_oc = Rz(a -+ theta) Ry(-+90 deg)
 B``), so only its azimuth bin 0 is tried. Equal traces go to the lower flat index.
 
+The products of :func:`nearest_of_products` without a right factor, ``L R_k``, need one
+lookup per elevation row and in-plane bin, not per bin: the grid rotation of azimuth a is
+the one of azimuth 0 times ``Rz(-a step)`` on the right, and so is the product, so its
+nearest bin is the azimuth-0 product's moved by a in azimuth (a pole's bin to its
+azimuth-0 twin, ``Rz(a +- theta)``). That holds in exact arithmetic; the move is taken
+only where the azimuth-0 product's best trace is more than :data:`_MARGIN` above the
+second best tried (far above the traces' float64 rounding, so the same bin as the
+per-bin lookup finds), else every azimuth is looked up (products halfway between two bins,
+such as a frame turned by half a bin about the optical axis). 1/72 of the work on the
+5 degree grid.
+
 The kernels are compiled by numba and release the GIL (the filter looks bins up in one
 thread while others score).
 """
@@ -51,6 +62,10 @@ __all__ = ["LookupTables", "build_tables", "nearest_of_rows", "nearest_of_produc
 _OPTS = dict(nogil=True, cache=True, boundscheck=False, error_model="numpy")
 #: Slack of the bounds (in trace): the queries are rotations up to float rounding.
 _SLACK = 1e-6
+#: Margin (in trace) above which a product's nearest bin is moved along the azimuth instead
+#: of looked up again: far above the float64 rounding of the traces (1e-15), so the bin
+#: moved is the one the lookup finds.
+_MARGIN = 1e-9
 #: Bins of the table from the ray's z to the row below it (finer than the rows' spacing
 #: in z near the poles, 1 - cos(step), so one step up corrects it).
 _Z_BINS = 4096
@@ -129,7 +144,8 @@ def _angle_bins(y, x, bins_per_rad, quarter):
 
 @njit(inline="always", **_OPTS)
 def _trace(e, a, x0, x1, x2, y0, y1, y2, v0, v1, v2, ce, se, ca, sa, cos_p, sin_p, bin_p):
-    """The greatest trace over viewpoint (e, a)'s in-plane bins and its flat index."""
+    """The greatest trace over viewpoint (e, a)'s in-plane bins, its flat index and the
+    second greatest of the three in-plane bins tried."""
     ni = cos_p.size - 3
     c_e, s_e, c_a, s_a = ce[e], se[e], ca[a], sa[a]
     uv = c_e * (c_a * v0 + s_a * v1) + s_e * v2
@@ -144,16 +160,19 @@ def _trace(e, a, x0, x1, x2, y0, y1, y2, v0, v1, v2, ce, se, ca, sa, cos_p, sin_
     i0, i1, i2 = bin_p[m], bin_p[m + 1], bin_p[m + 2]
     take = (w1 > w0) | ((w1 == w0) & (i1 < i0))
     best, i = (w1, i1) if take else (w0, i0)
+    lose = w0 if take else w1
     take = (w2 > best) | ((w2 == best) & (i2 < i))
+    second = max(lose, best) if take else max(lose, w2)
     best, i = (w2, i2) if take else (best, i)
-    return uv + best, (e * ca.size + a) * ni + i
+    return uv + best, (e * ca.size + a) * ni + i, uv + second
 
 
 @njit(inline="always", **_OPTS)
-def _walk(x0, x1, x2, y0, y1, y2, v0, v1, v2, rho, e_lo, a_lo, best, best_k, ce, se, ca, sa,
-          cos_p, sin_p, bin_p):
+def _walk(x0, x1, x2, y0, y1, y2, v0, v1, v2, rho, e_lo, a_lo, best, best_k, second, ce, se,
+          ca, sa, cos_p, sin_p, bin_p):
     """Every row outwards from rows e_lo, e_lo + 1 and in each every azimuth outwards from
-    a_lo, a_lo + 1, while ``2 u . v + 1`` can reach the best trace so far."""
+    a_lo, a_lo + 1, while ``2 u . v + 1`` can reach the best trace so far; the best bin, its
+    trace and the second best trace of the bins tried."""
     ne, na = ce.size, ca.size
     for side in range(2):
         e, de = (e_lo, -1) if side == 0 else (e_lo + 1, 1)
@@ -169,23 +188,28 @@ def _walk(x0, x1, x2, y0, y1, y2, v0, v1, v2, rho, e_lo, a_lo, best, best_k, ce,
                     uv = ce[e] * (ca[a] * v0 + sa[a] * v1) + se[e] * v2
                     if 2.0 * uv + 1.0 + _SLACK < best:
                         break                                # this azimuth and those beyond
-                    tr, k = _trace(e, a, x0, x1, x2, y0, y1, y2, v0, v1, v2, ce, se, ca, sa,
-                                   cos_p, sin_p, bin_p)
+                    tr, k, sec = _trace(e, a, x0, x1, x2, y0, y1, y2, v0, v1, v2, ce, se, ca,
+                                        sa, cos_p, sin_p, bin_p)
                     if tr > best or (tr == best and k < best_k):
+                        second = max(best, sec)
                         best, best_k = tr, k
+                    elif k != best_k:                        # (not the best tried again)
+                        second = max(second, tr)
                     seen += 1
                     a += da
                     a = a + na if a < 0 else (a - na if a >= na else a)
                     if pole:
                         break
             e += de
-    return best_k
+    return best_k, best, second
 
 
 @njit(inline="always", **_OPTS)
 def _nearest_one(x0, x1, x2, y0, y1, y2, v0, v1, v2, ce, se, ca, sa, row_below, cos_p,
                  sin_p, bin_p):
-    """Flat index of the bin of greatest trace with the query of rows x', y' and ray v."""
+    """Flat index of the bin of greatest trace with the query of rows x', y' and ray v, and
+    its margin: how far the best trace is above every other bin's that could come near it
+    (the second best tried; the bins left out are more than ``_SLACK`` below)."""
     ne, na = ce.size, ca.size
     rho = np.sqrt(v0 * v0 + v1 * v1)
     a0 = int(_angle_bins(v1, v0, na / (2.0 * np.pi), na / 4.0))   # phi in [a0, a0 + 1]
@@ -200,18 +224,21 @@ def _nearest_one(x0, x1, x2, y0, y1, y2, v0, v1, v2, ce, se, ca, sa, row_below, 
     es = e0 if ce[e0] * rho + se[e0] * v2 >= ce[e1] * rho + se[e1] * v2 else e1
     as_ = a0 if ca[a0] * v0 + sa[a0] * v1 >= ca[a1] * v0 + sa[a1] * v1 else a1
     as_ = 0 if es == 0 or es == ne - 1 else as_
-    best, best_k = _trace(es, as_, x0, x1, x2, y0, y1, y2, v0, v1, v2, ce, se, ca, sa, cos_p,
-                          sin_p, bin_p)
+    best, best_k, second = _trace(es, as_, x0, x1, x2, y0, y1, y2, v0, v1, v2, ce, se, ca, sa,
+                                  cos_p, sin_p, bin_p)
     for c in range(4):
         e, a = (e0 if c < 2 else e1), (a0 if c % 2 == 0 else a1)
         a = 0 if e == 0 or e == ne - 1 else a
         if (e == es and a == as_) or 2.0 * (ce[e] * (ca[a] * v0 + sa[a] * v1) + se[e] * v2
                                            ) + 1.0 + _SLACK < best:
             continue
-        tr, k = _trace(e, a, x0, x1, x2, y0, y1, y2, v0, v1, v2, ce, se, ca, sa, cos_p,
-                       sin_p, bin_p)
+        tr, k, sec = _trace(e, a, x0, x1, x2, y0, y1, y2, v0, v1, v2, ce, se, ca, sa, cos_p,
+                            sin_p, bin_p)
         if tr > best or (tr == best and k < best_k):
+            second = max(best, sec)
             best, best_k = tr, k
+        elif k != best_k:
+            second = max(second, tr)
     # what the rest could reach: the next row on either side, the next azimuth on either
     # side in both rows (pole rows have no other azimuth)
     reach = -1.0
@@ -225,9 +252,10 @@ def _nearest_one(x0, x1, x2, y0, y1, y2, v0, v1, v2, ce, se, ca, sa, row_below, 
         if 0 < e < ne - 1:
             reach = max(reach, ce[e] * side + se[e] * v2)
     if best > 2.0 * reach + 1.0 + _SLACK:
-        return best_k
-    return _walk(x0, x1, x2, y0, y1, y2, v0, v1, v2, rho, e0, a0, best, best_k, ce, se, ca,
-                 sa, cos_p, sin_p, bin_p)
+        return best_k, best - second
+    best_k, best, second = _walk(x0, x1, x2, y0, y1, y2, v0, v1, v2, rho, e0, a0, best, best_k,
+                                 second, ce, se, ca, sa, cos_p, sin_p, bin_p)
+    return best_k, best - second
 
 
 @njit(**_OPTS)
@@ -235,7 +263,26 @@ def _rows_kernel(Q, ce, se, ca, sa, row_below, cos_p, sin_p, bin_p, out):
     for n in range(Q.shape[0]):
         out[n] = _nearest_one(Q[n, 0], Q[n, 1], Q[n, 2], Q[n, 3], Q[n, 4], Q[n, 5], -Q[n, 6],
                               -Q[n, 7], -Q[n, 8], ce, se, ca, sa, row_below, cos_p, sin_p,
-                              bin_p)
+                              bin_p)[0]
+
+
+@njit(inline="always", **_OPTS)
+def _product_nearest(A, H, i, w, ce, se, ca, sa, row_below, cos_p, sin_p, bin_p):
+    """nearest(A[i] H[w]) and its margin (the product formed in float64, row by row)."""
+    a0, a1, a2, a3, a4, a5, a6, a7, a8 = (A[i, 0], A[i, 1], A[i, 2], A[i, 3], A[i, 4],
+                                          A[i, 5], A[i, 6], A[i, 7], A[i, 8])
+    h0, h1, h2, h3, h4, h5, h6, h7, h8 = (H[w, 0], H[w, 1], H[w, 2], H[w, 3], H[w, 4],
+                                          H[w, 5], H[w, 6], H[w, 7], H[w, 8])
+    return _nearest_one(a0 * h0 + a1 * h3 + a2 * h6,            # rows of A_i H_w
+                        a0 * h1 + a1 * h4 + a2 * h7,
+                        a0 * h2 + a1 * h5 + a2 * h8,
+                        a3 * h0 + a4 * h3 + a5 * h6,
+                        a3 * h1 + a4 * h4 + a5 * h7,
+                        a3 * h2 + a4 * h5 + a5 * h8,
+                        -(a6 * h0 + a7 * h3 + a8 * h6),         # v = -z'
+                        -(a6 * h1 + a7 * h4 + a8 * h7),
+                        -(a6 * h2 + a7 * h5 + a8 * h8),
+                        ce, se, ca, sa, row_below, cos_p, sin_p, bin_p)
 
 
 @njit(**_OPTS)
@@ -243,23 +290,41 @@ def _products_kernel(A, H, w, i, count, ce, se, ca, sa, row_below, cos_p, sin_p,
     """out[n] = nearest(A[i] H[w]) for ``count`` bins from (w, i) on, in flat order."""
     ni = A.shape[0]
     for n in range(count):
-        a0, a1, a2, a3, a4, a5, a6, a7, a8 = (A[i, 0], A[i, 1], A[i, 2], A[i, 3], A[i, 4],
-                                              A[i, 5], A[i, 6], A[i, 7], A[i, 8])
-        h0, h1, h2, h3, h4, h5, h6, h7, h8 = (H[w, 0], H[w, 1], H[w, 2], H[w, 3], H[w, 4],
-                                              H[w, 5], H[w, 6], H[w, 7], H[w, 8])
-        out[n] = _nearest_one(a0 * h0 + a1 * h3 + a2 * h6,            # rows of A_i H_w
-                              a0 * h1 + a1 * h4 + a2 * h7,
-                              a0 * h2 + a1 * h5 + a2 * h8,
-                              a3 * h0 + a4 * h3 + a5 * h6,
-                              a3 * h1 + a4 * h4 + a5 * h7,
-                              a3 * h2 + a4 * h5 + a5 * h8,
-                              -(a6 * h0 + a7 * h3 + a8 * h6),         # v = -z'
-                              -(a6 * h1 + a7 * h4 + a8 * h7),
-                              -(a6 * h2 + a7 * h5 + a8 * h8),
-                              ce, se, ca, sa, row_below, cos_p, sin_p, bin_p)
+        out[n] = _product_nearest(A, H, i, w, ce, se, ca, sa, row_below, cos_p, sin_p,
+                                  bin_p)[0]
         i += 1
         if i == ni:
             i, w = 0, w + 1
+
+
+@njit(**_OPTS)
+def _azimuth_shift_kernel(A, H, e0, e1, ce, se, ca, sa, row_below, cos_p, sin_p, bin_p, out):
+    """out = nearest(A[i] H[w]) for every bin of elevation rows e0 .. e1 - 1 (``H`` the
+    in-plane-0 matrices of every viewpoint): per (row, in-plane bin) the azimuth-0 product
+    looked up, and its bin moved by azimuth a for the product of azimuth a (the grid's
+    symmetry; a pole bin moved to its azimuth-0 twin), unless its margin is at most
+    :data:`_MARGIN`: then every azimuth is looked up."""
+    ne, na, ni = ce.size, ca.size, A.shape[0]
+    P = na * ni
+    for e in range(e0, e1):
+        for i in range(ni):
+            base = (e - e0) * P + i
+            k, margin = _product_nearest(A, H, i, e * na, ce, se, ca, sa, row_below, cos_p,
+                                         sin_p, bin_p)
+            out[base] = k
+            if margin > _MARGIN:
+                ke, ka, ki = k // P, (k % P) // ni, k % ni
+                for a in range(1, na):
+                    if ke == 0:                              # Rz(a + theta) at the poles
+                        out[base + a * ni] = (ki + a) % ni
+                    elif ke == ne - 1:                       # Rz(a - theta)
+                        out[base + a * ni] = ke * P + (ki - a) % ni
+                    else:
+                        out[base + a * ni] = ke * P + ((ka + a) % na) * ni + ki
+            else:
+                for a in range(1, na):
+                    out[base + a * ni] = _product_nearest(A, H, i, e * na + a, ce, se, ca, sa,
+                                                          row_below, cos_p, sin_p, bin_p)[0]
 
 
 def nearest_of_rows(tables: LookupTables, R_co: NDArray[np.float64]) -> NDArray[np.intp]:
@@ -285,8 +350,14 @@ def nearest_of_products(tables: LookupTables, left: NDArray[np.float64],
     A[:, :, 0] = c * L[:, 0] - s * L[:, 1]                   # Rz(theta)' = [[c, s, 0],
     A[:, :, 1] = s * L[:, 0] + c * L[:, 1]                   #               [-s, c, 0],
     A[:, :, 2] = L[:, 2]                                     #               [0, 0, 1]]
+    if right is None:                                        # by the azimuth symmetry
+        P = t.ca.size * ni
+        e0, e1 = start // P, -(-stop // P)
+        out = np.empty((e1 - e0) * P, np.intp)
+        _azimuth_shift_kernel(A.reshape(ni, 9), t.view0.reshape(-1, 9), e0, e1, *t.args(), out)
+        return out[start - e0 * P:stop - e0 * P]
     w0, w1 = start // ni, -(-stop // ni)
-    H = t.view0[w0:w1] if right is None else t.view0[w0:w1] @ np.asarray(right, np.float64)
+    H = t.view0[w0:w1] @ np.asarray(right, np.float64)
     out = np.empty(stop - start, np.intp)
     _products_kernel(A.reshape(ni, 9), np.ascontiguousarray(H).reshape(-1, 9), 0,
                      start - w0 * ni, stop - start, *t.args(), out)

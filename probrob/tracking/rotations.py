@@ -222,7 +222,9 @@ class RotationGrid:
 
         The true nearest bins of the products (formed in float64 from per-call tables of
         ``left Rz(theta)'`` and ``R_k(in-plane 0) right``; ties as in :meth:`nearest`).
-        ``right`` of ``None`` (or exactly the identity) skips the second product.
+        ``right`` of ``None`` (or exactly the identity) skips the second product, and then
+        one product per elevation row and in-plane bin is looked up, its bin moved along
+        the azimuth for the others (the grid's symmetry; the same bins).
         """
         Lm = np.asarray(left, dtype=np.float64)
         Rm = None if right is None else np.asarray(right, dtype=np.float64)

@@ -131,3 +131,41 @@ def test_lookup_of_a_range_of_bins_is_the_slice_of_the_whole(rng):
     for bad in [(-1, 5), (5, 4), (0, g.n_rotations + 1), (0.5, 3)]:
         with pytest.raises(ValueError, match="start, stop"):
             g.nearest_of_products(L, R, start=bad[0], stop=bad[1])
+
+
+def _per_bin_products(g: RotationGrid, L: np.ndarray) -> np.ndarray:
+    """The reference of the azimuth-shift lookup: every product ``L R_k`` looked up on its
+    own (the per-bin kernel, the same float64 products), bin after bin."""
+    from probrob.tracking import grid_lookup as GL
+    t = g._lookup_tables
+    ni = t.n_inplane
+    c, s = t.cos_p[1:ni + 1, None], t.sin_p[1:ni + 1, None]
+    A = np.empty((ni, 3, 3))
+    A[:, :, 0], A[:, :, 1], A[:, :, 2] = c * L[:, 0] - s * L[:, 1], s * L[:, 0] + c * L[:, 1], L[:, 2]
+    out = np.empty(g.n_rotations, np.intp)
+    GL._products_kernel(A.reshape(ni, 9), t.view0.reshape(-1, 9), 0, 0, g.n_rotations,
+                        *t.args(), out)
+    return out
+
+
+@pytest.mark.parametrize("step", [30.0, 15.0])
+def test_azimuth_shift_lookup_equals_the_per_bin_lookup(rng, step):
+    """nearest_of_products(L) moves each (elevation, in-plane) bin's azimuth-0 answer along
+    the azimuth: the same bins as looking every product up (random frames, frames on the
+    filter's quarter-bin lattice, and half-bin turns whose products tie between two bins,
+    where it must look every azimuth up), and the brute-force nearest."""
+    g = RotationGrid(step)
+    q = g.step_rad / 4
+    lefts = [Rotation.random(rng=rng).as_matrix() for _ in range(4)]
+    lefts += [Rotation.from_rotvec(np.rint(rng.normal(0, s, 3) / q) * q).as_matrix()
+              for s in (0.05, 0.3, 2.0) for _ in range(3)]
+    lefts += [Rotation.from_rotvec(v).as_matrix() for v in
+              ([0, 0, 2 * q], [2 * q, 0, 0], [0, 2 * q, 2 * q], [0, 0, 0])]
+    M = g.matrices()
+    for n, L in enumerate(lefts):
+        got = g.nearest_of_products(L)
+        np.testing.assert_array_equal(got, _per_bin_products(g, L))
+        if step == 30.0 and n % 3 == 0:                      # (brute force: 1,008^2 pairs)
+            P = Rotation.from_matrix(L @ M)
+            np.testing.assert_allclose(_cosines(g, P, got), _brute_cosines(g, P), rtol=0,
+                                       atol=1e-12)
