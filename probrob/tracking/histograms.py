@@ -280,7 +280,8 @@ def fused_bayes_rows(prior: NDArray[np.float32], similarities: Sequence[NDArray[
     :func:`~probrob.tracking.kernels.bayes_rows` (float32 rounding and
     :data:`LOG_LIK_FLOOR` aside), without the
     (M, n_rotations) temporaries, in two compiled passes over each row
-    (:mod:`probrob.tracking.jit`; three with two cameras, one more per further camera).
+    (:mod:`probrob.tracking.jit`; three with two or three cameras, one more per further
+    camera).
     With one camera the best log-likelihood of each row comes from its best similarity
     (``row_max``, else a max over the row), so the likelihood, the product with the prior
     and eta'_m are one pass.
@@ -343,9 +344,13 @@ def fused_bayes_rows(prior: NDArray[np.float32], similarities: Sequence[NDArray[
             top = best[m]
             eta = J.likelihood_times_prior(L, prior[m], scale[0], tops[0], top, LOG_LIK_FLOOR)
         else:
-            top = J.log_likelihood2(L, similarities[1][m], scale[0], tops[0], scale[1],
-                                    tops[1])                  # log Phi of cameras 0 and 1
-            for c in range(2, len(similarities)):            # + log Phi of camera c
+            if len(similarities) == 2:                        # log Phi of cameras 0 and 1
+                top = J.log_likelihood2(L, similarities[1][m], scale[0], tops[0], scale[1],
+                                        tops[1])
+            else:                                             # ... and 2, in one pass
+                top = J.log_likelihood3(L, similarities[1][m], similarities[2][m], scale[0],
+                                        tops[0], scale[1], tops[1], scale[2], tops[2])
+            for c in range(3, len(similarities)):            # + log Phi of camera c
                 top = J.add_log_likelihood(L, similarities[c][m], scale[c], tops[c])
             eta = J.exp_times_prior(L, prior[m], np.float32(top), LOG_LIK_FLOOR)
         if eta > _DEAD_ETA:

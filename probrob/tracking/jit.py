@@ -10,9 +10,9 @@ once per pass. These loops do several operations per pass instead:
   in-plane taps run while the plane sits in L1/L2; the input is read once (plus the sums of
   its planes, for the normalisation), the output written once.
 * :func:`likelihood_times_prior` (one camera) or :func:`log_likelihood2` (two),
-  :func:`add_log_likelihood` (more) and :func:`exp_times_prior`, then
-  :func:`normalise_accumulate` -- PoseRBPF's likelihood, the Bayes update and the marginal
-  in two passes over a row instead of nine.
+  :func:`log_likelihood3` (three), :func:`add_log_likelihood` (more) and
+  :func:`exp_times_prior`, then :func:`normalise_accumulate` -- PoseRBPF's likelihood,
+  the Bayes update and the marginal in two passes over a row instead of nine.
 
 ``exp`` is :func:`exp_nonpositive` (range reduction by ln 2, a degree-7 polynomial and
 2^n from exponent bits, vectorised by LLVM; numba's own ``math.exp`` calls libm once per
@@ -33,6 +33,7 @@ from numba import njit, types
 from numba.extending import intrinsic
 
 __all__ = ["blur_histogram", "exp_nonpositive", "likelihood_times_prior", "log_likelihood2",
+           "log_likelihood3",
            "add_log_likelihood", "exp_times_prior", "normalise_accumulate"]
 
 #: LLVM fast-math flags: reassociation (vectorised sums), contraction (FMA), no signed zeros,
@@ -281,6 +282,23 @@ def log_likelihood2(L, s, scale0, top0, scale, top):
         v = L[j] - top0
         u = s[j] - top
         x = scale0 * v * v + scale * u * u
+        L[j] = x
+        best = x if x > best else best
+    return best
+
+
+@njit(**_OPTS)
+def log_likelihood3(L, s, t, scale0, top0, scale1, top1, scale2, top2):
+    """:func:`log_likelihood2` of cameras 0 and 1 then :func:`add_log_likelihood` of camera
+    2 in one pass (the float32 sum of the first two rounded as there, so the same bits);
+    returns the maximum."""
+    best = -np.inf
+    for j in range(L.size):
+        v = L[j] - top0
+        u = s[j] - top1
+        x = np.float32(scale0 * v * v + scale1 * u * u)
+        w = t[j] - top2
+        x = x + scale2 * w * w
         L[j] = x
         best = x if x > best else best
     return best

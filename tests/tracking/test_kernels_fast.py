@@ -64,7 +64,7 @@ def _loop_update(prior, sims, sigma, tops):
     return post, log_eta
 
 
-@pytest.mark.parametrize("n_cameras", [1, 2, 3])
+@pytest.mark.parametrize("n_cameras", [1, 2, 3, 4])
 def test_fused_update_equals_per_particle_loop(rng, n_cameras):
     M, N = 6, 400
     prior = rng.dirichlet(np.ones(N), size=M).astype(np.float32)
@@ -202,3 +202,19 @@ def test_likelihood_kernels_sum_their_products_in_the_fixed_lane_order(rng, n):
     eta2 = jit.exp_times_prior(X, prior, np.float32(x.max()), np.float32(-60.0))
     np.testing.assert_allclose(X, np.exp(np.maximum(x - x.max(), -60.0)) * prior, rtol=3e-5)
     assert eta2 == _lane_order_sum(X)
+
+
+def test_three_camera_log_likelihood_is_the_two_pass_one_bit_for_bit(rng):
+    """log_likelihood3 (one pass) gives the bits of log_likelihood2 + add_log_likelihood."""
+    from probrob.tracking import jit
+
+    for n in (7, 1008, 4103):
+        s = [rng.uniform(-0.3, 0.95, n).astype(np.float32) for _ in range(3)]
+        tops = [np.float32(t) for t in rng.uniform(0.8, 0.99, 3)]
+        sc = [np.float32(-0.5 / (0.05 * t) ** 2) for t in tops]
+        a, b = s[0].copy(), s[0].copy()
+        jit.log_likelihood2(a, s[1], sc[0], tops[0], sc[1], tops[1])
+        best_a = jit.add_log_likelihood(a, s[2], sc[2], tops[2])
+        best_b = jit.log_likelihood3(b, s[1], s[2], sc[0], tops[0], sc[1], tops[1], sc[2], tops[2])
+        assert best_a == best_b
+        assert np.array_equal(a.view(np.uint32), b.view(np.uint32))
