@@ -10,7 +10,8 @@ AVX-512: >= 25 steps/s with the robot camera alone, >= 10 with all three cameras
 * ``rbpf_step_single_view`` / ``rbpf_step_multi_view`` / ``rbpf_step_three_views`` -- the
   step (robot camera only / robot + one external camera / robot + both external cameras,
   the comparison's set-up) against the scoring matmul (x1 / x2 / x3); the description gives
-  steps/s, the matmul's GFLOP/s, the load average and the breakdown.
+  steps/s, the matmul's GFLOP/s, the load average, the breakdown and the CPU's vector
+  extensions (:func:`vector_extensions`).
 * ``rbpf_stage_<stage>`` -- the breakdown of the single-view step (median over the timed
   steps, from :attr:`MultiViewRBPF.timings_`): ``resample``, ``blur`` (orientation motion
   noise), ``crop_encode``, ``lookup`` (the source bins of the codebook rows each camera
@@ -51,8 +52,8 @@ from probrob.tracking.rbpf import KernelPath, MultiViewRBPF
 from probrob.tracking.rotations import COARSE_GRID, FULL_GRID, RotationGrid
 from probrob.tracking.synthetic import approach_sequence, codebook_crops, molecule
 
-__all__ = ["BENCHMARKS", "STAGES", "EXTERNAL_EYES", "bench_step_single_view",
-           "bench_step_multi_view", "bench_step_three_views",
+__all__ = ["BENCHMARKS", "STAGES", "EXTERNAL_EYES", "vector_extensions",
+           "bench_step_single_view", "bench_step_multi_view", "bench_step_three_views",
            "bench_step_vs_reference", "bench_histogram_blur", "bench_histogram_blur_vs_opencv",
            "bench_codebook_build",
            "bench_codebook_memory", "codebook_memory_mb", "measure_step"]
@@ -173,6 +174,19 @@ def measure_step(quick: bool = False, n_cameras: int = 1) -> dict:
             "load_average": os.getloadavg()[0]}
 
 
+def vector_extensions() -> str:
+    """The CPU's vector extensions as numpy reports them (``"X86_V3 (AVX2, FMA3), no
+    AVX-512"``), for the bench's descriptions: the kernels' speed depends on them."""
+    try:
+        from numpy._core._multiarray_umath import __cpu_features__ as features
+    except ImportError:                                       # pragma: no cover
+        return "vector extensions unknown"
+    on = [k for k in ("X86_V4", "X86_V3", "X86_V2") if features.get(k)]
+    simd = [k for k in ("AVX2", "FMA3", "AVX512F") if features.get(k)]
+    level = f"{on[0]} ({', '.join(simd)})" if on else ", ".join(simd) or "no AVX"
+    return level if features.get("AVX512F") else f"{level}, no AVX-512"
+
+
 def _step_result(quick: bool, n_cameras: int) -> BenchmarkResult:
     m = measure_step(quick, n_cameras)
     M, N, d, c = m["n_particles"], m["n_rotations"], m["embedding_dim"], m["n_views"]
@@ -189,7 +203,7 @@ def _step_result(quick: bool, n_cameras: int) -> BenchmarkResult:
         f"(target >= {target} on the full grid), CPU {m['cpu_median_ms']:.0f} ms a step (all "
         f"threads); matmul {1e3 / m['matmul_ms']:.1f}/s = "
         f"{gflops:.1f} GFLOP/s; breakdown (median ms): {stages}; load average "
-        f"{m['load_average']:.2f}")
+        f"{m['load_average']:.2f}; CPU {vector_extensions()}")
 
 
 def bench_step_single_view(quick: bool = False) -> BenchmarkResult:

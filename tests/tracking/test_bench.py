@@ -65,3 +65,11 @@ def test_time_pair_settle_sleeps_outside_the_timed_batches():
     assert calls == ["a", "b"] * 3                        # quick: 3 interleaved repetitions
     assert elapsed >= 6 * 0.05                            # a sleep before each of 6 batches
     assert ours < 10 and theirs < 10                      # ms: the sleeps are not timed
+
+
+def test_step_description_names_the_vector_extensions():
+    from probrob.tracking.bench import bench_step_three_views, vector_extensions
+    ext = vector_extensions()
+    assert ext and ("AVX" in ext or "X86" in ext or ext.startswith("vector"))
+    r = bench_step_three_views(quick=True)
+    assert "robot + 2 external cameras" in r.description and ext in r.description

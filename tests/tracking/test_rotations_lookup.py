@@ -141,7 +141,8 @@ def _per_bin_products(g: RotationGrid, L: np.ndarray) -> np.ndarray:
     ni = t.n_inplane
     c, s = t.cos_p[1:ni + 1, None], t.sin_p[1:ni + 1, None]
     A = np.empty((ni, 3, 3))
-    A[:, :, 0], A[:, :, 1], A[:, :, 2] = c * L[:, 0] - s * L[:, 1], s * L[:, 0] + c * L[:, 1], L[:, 2]
+    A[:, :, 0], A[:, :, 1] = c * L[:, 0] - s * L[:, 1], s * L[:, 0] + c * L[:, 1]
+    A[:, :, 2] = L[:, 2]
     out = np.empty(g.n_rotations, np.intp)
     GL._products_kernel(A.reshape(ni, 9), t.view0.reshape(-1, 9), 0, 0, g.n_rotations,
                         *t.args(), out)
