@@ -311,9 +311,9 @@ class RBPFEngine:
 
         def look() -> None:                                      # the chunks' source bins,
             t = time.perf_counter()                              # in order, ahead of the
-            try:                                                 # scoring (one thread: numpy's
-                for (a, b), event in zip(chunks, ready):        # trig in two threads is slower
-                    lookup.chunk(a, b)                           # than in one here)
+            try:                                                 # scoring (a static object's
+                for (a, b), event in zip(chunks, ready):        # about 0.1 ms a chunk, by
+                    lookup.chunk(a, b)                           # the azimuth symmetry)
                     event.set()
             except BaseException as exc:
                 failed.append(exc)
