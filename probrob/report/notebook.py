@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Any, Callable, Iterable
 
-__all__ = ["RerunPanel", "figure", "rerun_panel", "show_report"]
+__all__ = ["RerunPanel", "captured_outputs", "figure", "rerun_panel", "show_report"]
 
 
 def figure(fig: dict) -> Any:
@@ -72,23 +72,39 @@ class RerunPanel:
         return {name: w.value for name, w in self.controls.items()}
 
     def rerun(self) -> dict:
-        """Call ``run(**values)``, show its document in the output area and return it."""
-        self.output.clear_output(wait=True)
-        self.doc = self.run(**self.values())     # errors reach the caller (Output would hide them)
-        failed = None
-        with self.output:
-            try:
-                self.show(self.doc)
-            except Exception as exc:            # noqa: BLE001 -- re-raised below, outside Output
-                failed = exc
-        if failed is not None:
-            raise failed
+        """Call ``run(**values)``, show its document in the output area and return it.
+
+        The figures are captured in the kernel (IPython's ``capture_output``) and handed to
+        the output area in one update of its ``outputs``; the area never captures a running
+        cell's messages itself (``with output:``). That capture makes a front end echo every
+        captured message back to the kernel while the cell runs, which nbclient does on the
+        socket that is waiting for the cell's reply: there the reply was intermittently never
+        seen, and the notebook hung.
+        """
+        from IPython.utils.capture import capture_output
+
+        self.output.outputs = ()
+        self.doc = self.run(**self.values())     # errors reach the caller
+        with capture_output(stdout=True, stderr=True, display=True) as captured:
+            self.show(self.doc)
+        self.output.outputs = captured_outputs(captured)
         return self.doc
 
     def _ipython_display_(self) -> None:
         from IPython.display import display
 
         display(self.widget)
+
+
+def captured_outputs(captured: Any) -> tuple[dict, ...]:
+    """IPython's :class:`~IPython.utils.capture.CapturedIO` as output-area entries (nbformat
+    ``display_data`` and ``stream`` outputs), displays first."""
+    out: list[dict] = [{"output_type": "display_data", "data": o.data, "metadata": o.metadata or {}}
+                       for o in captured.outputs]
+    for name, text in (("stdout", captured.stdout), ("stderr", captured.stderr)):
+        if text:
+            out.append({"output_type": "stream", "name": name, "text": text})
+    return tuple(out)
 
 
 def rerun_panel(run: Callable[..., dict], *, show: Callable[[dict], Any] | None = None,

@@ -15,7 +15,7 @@ estimator, into plain numbers::
 A camera on a robot's base is placed with the robot's start pose; one on a link (the arm's
 eye-in-hand camera) is left out of the static picture. A cooperative comparison adds
 ``team_clouds`` (:func:`probrob.report.clouds.team_clouds`), a recovery comparison
-``episode_images`` (:func:`probrob.report.episodes.episode_thumbnails`). Nothing here is a
+``episode_steps`` (:func:`probrob.report.episodes.episode_steps`). Nothing here is a
 metric.
 """
 
@@ -141,14 +141,14 @@ def attach_scene(doc: dict) -> dict:
     extra) the parts read from the simulator are left out."""
     if "scene" not in doc:
         from probrob.report.clouds import team_clouds
-        from probrob.report.episodes import episode_thumbnails
+        from probrob.report.episodes import episode_steps
 
         scene = _without_sim(scene_of, doc) or {}
-        clouds, images = _without_sim(team_clouds, doc), _without_sim(episode_thumbnails, doc)
+        clouds, images = _without_sim(team_clouds, doc), _without_sim(episode_steps, doc)
         if clouds is not None:
             scene["team_clouds"] = clouds
         if images is not None:
-            scene["episode_images"] = images
+            scene["episode_steps"] = images
         if scene:
             doc["scene"] = scene
     return doc

@@ -8,11 +8,13 @@ document lacks what it draws:
 * arm: the true and estimated flange trajectories (forward kinematics of the joints, from
   ``doc["scene"]["trajectories"]``) with the flange at the shown step;
 * cooperative team: each robot's true and estimated position relative to robot 0, the
-  localization tree's edges and each robot's down-sampled point cloud placed with its true
-  pose (``doc["scene"]["team_clouds"]``);
-* recovery: one frame per episode, its first image (``doc["scene"]["episode_images"]``),
-  the indicators each error-handling level flagged, its actions, camera moves and images
-  taken, and whether it succeeded.
+  localization tree's edges and the robots' down-sampled point clouds
+  (``doc["scene"]["team_clouds"]``) placed with each estimator's poses, and with the true
+  poses for comparison;
+* recovery: one frame per image of each shown episode (``doc["scene"]["episode_steps"]``,
+  :func:`probrob.report.episodes.episode_steps`): the image, its indicators against their
+  thresholds and the decision, the action taken next, the camera's path, and per level of
+  error handling the actions, camera moves and images taken and whether it succeeded.
 """
 
 from __future__ import annotations
@@ -114,22 +116,38 @@ def arm_viewer(doc: dict) -> dict | None:
                     "(base frame), run 0", layout)
 
 
-def _cloud_trace(poses: np.ndarray, clouds: list, robot: int) -> dict:
-    """Robot ``robot``'s down-sampled cloud placed with its true pose T_0i = (t, rotvec)."""
+def placed_clouds(poses: np.ndarray, clouds: list, ok: Any = None) -> tuple[np.ndarray, np.ndarray]:
+    """Every robot's down-sampled cloud (its camera frame) placed with its pose
+    ``poses[i] = (t, rotvec)`` of T_0i: ``(points (n, 3) in robot 0's frame, robot of each)``.
+
+    Robots whose ``ok`` flag is False (not localized: no pose to place them with) are left out.
+    """
     from scipy.spatial.transform import Rotation
 
-    pts = np.asarray(clouds[robot] if robot < len(clouds) else [], dtype=np.float64).reshape(-1, 3)
-    if len(pts):
-        pts = Rotation.from_rotvec(poses[robot, 3:6]).apply(pts) + poses[robot, :3]
-    else:
-        pts = np.full((1, 3), np.nan)
-    return dict(type="scatter3d", mode="markers", name=f"R{robot} cloud (true pose)",
-                legendgroup="clouds", marker=dict(size=1.5, color=color_of(robot + 5), opacity=0.6),
-                **_xyz(pts))
+    placed, owner = [np.zeros((0, 3))], [np.zeros(0, dtype=int)]
+    for r in range(min(len(poses), len(clouds))):
+        pts = np.asarray(clouds[r], dtype=np.float64).reshape(-1, 3)
+        if not len(pts) or (ok is not None and not ok[r]) or not np.isfinite(poses[r]).all():
+            continue
+        placed.append(Rotation.from_rotvec(poses[r, 3:6]).apply(pts) + poses[r, :3])
+        owner.append(np.full(len(pts), r))
+    return np.round(np.vstack(placed), 3), np.concatenate(owner)
+
+
+def _cloud_trace(name: str, group: str, poses: np.ndarray, clouds: list, ok: Any = None) -> dict:
+    pts, owner = placed_clouds(poses, clouds, ok)
+    if not len(pts):
+        pts, owner = np.full((1, 3), np.nan), np.zeros(1, dtype=int)
+    return dict(type="scatter3d", mode="markers", name=name, legendgroup=group,
+                marker=dict(size=1.5, color=[color_of(int(r) + 5) for r in owner], opacity=0.6),
+                hovertext=[f"R{int(r)}" for r in owner], hoverinfo="text", **_xyz(pts))
 
 
 def team_viewer(doc: dict) -> dict | None:
-    """Each robot's true and estimated position relative to robot 0 and the tree's edges."""
+    """Each robot's true and estimated pose relative to robot 0, the localization tree's
+    edges, and the robots' down-sampled point clouds placed with every estimator's poses
+    (what the estimator believes the team saw together; its legend entry toggles it) and
+    with the true poses for comparison (hidden until its legend entry is clicked)."""
     snaps, steps, truth = _run0(doc)
     names = [n for n, v in snaps.items() if v and "pose_mean" in v[0]]
     if not names or not steps or truth is None:
@@ -139,16 +157,16 @@ def team_viewer(doc: dict) -> dict | None:
     for i, step in enumerate(steps):
         m = len(snaps[names[0]][i]["pose_mean"]) // 6
         poses = np.vstack([np.zeros(6), np.asarray(truth[step][: 6 * m]).reshape(m, 6)])
-        tru = poses[:, :3]
+        step_clouds = (clouds[i] if i < len(clouds) else []) if clouds is not None else None
         frame = [dict(type="scatter3d", mode="markers+text", name="truth", text=[f"R{r}" for r in range(m + 1)],
-                      marker=dict(size=7, color="black", symbol="circle-open"), **_xyz(tru))]
-        if clouds is not None:
-            frame += [_cloud_trace(poses, clouds[i] if i < len(clouds) else [], r) for r in range(m + 1)]
+                      marker=dict(size=7, color="black", symbol="circle-open"), **_xyz(poses[:, :3]))]
+        if step_clouds is not None:
+            frame.append(_cloud_trace("clouds at the true poses", "truth", poses, step_clouds))
         for j, name in enumerate(names):
             s = snaps[name][i]
-            est = np.vstack([np.zeros(3), np.asarray(s["pose_mean"]).reshape(m, 6)[:, :3]])
+            est = np.vstack([np.zeros(6), np.asarray(s["pose_mean"], dtype=np.float64).reshape(m, 6)])
             ok = [True] + [bool(v) for v in s.get("localized", [])]
-            shown = np.where(np.asarray(ok)[:, None], est, np.nan)
+            shown = np.where(np.asarray(ok)[:, None], est[:, :3], np.nan)
             edges = []
             for child, parent in enumerate(int(p) for p in s.get("parent", [])):
                 if parent >= 0 and ok[child] and ok[parent]:
@@ -158,55 +176,101 @@ def team_viewer(doc: dict) -> dict | None:
             frame.append(dict(type="scatter3d", mode="lines", name=f"{name} tree", legendgroup=name,
                               showlegend=False, line=dict(color=color_of(j), width=3),
                               **_xyz(edges if edges else [[np.nan] * 3])))
+            if step_clouds is not None:
+                frame.append(_cloud_trace(f"{name} clouds", name, est, step_clouds, ok))
         frames.append(frame)
-    layout = {"scene": fixed_scene(frames), "height": 560}
-    return animated(frames[0], frames, steps, f"{doc.get('scenario')}: team poses relative to robot 0, "
-                    "run 0", layout)
+    # visibility only in the first data, never in the frames: playing keeps the legend's toggles
+    first = [dict(t) for t in frames[0]]
+    if clouds is not None:
+        seen = False
+        for t in first:
+            if t["name"].endswith(" clouds") or t["name"] == "clouds at the true poses":
+                t["visible"] = True if (t["name"] != "clouds at the true poses" and not seen) else "legendonly"
+                seen = seen or t["visible"] is True
+    layout = {"scene": fixed_scene(frames), "height": 560, "legend": {"title": {"text": "click to toggle"}}}
+    return animated(first, frames, steps, f"{doc.get('scenario')}: team poses and clouds relative to "
+                    "robot 0, run 0", layout)
 
 
 _LEVEL_KEYS = ("n_actions", "n_camera_moves", "n_images")
 
 
+def _indicator_text(step: dict) -> str:
+    rows = [f"{'<b>' if faulty else ''}{name}: {value:.3g} / {threshold:.3g}{'</b> ✗' if faulty else ''}"
+            for name, value, threshold, faulty in step.get("indicators", [])]
+    verdict = ("no decision" if step.get("reliable") is None else "reliable" if step["reliable"]
+               else "faults: " + ", ".join(step.get("flagged") or []))
+    return (f"<b>{verdict}</b><br>indicators (value / threshold):<br>" + "<br>".join(rows)
+            + f"<br>next: {step.get('next', '')}")
+
+
+def _legacy_steps(scene: dict) -> list[dict]:
+    """The one-image episodes of a document written before the images were kept per step."""
+    return [{"episode": k, "level": None, "steps": [{"image": uri, "camera_mm": [0.0, 0.0, 0.0],
+                                                     "indicators": [], "reliable": None, "next": ""}]}
+            for k, uri in enumerate(scene.get("episode_images") or [])]
+
+
 def recovery_viewer(doc: dict) -> dict | None:
-    """One frame per episode: actions, camera moves and images per level, flagged indicators."""
+    """The recovery episodes image by image: one frame per (episode, image) of
+    ``doc["scene"]["episode_steps"]``, with each level's counts, the image, its indicators
+    and the decision, the action taken next, and the camera's path (top view)."""
     episodes = doc.get("episodes")
     if not isinstance(episodes, list) or not episodes or "levels" not in episodes[0]:
         return None
+    scene = doc.get("scene") or {}
+    shown = scene.get("episode_steps") or _legacy_steps(scene)
+    if not shown:
+        shown = [{"episode": k, "level": None, "steps": [{}]} for k in range(len(episodes))]
     levels = list(episodes[0]["levels"])
-    frames, titles, notes = [], [], []
     top = max([float(ep["levels"][lv].get(k) or 0) for ep in episodes for lv in levels for k in _LEVEL_KEYS] + [1.0])
-    for ep in episodes:
-        frames.append([dict(type="bar", x=levels, y=[ep["levels"][lv].get(key) or 0 for lv in levels],
-                            name=key.replace("n_", ""), marker=dict(color=color_of(j)))
-                       for j, key in enumerate(_LEVEL_KEYS)])
-        notes.append([dict(text=(f"<b>{'success' if ep['levels'][lv].get('success') else 'failed'}</b><br>"
-                                 f"flagged: {', '.join(ep['levels'][lv].get('flagged') or []) or 'nothing'}"
-                                 f"<br>stop: {ep['levels'][lv].get('stop', '')}"),
-                           x=lv, xref="x", y=-0.08, yref="paper", yanchor="top", showarrow=False,
-                           font=dict(size=10)) for lv in levels])
-        titles.append(f"{ep.get('fault_set')} (scene {ep.get('scene_seed')})")
-    images = (doc.get("scene") or {}).get("episode_images") or []
-    layout = {"barmode": "group", "height": 520, "margin": {"l": 60, "r": 20, "t": 60, "b": 200},
+    cams = [np.asarray([s.get("camera_mm", [0, 0, 0]) for s in e["steps"]], dtype=np.float64).reshape(-1, 3)
+            for e in shown]
+    span = max([float(np.abs(c[:, :2]).max()) for c in cams if len(c)] + [10.0]) * 1.2
+    frames, names, titles, layouts = [], [], [], []
+    for e, cam in zip(shown, cams):
+        ep = episodes[e["episode"]]
+        bars = [dict(type="bar", x=levels, y=[ep["levels"][lv].get(key) or 0 for lv in levels],
+                     name=key.replace("n_", ""), marker=dict(color=color_of(j)))
+                for j, key in enumerate(_LEVEL_KEYS)]
+        notes = [dict(text=(f"<b>{'success' if ep['levels'][lv].get('success') else 'failed'}</b><br>"
+                            f"flagged: {', '.join(ep['levels'][lv].get('flagged') or []) or 'nothing'}"
+                            f"<br>stop: {ep['levels'][lv].get('stop', '')}"),
+                      x=lv, xref="x", y=-0.08, yref="paper", yanchor="top", showarrow=False,
+                      font=dict(size=10)) for lv in levels]
+        n = len(e["steps"])
+        for k, step in enumerate(e["steps"]):
+            path = dict(type="scatter", mode="lines+markers", x=cam[:, 0], y=cam[:, 1], xaxis="x2", yaxis="y2",
+                        name="camera path", showlegend=False, line=dict(color="#999"),
+                        marker=dict(size=6, color="#999"))
+            here = dict(type="scatter", mode="markers", x=cam[k:k + 1, 0], y=cam[k:k + 1, 1], xaxis="x2",
+                        yaxis="y2", name="camera now", showlegend=False,
+                        marker=dict(size=13, color="#d62728", symbol="diamond"))
+            frames.append(bars + [path, here])
+            names.append(f"{e['episode']}.{k + 1}")
+            titles.append(f"{ep.get('fault_set')} (scene {ep.get('scene_seed')}), "
+                          + (f"{e['level']} level, " if e.get("level") else "") + f"image {k + 1} of {n}")
+            text = [dict(text=_indicator_text(step), xref="paper", yref="paper", x=0.47, y=0.5,
+                         xanchor="left", yanchor="top", align="left", showarrow=False, font=dict(size=10))]
+            caption = [dict(text=f"camera moves (top view, mm from the first image; viewpoint "
+                                 f"{step.get('viewpoint', 0)})", xref="paper", yref="paper", x=1.0, y=1.07,
+                            xanchor="right", showarrow=False, font=dict(size=10))]
+            image = dict(source=step.get("image") or "", xref="paper", yref="paper", x=0.47, y=1.0,
+                         sizex=0.25, sizey=0.48, xanchor="left", yanchor="top", layer="above",
+                         visible=bool(step.get("image")))
+            layouts.append({"annotations": notes + text + caption, "images": [image]})
+    layout = {"barmode": "group", "height": 620, "margin": {"l": 60, "r": 20, "t": 60, "b": 200},
               "yaxis": {"title": {"text": "count"}, "range": [0, 1.1 * top]},
-              "xaxis": {"domain": [0.0, 0.7] if images else [0, 1], "showticklabels": True}}
-    fig = animated(frames[0], frames, list(range(len(episodes))),
-                   f"{doc.get('scenario')}: episodes (faults, indicators, recovery moves)", layout,
-                   slider_y=-0.3)
-    caption = [dict(text="first image", xref="paper", yref="paper", x=0.87, y=1.07, showarrow=False,
-                    xanchor="center")] if images else []
-    for k, (fr, title) in enumerate(zip(fig["frames"], titles)):
+              "xaxis": {"domain": [0.0, 0.42], "showticklabels": True},
+              "xaxis2": {"domain": [0.76, 1.0], "anchor": "y2", "range": [-span, span],
+                         "title": {"text": "x (mm)"}},
+              "yaxis2": {"domain": [0.45, 1.0], "anchor": "x2", "range": [-span, span],
+                         "scaleanchor": "x2", "title": {"text": "y (mm)"}}}
+    fig = animated(frames[0], frames, names, f"{doc.get('scenario')}: episodes (images, indicators, "
+                   "camera moves)", layout, slider_y=-0.3)
+    for fr, title, extra in zip(fig["frames"], titles, layouts):
         fr["layout"]["title"]["text"] += f": {title}"
-        fr["layout"]["annotations"] = notes[k] + caption
-        if images:
-            fr["layout"]["images"] = [_first_image(images[k] if k < len(images) else None)]
+        fr["layout"].update(extra)
     fig["layout"]["title"]["text"] += f": {titles[0]}"
-    fig["layout"]["annotations"] = notes[0] + caption
-    if images:
-        fig["layout"]["images"] = [_first_image(images[0])]
+    fig["layout"].update(layouts[0])
     return fig
-
-
-def _first_image(uri: str | None) -> dict:
-    """The episode's first image in the figure's right-hand third (nothing if None)."""
-    return dict(source=uri or "", xref="paper", yref="paper", x=0.74, y=1.0, sizex=0.26, sizey=0.9,
-                xanchor="left", yanchor="top", layer="above", visible=uri is not None)

@@ -234,3 +234,87 @@ def test_a_failing_page_never_loses_the_results(tmp_path, lecture_doc, monkeypat
     monkeypatch.setattr(report, "write_report_html", broken)
     with pytest.warns(RuntimeWarning, match="disk full"):
         assert report.add_report(dict(lecture_doc("corridor")), tmp_path) is None
+
+
+def test_rerun_panel_hands_the_shown_outputs_to_its_area_in_one_update():
+    widgets = pytest.importorskip("ipywidgets")
+    from probrob.report.notebook import rerun_panel
+
+    panel = rerun_panel(lambda n: {"n": n}, show=lambda doc: print("shown", doc["n"]),
+                        n=widgets.IntSlider(value=3))
+    panel.rerun()
+    assert panel.output.outputs == ({"output_type": "stream", "name": "stdout", "text": "shown 3\n"},)
+    panel.controls["n"].value = 4
+    panel.rerun()                                       # the area shows the latest run only
+    assert [o["text"] for o in panel.output.outputs] == ["shown 4\n"]
+
+
+@pytest.fixture(scope="module")
+def recovery_episode_doc():
+    """One synthetic recovery episode (a reflection: the camera moves once), full level only."""
+    from probrob.experiments.recovery import LEVELS, run_scene
+
+    ep = run_scene({"kind": "synthetic", "workpiece": "wedge", "name": "synthetic"}, ["reflection"], 1,
+                   {"full": LEVELS["full"]})
+    return {"scenario": "recovery", "world": "synthetic", "estimators": {"full": {"metrics": {}}},
+            "episodes": [ep]}
+
+
+def test_recovery_viewer_steps_through_each_image_of_the_episode(recovery_episode_doc):
+    from probrob.report.episodes import episode_steps
+    from probrob.report.viewers3d import recovery_viewer
+
+    doc = dict(recovery_episode_doc)
+    full = doc["episodes"][0]["levels"]["full"]
+    shown = episode_steps(doc)
+    assert len(shown) == 1 and shown[0]["level"] == "full"
+    steps = shown[0]["steps"]
+    # the re-run is the comparison's episode, image for image
+    assert len(steps) == shown[0]["n_images"] == full["n_images"] >= 2
+    assert shown[0]["n_camera_moves"] == full["n_camera_moves"] >= 1
+    assert steps[0]["next"].startswith("move camera") and steps[-1]["next"] == f"stop: {full['stop']}"
+    assert np.linalg.norm(np.subtract(steps[1]["camera_mm"], steps[0]["camera_mm"])) > 50.0
+    assert steps[0]["camera_mm"] == [0.0, 0.0, 0.0]
+    assert all(s["image"].startswith("data:image/jpeg;base64,") for s in steps)
+    assert steps[0]["image"] != steps[1]["image"]
+    assert "reflection" in steps[0]["flagged"] and steps[-1]["reliable"] is True
+    assert any(name == "reflection" and faulty for name, _, _, faulty in steps[0]["indicators"])
+    fig = recovery_viewer({**doc, "scene": {"episode_steps": shown}})
+    assert [fr["name"] for fr in fig["frames"]] == [f"0.{k + 1}" for k in range(len(steps))]
+    for k, fr in enumerate(fig["frames"]):
+        assert fr["layout"]["images"][0]["source"] == steps[k]["image"]
+        assert f"image {k + 1} of {len(steps)}" in fr["layout"]["title"]["text"]
+        now = next(t for t in fr["data"] if t["name"] == "camera now")
+        assert list(now["x"]) == [steps[k]["camera_mm"][0]]
+        assert any(steps[k]["next"] in a["text"] for a in fr["layout"]["annotations"])
+    page = build_report({**doc, "scene": {"episode_steps": shown}})
+    assert steps[1]["image"] in json.dumps(_figures(page))
+
+
+def test_team_clouds_are_placed_with_each_estimators_poses():
+    from scipy.spatial.transform import Rotation
+
+    from probrob.report.viewers3d import placed_clouds, team_viewer
+
+    cloud = [[[0.0, 0.0, 1.0]], [[0.0, 0.0, 1.0]]]            # one point 1 m ahead of each camera
+    true = [0.5, 0.0, 0.0, 0.0, 0.0, 0.0]
+    est = [0.5, 0.1, 0.0, 0.0, float(np.pi / 2), 0.0]           # off by 0.1 m and turned 90 deg
+    doc = {"scenario": "cooperative", "traces": {
+        "snapshot_steps": [0], "truth": [[true + [1.0]]],
+        "snapshots": {"icp": [{"pose_mean": est, "localized": [True], "parent": [-1, 0]}],
+                      "lost": [{"pose_mean": est, "localized": [False], "parent": [-1, -1]}]}},
+        "scene": {"team_clouds": {"points": [cloud]}}}
+    fig = team_viewer(doc)
+    traces = {t["name"]: t for t in fig["data"]}
+    expected = Rotation.from_rotvec(est[3:]).apply([0.0, 0.0, 1.0]) + est[:3]
+    icp = np.column_stack([traces["icp clouds"][a] for a in "xyz"])
+    np.testing.assert_allclose(icp, [[0.0, 0.0, 1.0], expected], atol=1e-3)
+    truth = np.column_stack([traces["clouds at the true poses"][a] for a in "xyz"])
+    np.testing.assert_allclose(truth, [[0.0, 0.0, 1.0], [0.5, 0.0, 1.0]], atol=1e-3)
+    lost = np.column_stack([traces["lost clouds"][a] for a in "xyz"])
+    np.testing.assert_allclose(lost, [[0.0, 0.0, 1.0]], atol=1e-3)   # an unlocalized robot: no cloud
+    assert traces["icp clouds"]["visible"] is True and traces["lost clouds"]["visible"] == "legendonly"
+    assert traces["clouds at the true poses"]["visible"] == "legendonly"
+    assert all("visible" not in t for fr in fig["frames"] for t in fr["data"])   # play keeps the toggles
+    pts, owner = placed_clouds(np.array([true, est]), cloud)
+    assert owner.tolist() == [0, 1] and pts.shape == (2, 3)
