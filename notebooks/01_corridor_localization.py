@@ -259,6 +259,39 @@ display(error_over_time(doc))
 display(belief_snapshots(doc, n_panels=4))
 
 # %% [markdown]
+# ## 4a. The filters on recorded episodes
+#
+# `probrob record` writes the episodes of a comparison to files (the observations as the
+# filters receive them, the controls, the public models; the ground truth in a file of its
+# own), in a documented layout of JSON and `.npz` that any tool can read (`docs/your_own_data.md`).
+# `compare_recorded` (on the command line `probrob compare corridor --episodes DIR`) runs
+# the filters on those files without the simulator, and scores them exactly as the live
+# run: at the same seed the metrics are the live ones, bit for bit. Without PyBullet the
+# recording that ships with probrob (the notebooks' fast-mode episodes) is used.
+
+# %%
+import tempfile
+from pathlib import Path
+
+from probrob.experiments import metrics_equal
+from probrob.recordings import Recording, compare_recorded, record, shipped
+
+if SIM:
+    rec_dir = Path(tempfile.mkdtemp(prefix="probrob_corridor_")) / "recording"
+    record("corridor", rec_dir, runs=RUNS, seed=SEED, profile=PROFILE, jobs=JOBS)
+else:
+    rec_dir = shipped("corridor")
+recording = Recording(rec_dir)
+first = sorted(rec_dir.glob("episode_*"))[0]
+print(f"{len(recording)} recorded episodes; {first.name}: " + ", ".join(p.name for p in sorted(first.iterdir()))
+      + " (truth.* only for the metrics)")
+replayed = compare_recorded("corridor", rec_dir)
+display(Markdown(metrics_table(replayed)))
+same = metrics_equal(replayed, doc)
+print("the same metrics as the comparison above:", same)
+assert same or (replayed["runs"], replayed["seed"]) != (doc["runs"], doc["seed"])
+
+# %% [markdown]
 # ## 4b. Interactive: the report's viewers, and a short episode to rerun
 #
 # `probrob compare corridor` also writes `report.html` (one offline page: the sortable table,
@@ -295,10 +328,10 @@ panel = rerun_panel(
     bandwidth_m=widgets.FloatSlider(value=0.02, min=0.0, max=0.3, step=0.01, description="kernel (m)"),
     seed=widgets.IntSlider(value=SEED, min=0, max=20, description="seed"))
 display(panel)
-if SIM and not FAST:   # the panel renders new episodes (PyBullet); not in the tests' fast mode
+if SIM:   # the panel renders new episodes: PyBullet
     short = panel.rerun()
     assert set(short["estimators"]) == {"grid", "my_particle"}
-elif not SIM:
+else:
     print("the panel reruns rendered episodes: it needs PyBullet (pip install 'probrob[sim]')")
 
 # %% [markdown]

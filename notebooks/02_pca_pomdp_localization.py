@@ -451,10 +451,10 @@ panel = rerun_panel(
     softmax=widgets.Checkbox(value=False, description="softmax kernel (image noise)"),
     seed=widgets.IntSlider(value=0, min=0, max=20, description="seed"))
 display(panel)
-if SIM and not FAST:   # the panel renders new episodes (PyBullet); not in the tests' fast mode
+if SIM:   # the panel renders new episodes: PyBullet
     short = panel.rerun()
     assert "pomdp_2cam" in short["estimators"]
-elif not SIM:
+else:
     print("the panel reruns rendered episodes: it needs PyBullet (pip install 'probrob[sim]')")
 
 # %% [markdown]

@@ -495,6 +495,49 @@ if SIM:
     scenario.close()
 
 # %% [markdown]
+# ## 5b. The tracker on a BOP scene
+#
+# BOP (Hodan et al., "BOP: Benchmark for 6D object pose estimation") is the field's format
+# for object-pose data: per scene `scene_camera.json` (K and the camera poses),
+# `scene_gt.json` (the object's true pose in every image), `scene_gt_info.json`, the images
+# in `rgb/`, `depth/` and `mask_visib/`, and the objects as PLY meshes in `models/` with
+# `models_info.json`. Here a tracking episode is exported to a BOP scene in a temporary
+# folder, read back as any BOP scene would be, and tracked: the codebook is built from the
+# model's mesh (not from the world's URDF), and the errors are ADD and ADD-S as the BOP
+# toolkit defines them. `probrob formats bop-export` and `probrob formats bop-run` do the same
+# on the command line, and `bop-run` takes a scene of a BOP data set (`docs/your_own_data.md`).
+
+# %%
+import tempfile
+from pathlib import Path
+
+from probrob.viz.notebook import show_table
+
+if SIM:
+    from probrob.formats.bop import read_models_info, read_scene
+    from probrob.formats.bop_export import export_tracking_scenes
+    from probrob.formats.bop_run import run_scene
+
+    bop_dir = Path(tempfile.mkdtemp(prefix="probrob_bop_"))
+    (scene_dir,) = export_tracking_scenes(bop_dir, seeds=[SEED], n_steps=2 if FAST else N_STEPS,
+                                          object_name=OBJECT)
+    bop_scene = read_scene(scene_dir)
+    print(f"{scene_dir.relative_to(bop_dir)}:", ", ".join(sorted(p.name for p in scene_dir.iterdir())),
+          f"| models: {sorted(read_models_info(bop_dir / 'models' / 'models_info.json'))}")
+    # the codebook of the mesh on a coarse grid in fast mode (seconds; cached afterwards)
+    bop = run_scene(bop_scene, step_deg=45.0 if FAST else STEP_DEG, n_particles=N_PARTICLES,
+                    n_train=200 if FAST else 3000, seed=SEED)
+    names = [n for n in ("multi_view", "single_view") if n in bop]
+    show_table(["step", *[f"{n} ADD (mm)" for n in names], *[f"{n} ADD-S (mm)" for n in names]],
+               [[t, *[f"{bop[n]['add_mm'][t]:.1f}" for n in names], *[f"{bop[n]['adds_mm'][t]:.1f}" for n in names]]
+                for t in range(bop["n_steps"])])
+    print(f"object {bop['obj_id']} ({OBJECT}), diameter {bop['diameter_mm']:.0f} mm")
+    assert all(np.isfinite(bop[n]["adds_final_mm"]) for n in names)
+else:
+    print("skipped: the BOP codebook is rendered from the model's mesh with PyBullet's "
+          "TinyRenderer, and the tracking world is a PyBullet world (pip install 'probrob[sim]')")
+
+# %% [markdown]
 # ## 6. Where to go next
 #
 # * Write the kernels yourself, then rerun section 2 with yours (import them in place of
@@ -545,9 +588,9 @@ panel = rerun_panel(
     obj=widgets.Dropdown(options=["duck", "cube", "mug", "teddy"], value="duck", description="object"),
     seed=widgets.IntSlider(value=0, min=0, max=20, description="seed"))
 display(panel)
-if SIM and not FAST:   # the panel renders new episodes (PyBullet); not in the tests' fast mode
+if SIM:   # the panel renders new episodes: PyBullet
     short = panel.rerun()
     assert list(short["estimators"]) == ["multi_view"]
-elif not SIM:
+else:
     print("the panel reruns rendered episodes: it needs PyBullet (pip install 'probrob[sim]')")
 

@@ -279,10 +279,10 @@ panel = rerun_panel(
                             description="motion"),
     seed=widgets.IntSlider(value=0, min=0, max=20, description="seed"))
 display(panel)
-if SIM and not FAST:   # the panel renders new episodes (PyBullet); not in the tests' fast mode
+if SIM:   # the panel renders new episodes: PyBullet
     short = panel.rerun()
     assert short["scene"]["trajectories"]["truth"], "the flange path is in the document"
-elif not SIM:
+else:
     print("the panel reruns rendered episodes: it needs PyBullet (pip install 'probrob[sim]')")
 
 # %% [markdown]

@@ -490,13 +490,20 @@ plt.show()
 # %%
 import ipywidgets as widgets
 
-from probrob.experiments import compare
+from probrob.experiments import get_scenario
+from probrob.experiments.recovery import RECOVERY_PROFILES, RecoveryOptions, run_recovery_comparison
 from probrob.report.notebook import rerun_panel
+
+# in fast mode two fault sets and no calibration stage (seconds); else every fault set once
+SHORT_FAULT_SETS = ((rc.InjectedFault.REFLECTION,), (rc.InjectedFault.BLUR,)) if FAST else None
 
 
 def short_recovery(workpiece: str, seed: int) -> dict:
-    """The fast recovery comparison (every fault set once) on the chosen workpiece."""
-    return compare("recovery", runs=1, seed=seed, profile="fast", options={"workpiece": workpiece})
+    """The fast recovery comparison (one scene per fault set) on the chosen workpiece."""
+    return run_recovery_comparison(get_scenario("recovery"), runs=1, seed=seed, jobs=1, world=None,
+                                   options=RecoveryOptions(workpiece=workpiece),
+                                   profile=RECOVERY_PROFILES["fast"], fault_sets=SHORT_FAULT_SETS,
+                                   calibration=not FAST)
 
 
 panel = rerun_panel(
@@ -505,8 +512,10 @@ panel = rerun_panel(
                                description="workpiece"),
     seed=widgets.IntSlider(value=0, min=0, max=20, description="seed"))
 display(panel)
-if not FAST:              # about a minute even in the fast profile (calibration included)
-    panel.rerun()
+short = panel.rerun()       # the viewer steps through each episode's images: slide or press play
+steps = short["scene"]["episode_steps"]
+assert [len(e["steps"]) for e in steps] == [short["episodes"][e["episode"]]["levels"]["full"]["n_images"]
+                                            for e in steps]
 
 # %% [markdown]
 # Read the table with its failure modes in mind. Without error handling a fault either stops

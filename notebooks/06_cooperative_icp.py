@@ -438,10 +438,10 @@ panel = rerun_panel(
                              value="coop_room", description="data set"),
     seed=widgets.IntSlider(value=SEED, min=0, max=20, description="seed"))
 display(panel)
-if have_sim() and not FAST:   # the panel renders new episodes (PyBullet); not in the tests' fast mode
+if have_sim():   # the panel renders new episodes: PyBullet
     short = panel.rerun()
     assert short["estimators"]
-elif not have_sim():
+else:
     print("the panel reruns rendered episodes: it needs PyBullet (pip install 'probrob[sim]')")
 
 # %% [markdown]

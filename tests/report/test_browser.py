@@ -2,8 +2,8 @@
 
 For a report of each lecture (fast mode): the page loads without a JavaScript error in the
 console, the figures render (the screenshot of one is not blank), moving the first step
-slider changes the step the figure shows, and no raw TeX is left in the text. The same,
-slider aside, for the built documentation (``PROBROB_DOCS_HTML``: a built docs folder; the
+slider changes the step the figure shows (for the recovery episodes, the image shown), and
+no raw TeX is left in the text. The same, slider aside, for the built documentation (``PROBROB_DOCS_HTML``: a built docs folder; the
 test builds one when unset). Skipped, with the reason, where no Chromium is installed.
 """
 
@@ -53,6 +53,10 @@ SLIDER_STATE = """(() => {const gd = document.getElementById('%s');
     t ? t.textContent : '', gd.layout.title.text];})()"""
 
 
+SHOWN_IMAGE = """(() => {const im = document.getElementById('%s')._fullLayout.images;
+    return im && im.length ? im[0].source : '';})()"""
+
+
 @pytest.mark.parametrize("lecture", LECTURES)
 def test_report_in_chromium(lecture, lecture_doc, tmp_path, browser):
     from probrob.report import add_report
@@ -73,6 +77,7 @@ def test_report_in_chromium(lecture, lecture_doc, tmp_path, browser):
     shot = _figure_shot(browser, slider)
     assert _not_blank(shot) > 5.0, f"{lecture}: the belief viewer is blank"
     before = browser.evaluate(SLIDER_STATE % slider)
+    image_before = browser.evaluate(SHOWN_IMAGE % slider)
     rail = browser.evaluate(f"""(() => {{const r = document.getElementById('{slider}')
         .querySelector('.slider-rail-rect').getBoundingClientRect();
         return [r.x, r.y, r.width, r.height];}})()""")
@@ -81,6 +86,13 @@ def test_report_in_chromium(lecture, lecture_doc, tmp_path, browser):
     after = browser.evaluate(SLIDER_STATE % slider)
     assert after[0] != before[0], f"{lecture}: the slider did not move ({before} -> {after})"
     assert after[1] != before[1] and "step" in after[1], f"{lecture}: the shown step did not change"
+    if lecture == "recovery":          # the episodes' images, step by step
+        image_after = browser.evaluate(SHOWN_IMAGE % slider)
+        assert image_before.startswith("data:image/jpeg") and image_after.startswith("data:image/jpeg")
+        assert image_after != image_before, "recovery: the slider did not change the shown image"
+        img = browser.evaluate(f"""(() => {{const i = document.getElementById('{slider}')
+            .querySelector('.layer-above image, image'); return i ? (i.getAttribute('href') || i.getAttributeNS('http://www.w3.org/1999/xlink', 'href')) : '';}})()""")
+        assert img == image_after, "recovery: the drawn image is not the step's"
     text = browser.evaluate("document.body.innerText")
     assert "\\(" not in text and "\\[" not in text
     assert browser.errors == [], f"{lecture}: console errors after the slider {browser.errors}"
