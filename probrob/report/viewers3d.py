@@ -19,6 +19,7 @@ document lacks what it draws:
 
 from __future__ import annotations
 
+import textwrap
 from typing import Any
 
 import numpy as np
@@ -223,7 +224,8 @@ def recovery_viewer(doc: dict) -> dict | None:
     if not shown:
         shown = [{"episode": k, "level": None, "steps": [{}]} for k in range(len(episodes))]
     levels = list(episodes[0]["levels"])
-    top = max([float(ep["levels"][lv].get(k) or 0) for ep in episodes for lv in levels for k in _LEVEL_KEYS] + [1.0])
+    top = max([float(episodes[e["episode"]]["levels"][lv].get(k) or 0) for e in shown for lv in levels
+               for k in _LEVEL_KEYS] + [1.0])
     cams = [np.asarray([s.get("camera_mm", [0, 0, 0]) for s in e["steps"]], dtype=np.float64).reshape(-1, 3)
             for e in shown]
     span = max([float(np.abs(c[:, :2]).max()) for c in cams if len(c)] + [10.0]) * 1.2
@@ -233,12 +235,12 @@ def recovery_viewer(doc: dict) -> dict | None:
         bars = [dict(type="bar", x=levels, y=[ep["levels"][lv].get(key) or 0 for lv in levels],
                      name=key.replace("n_", ""), marker=dict(color=color_of(j)))
                 for j, key in enumerate(_LEVEL_KEYS)]
-        notes = [dict(text=(f"<b>{'success' if ep['levels'][lv].get('success') else 'failed'}</b><br>"
-                            f"flagged: {', '.join(ep['levels'][lv].get('flagged') or []) or 'nothing'}"
-                            f"<br>stop: {ep['levels'][lv].get('stop', '')}"),
+        notes = [dict(text=(f"<b>{'success' if ep['levels'][lv].get('success') else 'failed'}</b><br>flagged:<br>"
+                            + ("<br>".join(ep["levels"][lv].get("flagged") or []) or "nothing")
+                            + "<br>stop: " + "<br>".join(textwrap.wrap(str(ep["levels"][lv].get("stop", "")), 18))),
                       x=lv, xref="x", y=-0.08, yref="paper", yanchor="top", showarrow=False,
                       font=dict(size=10)) for lv in levels]
-        n = len(e["steps"])
+        n = int(e.get("n_images") or len(e["steps"]))      # the steps kept may be fewer
         for k, step in enumerate(e["steps"]):
             path = dict(type="scatter", mode="lines+markers", x=cam[:, 0], y=cam[:, 1], xaxis="x2", yaxis="y2",
                         name="camera path", showlegend=False, line=dict(color="#999"),
@@ -248,7 +250,7 @@ def recovery_viewer(doc: dict) -> dict | None:
                         marker=dict(size=13, color="#d62728", symbol="diamond"))
             frames.append(bars + [path, here])
             names.append(f"{e['episode']}.{k + 1}")
-            titles.append(f"{ep.get('fault_set')} (scene {ep.get('scene_seed')}), "
+            titles.append(f"episode {e['episode']}, {ep.get('fault_set')} (scene {ep.get('scene_seed')}), "
                           + (f"{e['level']} level, " if e.get("level") else "") + f"image {k + 1} of {n}")
             text = [dict(text=_indicator_text(step), xref="paper", yref="paper", x=0.47, y=0.5,
                          xanchor="left", yanchor="top", align="left", showarrow=False, font=dict(size=10))]
@@ -259,15 +261,15 @@ def recovery_viewer(doc: dict) -> dict | None:
                          sizex=0.25, sizey=0.48, xanchor="left", yanchor="top", layer="above",
                          visible=bool(step.get("image")))
             layouts.append({"annotations": notes + text + caption, "images": [image]})
-    layout = {"barmode": "group", "height": 620, "margin": {"l": 60, "r": 20, "t": 60, "b": 200},
+    layout = {"barmode": "group", "height": 700, "margin": {"l": 60, "r": 20, "t": 60, "b": 270},
               "yaxis": {"title": {"text": "count"}, "range": [0, 1.1 * top]},
               "xaxis": {"domain": [0.0, 0.42], "showticklabels": True},
-              "xaxis2": {"domain": [0.76, 1.0], "anchor": "y2", "range": [-span, span],
+              "xaxis2": {"domain": [0.8, 1.0], "anchor": "y2", "range": [-span, span],
                          "title": {"text": "x (mm)"}},
               "yaxis2": {"domain": [0.45, 1.0], "anchor": "x2", "range": [-span, span],
                          "scaleanchor": "x2", "title": {"text": "y (mm)"}}}
     fig = animated(frames[0], frames, names, f"{doc.get('scenario')}: episodes (images, indicators, "
-                   "camera moves)", layout, slider_y=-0.3)
+                   "camera moves)", layout, slider_y=-0.42)
     for fr, title, extra in zip(fig["frames"], titles, layouts):
         fr["layout"]["title"]["text"] += f": {title}"
         fr["layout"].update(extra)
