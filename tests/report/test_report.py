@@ -251,10 +251,11 @@ def test_rerun_panel_hands_the_shown_outputs_to_its_area_in_one_update():
 
 @pytest.fixture(scope="module")
 def recovery_episode_doc():
-    """One synthetic recovery episode (a reflection: the camera moves once), full level only."""
+    """One synthetic recovery episode (the part outside the expected image region: the camera
+    moves once), full level only."""
     from probrob.experiments.recovery import LEVELS, run_scene
 
-    ep = run_scene({"kind": "synthetic", "workpiece": "wedge", "name": "synthetic"}, ["reflection"], 1,
+    ep = run_scene({"kind": "synthetic", "workpiece": "wedge", "name": "synthetic"}, ["wrong part"], 0,
                    {"full": LEVELS["full"]})
     return {"scenario": "recovery", "world": "synthetic", "estimators": {"full": {"metrics": {}}},
             "episodes": [ep]}
@@ -277,8 +278,11 @@ def test_recovery_viewer_steps_through_each_image_of_the_episode(recovery_episod
     assert steps[0]["camera_mm"] == [0.0, 0.0, 0.0]
     assert all(s["image"].startswith("data:image/jpeg;base64,") for s in steps)
     assert steps[0]["image"] != steps[1]["image"]
-    assert "reflection" in steps[0]["flagged"] and steps[-1]["reliable"] is True
-    assert any(name == "reflection" and faulty for name, _, _, faulty in steps[0]["indicators"])
+    from probrob.recovery.synthetic import EXPECTED_FAULT, InjectedFault
+
+    expected = EXPECTED_FAULT[InjectedFault("wrong part")].value
+    assert expected in steps[0]["flagged"] and steps[-1]["reliable"] is True
+    assert any(name == expected and faulty for name, _, _, faulty in steps[0]["indicators"])
     fig = recovery_viewer({**doc, "scene": {"episode_steps": shown}})
     assert [fr["name"] for fr in fig["frames"]] == [f"0.{k + 1}" for k in range(len(steps))]
     for k, fr in enumerate(fig["frames"]):
@@ -318,3 +322,15 @@ def test_team_clouds_are_placed_with_each_estimators_poses():
     assert all("visible" not in t for fr in fig["frames"] for t in fr["data"])   # play keeps the toggles
     pts, owner = placed_clouds(np.array([true, est]), cloud)
     assert owner.tolist() == [0, 1] and pts.shape == (2, 3)
+
+
+def test_recovery_viewer_reads_a_document_with_first_images_only():
+    from probrob.report.viewers3d import recovery_viewer
+
+    level = {"n_actions": 1, "n_camera_moves": 1, "n_images": 2, "success": True, "flagged": ["blur"],
+             "stop": "reliable"}
+    eps = [{"fault_set": fs, "scene_seed": 0, "levels": {"full": level}} for fs in ("none", "blur")]
+    uris = ["data:image/png;base64,AAAA", "data:image/png;base64,BBBB"]
+    fig = recovery_viewer({"scenario": "recovery", "episodes": eps, "scene": {"episode_images": uris}})
+    assert [fr["layout"]["images"][0]["source"] for fr in fig["frames"]] == uris
+    assert recovery_viewer({"scenario": "recovery", "episodes": eps})["frames"][1]["name"] == "1.1"
