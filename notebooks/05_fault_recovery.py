@@ -485,7 +485,10 @@ plt.show()
 # the errors and spreads over time, the belief with a step slider and a play button, the
 # world in 3-D); `probrob report results.json` rebuilds it from the results document.
 # `show_report` shows the same figures here (zoom, hover, click the legend to toggle an
-# estimator). The panel below reruns a short episode with the values you pick.
+# estimator). The panel below reruns a short comparison with the values you pick; its viewer
+# steps through each episode image by image (slide or press play): the image, the
+# indicators against their thresholds and the decision, the action taken next, and where
+# the camera went.
 
 # %%
 import ipywidgets as widgets
@@ -494,8 +497,9 @@ from probrob.experiments import get_scenario
 from probrob.experiments.recovery import RECOVERY_PROFILES, RecoveryOptions, run_recovery_comparison
 from probrob.report.notebook import rerun_panel
 
-# in fast mode two fault sets and no calibration stage (seconds); else every fault set once
-SHORT_FAULT_SETS = ((rc.InjectedFault.REFLECTION,), (rc.InjectedFault.BLUR,)) if FAST else None
+# in fast mode one fault set (a reflection: the camera moves) and no calibration stage;
+# else every fault set once
+SHORT_FAULT_SETS = ((rc.InjectedFault.REFLECTION,),) if FAST else None
 
 
 def short_recovery(workpiece: str, seed: int) -> dict:
