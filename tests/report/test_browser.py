@@ -3,15 +3,14 @@
 For a report of each lecture (fast mode): the page loads without a JavaScript error in the
 console, the figures render (the screenshot of one is not blank), moving the first step
 slider changes the step the figure shows (for the recovery episodes, the image shown), and
-no raw TeX is left in the text. The same, slider aside, for the built documentation (``PROBROB_DOCS_HTML``: a built docs folder; the
-test builds one when unset). Skipped, with the reason, where no Chromium is installed.
+no raw TeX is left in the text. The same, slider aside, for the built documentation
+(``PROBROB_DOCS_HTML``: a built docs folder; else the session's one build, the ``docs_build``
+fixture). Skipped, with the reason, where no Chromium is installed.
 """
 
 from __future__ import annotations
 
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -98,22 +97,19 @@ def test_report_in_chromium(lecture, lecture_doc, tmp_path, browser):
     assert browser.errors == [], f"{lecture}: console errors after the slider {browser.errors}"
 
 
-def _docs_html(tmp_path_factory) -> Path:
+def _docs_html(request) -> Path:
+    """``PROBROB_DOCS_HTML`` if set, else the session's one docs build (``docs_build``)."""
     given = os.environ.get("PROBROB_DOCS_HTML")
     if given:
         return Path(given)
-    pytest.importorskip("sphinx")
-    pytest.importorskip("latex2mathml", reason="the docs extra's latex2mathml typesets the math")
-    out = tmp_path_factory.mktemp("docs_html")
-    proc = subprocess.run([sys.executable, "-m", "sphinx", "-q", "-b", "html", str(ROOT / "docs"), str(out)],
-                          capture_output=True, text=True, timeout=900)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return out
+    build = request.getfixturevalue("docs_build")
+    assert build.returncode == 0, build.output
+    return build.html
 
 
 @pytest.mark.slow
-def test_docs_in_chromium(tmp_path_factory, browser):
-    html = _docs_html(tmp_path_factory)
+def test_docs_in_chromium(request, browser):
+    html = _docs_html(request)
     for page in ("index.html", "corridor.html", "notation.html", "localization.html", "tracking.html",
                  "report.html"):
         path = html / page
