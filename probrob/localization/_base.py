@@ -101,6 +101,10 @@ class GridLocalizer(Estimator):
     def _belief(self, log_p: NDArray[np.float64], recognized: int = -1) -> PoseGridBelief:
         return PoseGridBelief(log_p, self.state_space.centers, self._cell_volume, recognized)
 
+    def _belief_from_p(self, p: NDArray[np.float64]) -> PoseGridBelief:
+        """The belief of normalised probabilities ``p`` (a linear-space step's output)."""
+        return PoseGridBelief.from_probabilities(p, self.state_space.centers, self._cell_volume)
+
     def _concentrated(self, state: int) -> PoseGridBelief:
         """Near-one-hot belief on ``state`` (a known start or a recognised image)."""
         n = self.state_space.n_states
@@ -148,4 +152,4 @@ class GridLocalizer(Estimator):
         cov = b.cov()
         return Estimate(state=self.state_space.centers[i], cov=cov,
                         spread=float(np.sqrt(max(np.trace(cov), 0.0))), belief=b,
-                        info={"state_index": i, "probability": float(np.exp(b.log_p[i]))})
+                        info={"state_index": i, "probability": b.mass(i)})

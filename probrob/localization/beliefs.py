@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from probrob.core import GridBelief
+from probrob.localization.jit import weighted_pose_cov
 
 
 def wrap_angle(a: ArrayLike) -> NDArray[np.float64]:
@@ -49,6 +50,67 @@ class PoseGridBelief(GridBelief):
             raise ValueError(f"recognized: expected -1 or a state index, got {self.recognized}")
         object.__setattr__(self, "recognized", int(self.recognized))
 
+    @classmethod
+    def from_probabilities(cls, p: NDArray[np.float64], centers: NDArray[np.float64],
+                           cell_volume: float, recognized: int = -1) -> "PoseGridBelief":
+        """A belief from normalised probabilities, for the estimators' linear-space step.
+
+        ``p`` (non-negative, summing to one) and ``centers`` (a read-only ``(n, 3)`` array,
+        e.g. ``GridStateSpace.centers``) are trusted: the step that made ``p`` has checked
+        it, and the belief is built without the normalisation pass and the checks of the
+        constructor. ``log_p`` is computed on first use (one ``log`` per state), so a
+        step whose estimate reads only ``p`` takes no logarithm.
+        """
+        self = object.__new__(cls)
+        p = np.asarray(p, dtype=np.float64)
+        p.setflags(write=False)
+        for name, value in (("centers", centers), ("cell_volume", float(cell_volume)),
+                            ("recognized", int(recognized)), ("_p", p),
+                            ("_linear_", True)):
+            object.__setattr__(self, name, value)
+        return self
+
+    def __getattr__(self, name: str):
+        # only reached for attributes not set: ``log_p`` of a belief made by
+        # :meth:`from_probabilities`, computed once from ``p``
+        if name == "log_p" and "_p" in self.__dict__:
+            with np.errstate(divide="ignore"):
+                log_p = np.log(self.__dict__["_p"])
+            log_p.setflags(write=False)
+            object.__setattr__(self, "log_p", log_p)
+            return log_p
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    @property
+    def p(self) -> NDArray[np.float64]:
+        """Probabilities, shape (n_states,) (kept, not recomputed, when the belief has them)."""
+        p = self.__dict__.get("_p")
+        if p is None:
+            p = np.exp(self.log_p)
+            p.setflags(write=False)
+            object.__setattr__(self, "_p", p)
+        return p
+
+    @property
+    def _linear(self) -> bool:
+        """Made by :meth:`from_probabilities` (``p`` is the primary form, ``log_p`` derived)."""
+        return "_linear_" in self.__dict__
+
+    def mass(self, state: int) -> float:
+        """Probability of state index ``state`` (read from the belief's own form)."""
+        return float(self.p[state] if self._linear else np.exp(self.log_p[state]))
+
+    def map_index(self) -> int:
+        """Index of the most probable state (the first of equals), in the belief's own form."""
+        return int(np.argmax(self.p if self._linear else self.log_p))
+
+    def log_prob(self, state: ArrayLike) -> float:
+        """Log density at ``state``: log mass of its cell minus ``log(cell_volume)``."""
+        if not self._linear:
+            return super().log_prob(state)
+        with np.errstate(divide="ignore"):
+            return float(np.log(self.p[self.cell_index(state)]) - np.log(self.cell_volume))
+
     def point_index(self) -> int:
         """The recognised state if there is one, else the most probable state."""
         return self.recognized if self.recognized >= 0 else self.map_index()
@@ -67,7 +129,10 @@ class PoseGridBelief(GridBelief):
         mean can lie in a wall; the trace is then the mean squared error of the estimate
         under the belief.
         """
-        d = self.centers - self.centers[self.point_index()]
+        i = self.point_index()
+        if self._linear:                  # the estimators' fast path: one compiled pass
+            return weighted_pose_cov(self.p, self.centers, i, 2 * np.pi)
+        d = self.centers - self.centers[i]
         h = d[:, 2]                       # headings in [0, 2 pi): differences in (-2 pi, 2 pi)
         h[h >= np.pi] -= 2 * np.pi        # one shift wraps them (cheaper than a modulo)
         h[h < -np.pi] += 2 * np.pi

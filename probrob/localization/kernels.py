@@ -37,6 +37,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import minimize_scalar
 from scipy.special import logsumexp
 
+from probrob.localization.jit import inverse_likelihood, scale_normalise, scatter_matvec
+
 
 class ObservationKernel(Enum):
     """Function linking the eigenspace distance to the observation likelihood."""
@@ -99,6 +101,28 @@ def log_observation(d: ArrayLike, kernel: ObservationKernel, scale: float | None
     if kernel is ObservationKernel.SOFTMAX:
         return observation_softmax(d, scale)
     raise ValueError(f"kernel: expected an ObservationKernel, got {kernel!r}")
+
+
+def observation_likelihood(d: ArrayLike, kernel: ObservationKernel, scale: float | None = None,
+                           d_min: float = 1e-6) -> NDArray[np.float64]:
+    """O(s) up to a constant factor, in linear space, shape (n,): :func:`log_observation`
+    without its logs, for :func:`belief_step_linear`.
+
+    INVERSE is ``1 / max(d, d_min)`` (eq. 3) in one compiled pass with the same checks and
+    the same ``inf`` rule as :func:`observation_inverse`, no ``log`` and no ``exp``; the
+    Gaussian and the softmax are ``exp(log O - max log O)`` (largest value 1).
+    """
+    if kernel is ObservationKernel.INVERSE:
+        x = np.ascontiguousarray(d, dtype=np.float64)
+        if x.ndim != 1 or x.size == 0:
+            raise ValueError(f"d: expected a non-empty 1-D distance vector, got shape {x.shape}")
+        out = np.empty(x.size)
+        code = inverse_likelihood(x, _check_scale(d_min, "d_min"), out)
+        if code:
+            _check_distances(x)                        # raises the message of the log form
+        return out
+    log_o = log_observation(d, kernel, scale)
+    return np.exp(log_o - log_o.max())
 
 
 def two_camera_log_likelihood(log_o1: ArrayLike, log_o2: ArrayLike) -> NDArray[np.float64]:
@@ -238,6 +262,63 @@ def belief_step(log_belief: ArrayLike, T_a: sp.spmatrix, log_likelihood: ArrayLi
         raise ValueError("log_likelihood: zero likelihood for every state the prior allows")
     with np.errstate(divide="ignore"):
         return np.log(post / total)
+
+
+def _scatter(T_a, b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``T_a^T b`` (sum_{s'} T(s, s', a) b(s')): the compiled loop on a CSR ``T_a``, in the
+    order of scipy's ``T_a.T @ b`` (bit for bit); any other matrix through scipy/numpy."""
+    if sp.issparse(T_a) and T_a.format == "csr" and T_a.dtype == np.float64:
+        return scatter_matvec(T_a.indptr, T_a.indices, T_a.data, b, np.empty(T_a.shape[1]))
+    return np.asarray(T_a.T @ b, dtype=np.float64).reshape(-1)
+
+
+def _check_linear(belief: ArrayLike, T_a, name: str) -> NDArray[np.float64]:
+    b = np.ascontiguousarray(belief, dtype=np.float64)
+    if b.ndim != 1 or b.size == 0 or T_a.shape != (b.size, b.size):
+        raise ValueError(f"{name}: expected a vector of shape ({T_a.shape[0]},), got {b.shape}")
+    if not b.min() >= 0:                      # also False for NaN
+        raise ValueError(f"{name}: expected non-negative probabilities, got min {b.min()}")
+    return b
+
+
+def belief_predict_linear(belief: ArrayLike, T_a: sp.spmatrix) -> NDArray[np.float64]:
+    """sum_{s'} T(s, s', a) B_{t-1}(s') in linear space (eq. 2), normalised, shape (n,).
+
+    :func:`belief_predict` without the ``exp`` and ``log`` per state: ``belief`` holds
+    probabilities (any positive scale), the result sums to one.
+    """
+    b = _check_linear(belief, T_a, "belief")
+    out = _scatter(T_a, b)                                  # sum_{s'} T B
+    if not scale_normalise(out, out, False) > 0:            # K
+        raise ValueError("belief: expected a positive total probability, got zero")
+    return out
+
+
+def belief_step_linear(belief: ArrayLike, T_a: sp.spmatrix, likelihood: ArrayLike
+                       ) -> NDArray[np.float64]:
+    """Predict then update in linear space (eq. 1): B_t = K O (T_a^T B_{t-1}), shape (n,).
+
+    The fast path of the estimators: no ``exp`` or ``log`` per state, one compiled pass for
+    the sparse product and one for ``* O``, the sum and ``* K``. ``belief`` and
+    ``likelihood`` are probabilities and likelihoods (not logs), each up to a positive
+    factor; the result sums to one. A belief kept in linear space loses states whose
+    probability falls below 1e-308 of the total, as :func:`belief_step` loses those below
+    e^-745 of the largest.
+
+    Raises
+    ------
+    ValueError
+        Negative or NaN entries, wrong shapes, or a zero likelihood for every state the
+        prediction allows.
+    """
+    b = _check_linear(belief, T_a, "belief")
+    o = np.ascontiguousarray(likelihood, dtype=np.float64)
+    if o.shape != b.shape or not o.min() >= 0:
+        raise ValueError(f"likelihood: expected non-negative values of shape {b.shape}")
+    out = _scatter(T_a, b)                                  # sum_{s'} T B
+    if not scale_normalise(out, o, True) > 0:               # K O(s) (...)
+        raise ValueError("likelihood: zero likelihood for every state the prior allows")
+    return out
 
 
 def belief_update_dense(log_belief: ArrayLike, log_transition: ArrayLike,

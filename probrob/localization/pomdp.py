@@ -16,8 +16,8 @@ import numpy as np
 
 from probrob.localization._base import CameraImages, GridLocalizer
 from probrob.localization.beliefs import PoseGridBelief
-from probrob.localization.kernels import (ObservationKernel, belief_predict, belief_update,
-                                          log_observation, two_camera_log_likelihood)
+from probrob.localization.kernels import (ObservationKernel, belief_predict_linear,
+                                          observation_likelihood)
 from probrob.localization.space_model import EigenspaceModel
 from probrob.localization.states import GridStateSpace
 from probrob.localization.transitions import TransitionModel
@@ -62,15 +62,22 @@ class POMDPLocalizer(GridLocalizer):
 
     def _predict(self, control: Any) -> PoseGridBelief:
         T = self.transitions.matrix(self._action(control))
-        return self._belief(belief_predict(self.belief_.log_p, T))   # sum_{s'} T B_{t-1}
+        return self._belief_from_p(belief_predict_linear(self.belief_.p, T))  # sum_{s'} T B
 
-    def _log_likelihood(self, observation: Any) -> np.ndarray:
+    def _likelihood(self, observation: Any) -> np.ndarray:
+        """O(s) up to a constant factor (linear space)."""
         obs = CameraImages.coerce(observation)
-        return log_observation(self._distances(obs.forward), self.kernel, self.kernel_scale)
+        return observation_likelihood(self._distances(obs.forward), self.kernel,
+                                      self.kernel_scale)
 
     def _update(self, observation: Any) -> PoseGridBelief:
-        log_o = self._log_likelihood(observation)                     # log O(s)
-        return self._belief(belief_update(self.belief_.log_p, log_o))  # K O(s) prior(s)
+        o = self._likelihood(observation)                               # O(s)
+        p = self.belief_.p
+        post = p * o                                                    # O(s) prior(s)
+        total = post.sum()
+        if not total > 0:
+            raise ValueError("observation: zero likelihood for every state the prior allows")
+        return self._belief_from_p(post / total)                        # * K
 
 
 class TwoCameraPOMDPLocalizer(POMDPLocalizer):
@@ -110,7 +117,7 @@ class TwoCameraPOMDPLocalizer(POMDPLocalizer):
                              f"got {self.side_heading_offset!r}")
         return super()._reset(prior, rng)
 
-    def _log_likelihood(self, observation: Any) -> np.ndarray:
+    def _likelihood(self, observation: Any) -> np.ndarray:
         obs = CameraImages.coerce(observation)
         if obs.side is None:
             raise ValueError("observation: expected two images (forward, side), got only the "
@@ -121,5 +128,5 @@ class TwoCameraPOMDPLocalizer(POMDPLocalizer):
         else:
             d2 = self._distances(obs.side, "observation.side")[
                 self.state_space.rotated(self.side_heading_offset)]
-        return two_camera_log_likelihood(log_observation(d1, self.kernel, self.kernel_scale),
-                                         log_observation(d2, self.kernel, self.kernel_scale))
+        return (observation_likelihood(d1, self.kernel, self.kernel_scale)       # O_1(s)
+                * observation_likelihood(d2, self.kernel, self.kernel_scale))    # * O_2(s)

@@ -30,6 +30,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from sklearn.decomposition import PCA
 
+from probrob.localization.jit import eigenspace_distances as _distances_to_database
+
 _FORMAT = "probrob.localization.EigenspaceModel/1"
 _IMAGE_DTYPES = (np.uint8, np.uint16, np.float32, np.float64)
 
@@ -241,8 +243,9 @@ class EigenspaceModel:
         w = np.asarray(w, dtype=np.float32).reshape(-1)
         if w.shape != (self.n_components,) or not np.all(np.isfinite(w)):
             raise ValueError(f"w: expected {self.n_components} finite weights, got {w.shape}")
-        diff = self.weights - w                                  # w_j - w, (n_images, k)
-        d_img = np.sqrt(np.einsum("ij,ij->i", diff, diff))       # ||w - w_j||
+        # ||w - w_j||, one compiled pass (the numpy form: sqrt(einsum((W - w)^2)), same bits)
+        d_img = _distances_to_database(self.weights, np.ascontiguousarray(w),
+                                     np.empty(self.weights.shape[0], dtype=np.float32))
         if self._one_per_state:
             return d_img.astype(np.float64)
         out = np.full(self.n_states, np.inf)
