@@ -7,8 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from probrob.cooperative.kernels import (depth_mask, depth_to_points, normals_from_vertices,
-                                         smooth_inverse_depth)
+from probrob.cooperative.jit import fast_depth_to_points, fast_normals_from_vertices
+from probrob.cooperative.kernels import depth_mask, smooth_inverse_depth
 from probrob.geometry.camera import check_camera_matrix
 
 __all__ = ["DepthFrame"]
@@ -65,12 +65,12 @@ class DepthFrame:
         if smoothing_window > 1:
             smooth = smooth_inverse_depth(depth, depth_mask(depth, min_depth, max_depth),
                                           smoothing_window)
-            vertices, has_point = depth_to_points(np.nan_to_num(smooth, nan=0.0), K, min_depth,
+            vertices, has_point = fast_depth_to_points(np.nan_to_num(smooth, nan=0.0), K, min_depth,
                                                   max_depth)
         else:
-            vertices, has_point = depth_to_points(depth, K, min_depth, max_depth)
-        normals, has_normal = normals_from_vertices(vertices, has_point, max_depth_jump,
-                                                    normal_step)
+            vertices, has_point = fast_depth_to_points(depth, K, min_depth, max_depth)
+        normals, has_normal = fast_normals_from_vertices(vertices, has_point, max_depth_jump,
+                                                         normal_step)   # kernels' form, compiled
         for a in (vertices, normals, has_normal):
             a.setflags(write=False)
         d = np.array(depth, dtype=np.float64)

@@ -18,7 +18,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import breadth_first_order, minimum_spanning_tree
 
 from probrob.cooperative.frames import DepthFrame
-from probrob.cooperative.kernels import projective_associate
+from probrob.cooperative.jit import fast_projective_associate
 from probrob.core.se3 import check_rigid, invert
 
 __all__ = ["overlap_ratio", "edge_overlap", "overlap_matrix", "DependencyTree",
@@ -43,7 +43,7 @@ def overlap_ratio(frame_a: DepthFrame, frame_b: DepthFrame, T_ab: ArrayLike, *,
         return 0.0
     T_ba = invert(T)
     x = np.take(frame_a.vertices.reshape(-1, 3), i, axis=0) @ T_ba[:3, :3].T + T_ba[:3, 3]
-    j, _ = projective_associate(x, None, frame_b.vertices, None, frame_b.valid, frame_b.K,
+    j, _ = fast_projective_associate(x, None, frame_b.vertices, None, frame_b.valid, frame_b.K,
                                 max_distance=max_distance, walk_steps=1)
     return float(np.mean(j >= 0))
 

@@ -23,7 +23,8 @@ from probrob.cooperative.frames import DepthFrame
 from probrob.cooperative.kernels import (bidirectional_weights, free_space_violations,
                                          gauss_newton_step, point_to_plane_jacobian,
                                          point_to_plane_residuals, point_to_plane_update,
-                                         projective_associate, sample_pixels)
+                                         sample_pixels)
+from probrob.cooperative.jit import fast_projective_associate
 from probrob.core.se3 import check_rigid, invert
 from probrob.core.seeding import RNGLike, as_generator
 
@@ -131,7 +132,7 @@ class Correspondences:
 def associate_direction(source: DepthFrame, target: DepthFrame, T_target_source: NDArray,
                         rng: np.random.Generator, *, n_samples: int, max_distance: float,
                         max_normal_angle_deg: float, walk_steps: int,
-                        associate: Callable = projective_associate
+                        associate: Callable = fast_projective_associate
                         ) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.float64]]:
     """Sample ``source``, move the samples into ``target`` and match them there (steps 5-7).
 
@@ -194,8 +195,9 @@ class ProjectiveICP(ABC):
     free_space_margin : float
     associate : callable or None
         The association kernel, with the signature of
-        :func:`~probrob.cooperative.kernels.projective_associate` (the default); a
-        student's kernel can be plugged in here.
+        :func:`~probrob.cooperative.kernels.projective_associate`; a student's kernel can
+        be plugged in here. The default is its compiled form
+        (:func:`~probrob.cooperative.jit.fast_projective_associate`, the same results).
     gauss_newton_update : callable or None
         The update kernel of the point-to-plane variants, with the signature of
         :func:`~probrob.cooperative.kernels.point_to_plane_update` (the default); unused
@@ -256,7 +258,7 @@ class ProjectiveICP(ABC):
                                    n_samples=self.n_samples, max_distance=max_distance,
                                    max_normal_angle_deg=self.max_normal_angle_deg,
                                    walk_steps=self.walk_steps,
-                                   associate=self.associate or projective_associate)
+                                   associate=self.associate or fast_projective_associate)
 
     def _a_to_b(self, frame_a: DepthFrame, frame_b: DepthFrame, M: NDArray,
                 rng: np.random.Generator, max_distance: float) -> Correspondences:
