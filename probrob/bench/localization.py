@@ -3,8 +3,10 @@
 Wraps :mod:`probrob.localization.bench` (which stays free of this layer): the sparse belief
 step on a synthetic 80,000-state map (8 headings x 100 x 100 cells) against a per-state
 Python loop of the same update, and projecting one image pair into the eigenspace against
-scikit-learn's ``PCA.transform``. Targets on a 2-core machine: a full step on 80,000 states
-in at most 2 ms, one image pair in at most 0.2 ms.
+scikit-learn's ``PCA.transform``. Targets on a 2-core machine without AVX-512: the kernel
+the estimators run (``belief_step_linear``) on 80,000 states in at most 1 ms, the whole
+POMDP estimator step (image in, estimate out) in at most 3 ms, one image pair in at most
+0.2 ms.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from probrob.bench.runner import BenchmarkResult, register_benchmark
 _BASELINES = {
     "python_loop_per_state": "per-state Python loop of the same update (scaled from a sample of states)",
     "sklearn_pca_transform": "sklearn PCA.transform of the normalised images",
-    "belief_step_kernel": "the fused belief_step kernel alone (ratio < 1 is the estimator's overhead)",
+    "belief_step_kernel": "the belief_step_linear kernel alone (ratio < 1 is the estimator's overhead)",
 }
 
 
@@ -49,7 +51,8 @@ def _estimator_step(quick: bool) -> BenchmarkResult:
     return _convert(res, f"{8 * rows * rows} states")
 
 
-for _name in ("belief_step_fused", "belief_predict_update", "sparse_matvec_only"):
+for _name in ("belief_step_linear", "belief_step_fused", "belief_predict_update",
+              "sparse_matvec_only"):
     register_benchmark("localization", _name, lambda quick, _n=_name: _belief_step(quick, _n))
 for _name in ("project_image_pair", "distances_image_pair"):
     register_benchmark("localization", _name, lambda quick, _n=_name: _projection(quick, _n))

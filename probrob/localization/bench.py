@@ -1,4 +1,4 @@
-"""Benchmarks of the localization hot paths, for ``probrob bench localization`` (not wired yet).
+"""Benchmarks of the localization hot paths, for ``probrob bench localization``.
 
 Each function measures one hot path and its baseline in the same run and returns a
 :class:`BenchResult`; the functions print nothing and assert nothing about time.
@@ -26,8 +26,9 @@ from sklearn.decomposition import PCA
 from probrob.core.benchmarking import NamedBenchResult as BenchResult
 from probrob.core.benchmarking import median_seconds
 from probrob.localization.executor import NoisyGridExecutor
-from probrob.localization.kernels import (belief_predict, belief_step, belief_update,
-                                          observation_inverse)
+from probrob.localization.kernels import (ObservationKernel, belief_predict, belief_step,
+                                          belief_step_linear, belief_update,
+                                          observation_inverse, observation_likelihood)
 from probrob.localization.space_model import EigenspaceModel, normalize_images
 from probrob.localization.states import Action, GridStateSpace
 from probrob.localization.transitions import TransitionModel
@@ -75,7 +76,8 @@ def bench_belief_step(rows: int = 100, cols: int = 100, repeat: int = 30,
                       loop_states: int = 8000, seed: int = 0) -> list[BenchResult]:
     """Sparse predict + update on ``8 * rows * cols`` states against the per-state loop.
 
-    Returns three results: the fused :func:`belief_step`, the two-kernel
+    Returns four results: the linear-space :func:`belief_step_linear` (what the estimators
+    run; target 1 ms on 80,000 states), the log-space :func:`belief_step`, the two-kernel
     :func:`belief_predict` + :func:`belief_update`, and the matrix-vector product alone;
     each with the loop as baseline (timed on ``loop_states`` states and scaled).
     """
@@ -86,7 +88,9 @@ def bench_belief_step(rows: int = 100, cols: int = 100, repeat: int = 30,
     sample = np.random.default_rng(seed).choice(n, size=min(loop_states, n), replace=False)
     loop_ms = _median_ms(lambda: loop_belief_step(log_b, TT, log_o, sample), 3, 1) * n / sample.size
     b = np.exp(log_b - log_b.max())
+    o = np.exp(log_o - log_o.max())
     cases = {
+        "belief_step_linear": lambda: belief_step_linear(b, T, o),
         "belief_step_fused": lambda: belief_step(log_b, T, log_o),
         "belief_predict_update": lambda: belief_update(belief_predict(log_b, T), log_o),
         "sparse_matvec_only": lambda: TT @ b,
@@ -130,7 +134,8 @@ def bench_estimator_step(rows: int = 100, cols: int = 100, n_components: int = 3
                          seed: int = 0) -> list[BenchResult]:
     """The whole :class:`POMDPLocalizer` step (validate, project, distances, predict, update,
     beliefs, estimate) on ``8 * rows * cols`` states with one database vector per state,
-    against the fused kernel :func:`belief_step` alone (the ratio is the overhead factor)."""
+    against the kernel it runs, :func:`belief_step_linear`, alone (the ratio is the overhead
+    factor). Target: 3 ms on 80,000 states."""
     from probrob.localization.pomdp import POMDPLocalizer
 
     space, model, log_b, log_o = synthetic_problem(rows, cols, seed)
@@ -143,7 +148,9 @@ def bench_estimator_step(rows: int = 100, cols: int = 100, n_components: int = 3
     image = rng.integers(0, 256, image_shape, dtype=np.uint8)
     est = POMDPLocalizer(space, model, space_model).reset()
     T = model.matrix(Action.FORWARD)
-    kernel = _median_ms(lambda: belief_step(log_b, T, log_o), repeat)
+    b = np.exp(log_b - log_b.max())
+    o = observation_likelihood(space_model.distances(image), ObservationKernel.INVERSE)
+    kernel = _median_ms(lambda: belief_step_linear(b, T, o), repeat)
     step = _median_ms(lambda: est.step(Action.FORWARD, image), repeat)
     info = {"n_states": space.n_states, "n_components": n_components,
             "image_shape": list(image_shape)}

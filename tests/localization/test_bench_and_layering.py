@@ -8,8 +8,8 @@ from probrob.localization import bench
 
 def test_bench_functions_run_and_agree_with_the_loop():
     results = bench.bench_belief_step(rows=6, cols=5, repeat=2, loop_states=100)
-    assert [r.name for r in results] == ["belief_step_fused", "belief_predict_update",
-                                         "sparse_matvec_only"]
+    assert [r.name for r in results] == ["belief_step_linear", "belief_step_fused",
+                                         "belief_predict_update", "sparse_matvec_only"]
     for r in results:
         assert r.value > 0 and r.baseline > 0 and r.unit == "ms"
         assert r.ratio == r.baseline / r.value and r.info["n_states"] == 240
@@ -23,6 +23,8 @@ def test_bench_functions_run_and_agree_with_the_loop():
     loop = bench.loop_belief_step(log_b, model.predict_matrix("forward"), log_o)
     fused = bench.belief_step(log_b, model.matrix("forward"), log_o)
     np.testing.assert_allclose(np.exp(fused), loop / loop.sum(), atol=1e-12)
+    linear = bench.belief_step_linear(np.exp(log_b), model.matrix("forward"), np.exp(log_o))
+    np.testing.assert_allclose(linear, loop / loop.sum(), atol=1e-12)
 
 
 def test_localization_imports_neither_pybullet_nor_matplotlib():
