@@ -30,3 +30,20 @@ def _icp(quick: bool, which: str) -> BenchmarkResult:
 
 for _name in ("icp_alignment", "icp_alignment_with_frames", "icp_iteration"):
     register_benchmark("cooperative", _name, lambda quick, _n=_name: _icp(quick, _n))
+
+
+def _compiled(quick: bool, which: str) -> BenchmarkResult:
+    from probrob.cooperative.bench import bench_compiled_kernels
+
+    size = (160, 120) if quick else (320, 240)
+    results = {r.name: r for r in bench_compiled_kernels(repeat=3 if quick else 15,
+                                                         width=size[0], height=size[1])}
+    r = results[which]
+    what = ("both DepthFrame.from_depth" if which == "frame_pair_preparation"
+            else "one ICP iteration")
+    return BenchmarkResult(r.value, "ms", "the numpy kernels (same results)", r.baseline,
+                           f"{what}, compiled loops, {size[0]}x{size[1]} depth pair")
+
+
+for _name in ("frame_pair_preparation", "icp_iteration_vs_numpy"):
+    register_benchmark("cooperative", _name, lambda quick, _n=_name: _compiled(quick, _n))

@@ -17,6 +17,7 @@ _BASELINES = {
     "python_loop_per_state": "per-state Python loop of the same update (scaled from a sample of states)",
     "sklearn_pca_transform": "sklearn PCA.transform of the normalised images",
     "belief_step_kernel": "the belief_step_linear kernel alone (ratio < 1 is the estimator's overhead)",
+    "log_space_numpy_step": "the same step in log space with numpy passes (the estimator before)",
 }
 
 
@@ -43,11 +44,12 @@ def _projection(quick: bool, which: str) -> BenchmarkResult:
     return _convert(res, "48x64 images, 30 components, 144 states")
 
 
-def _estimator_step(quick: bool) -> BenchmarkResult:
+def _estimator_step(quick: bool, which: str) -> BenchmarkResult:
     from probrob.localization.bench import bench_estimator_step
 
     rows = 10 if quick else 100
-    (res,) = bench_estimator_step(rows=rows, cols=rows, repeat=3 if quick else 10)
+    results = bench_estimator_step(rows=rows, cols=rows, repeat=3 if quick else 15)
+    (res,) = [r for r in results if r.name == which]
     return _convert(res, f"{8 * rows * rows} states")
 
 
@@ -56,7 +58,8 @@ for _name in ("belief_step_linear", "belief_step_fused", "belief_predict_update"
     register_benchmark("localization", _name, lambda quick, _n=_name: _belief_step(quick, _n))
 for _name in ("project_image_pair", "distances_image_pair"):
     register_benchmark("localization", _name, lambda quick, _n=_name: _projection(quick, _n))
-register_benchmark("localization", "pomdp_estimator_step", _estimator_step)
+for _name in ("pomdp_estimator_step", "pomdp_estimator_step_vs_log_space"):
+    register_benchmark("localization", _name, lambda quick, _n=_name: _estimator_step(quick, _n))
 
 
 def _office_step(quick: bool) -> BenchmarkResult:

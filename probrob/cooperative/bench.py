@@ -12,6 +12,7 @@ Each function returns :class:`BenchResult` records and neither prints nor assert
 
 from __future__ import annotations
 
+import time
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -21,7 +22,10 @@ from probrob.core.benchmarking import median_seconds
 from probrob.cooperative.frames import DepthFrame
 from probrob.cooperative.icp import BidirectionalICP, Correspondences, ForwardICP, ICPResult
 from probrob.cooperative.point_to_point import PointToPointICP
-from probrob.cooperative.kernels import bidirectional_weights, kdtree_associate, sample_pixels
+from probrob.cooperative.kernels import (bidirectional_weights, depth_mask, depth_to_points,
+                                         kdtree_associate, normals_from_vertices,
+                                         projective_associate, sample_pixels,
+                                         smooth_inverse_depth)
 from probrob.geometry.frames import offset_at_magnitude
 from probrob.cooperative.synthetic import (TEAM_CAMERAS, add_depth_noise, default_room,
                                            intrinsics, look_at, punch_holes, render)
@@ -29,6 +33,7 @@ from probrob.cooperative.team import localize_team
 from probrob.core.se3 import exp_se3, invert
 
 __all__ = ["BenchResult", "synthetic_pair", "kdtree_correspondences", "bench_icp",
+           "bench_compiled_kernels",
            "convergence_basin", "team_comparison"]
 
 
@@ -154,6 +159,61 @@ def bench_icp(repeat: int = 20, seed: int = 0, width: int = 320, height: int = 2
                     dict(info, kdtree_build_ms_per_alignment=1e3 * t_build,
                          alignment_ms_per_iteration=1e3 * per_iteration)),
     ]
+
+
+def _numpy_frame(depth: np.ndarray, K: np.ndarray) -> DepthFrame:
+    """:meth:`DepthFrame.from_depth` with the numpy kernels (the baseline of the compiled
+    loops; the same frame bit for bit)."""
+    smooth = smooth_inverse_depth(depth, depth_mask(depth, 0.1, 10.0), 5)
+    V, has_point = depth_to_points(np.nan_to_num(smooth, nan=0.0), K, 0.1, 10.0)
+    n, ok = normals_from_vertices(V, has_point, 0.05, 2)
+    return DepthFrame(np.array(depth, dtype=np.float64), np.array(K, dtype=np.float64), V, n, ok)
+
+
+def _interleaved_medians(a, b, repeat: int) -> tuple[float, float]:
+    """Median wall times (s) of ``a`` and ``b``, called alternately (A B A B ...) after two
+    warm-up calls each, so that a burst of load hits both."""
+    times: tuple[list, list] = ([], [])
+    for k in range(repeat + 2):
+        for fn, out in ((a, times[0]), (b, times[1])):
+            t0 = time.perf_counter()
+            fn()
+            if k >= 2:
+                out.append(time.perf_counter() - t0)
+    return float(np.median(times[0])), float(np.median(times[1]))
+
+
+def bench_compiled_kernels(repeat: int = 20, seed: int = 0, width: int = 320,
+                           height: int = 240) -> list[BenchResult]:
+    """The compiled loops against the numpy kernels they replace, interleaved in one run.
+
+    Returns ``frame_pair_preparation`` (both :meth:`DepthFrame.from_depth`, ms, against the
+    numpy back-projection and normals) and ``icp_iteration_vs_numpy`` (one iteration, ms,
+    against the same iteration with
+    :func:`~probrob.cooperative.kernels.projective_associate`).
+    """
+    view_a, view_b, _, M0 = synthetic_pair(width, height, seed)
+    views = (view_a, view_b)
+    compiled, numpy_icp = BidirectionalICP(), BidirectionalICP(associate=projective_associate)
+    frames = [DepthFrame.from_depth(v.depth, v.K) for v in views]
+    gens = [np.random.default_rng(seed), np.random.default_rng(seed)]
+
+    def iteration(icp, gen):
+        return icp.update(icp.correspondences(*frames, M0, gen, icp.max_distance), M0)
+
+    pairs = {
+        "frame_pair_preparation": (lambda: [DepthFrame.from_depth(v.depth, v.K) for v in views],
+                                   lambda: [_numpy_frame(v.depth, v.K) for v in views]),
+        "icp_iteration_vs_numpy": (lambda: iteration(compiled, gens[0]),
+                                   lambda: iteration(numpy_icp, gens[1])),
+    }
+    info = {"width": width, "height": height, "n_samples_per_image": compiled.n_samples}
+    out = []
+    for name, (fast, slow) in pairs.items():
+        t_fast, t_slow = _interleaved_medians(fast, slow, repeat)
+        out.append(BenchResult(name, 1e3 * t_fast, "ms", 1e3 * t_slow, "numpy kernels",
+                               t_slow / t_fast, info))
+    return out
 
 
 def convergence_basin(magnitudes=((0.03, 2.0), (0.08, 5.0), (0.15, 10.0)), n_trials: int = 20,

@@ -152,10 +152,40 @@ def bench_estimator_step(rows: int = 100, cols: int = 100, n_components: int = 3
     o = observation_likelihood(space_model.distances(image), ObservationKernel.INVERSE)
     kernel = _median_ms(lambda: belief_step_linear(b, T, o), repeat)
     step = _median_ms(lambda: est.step(Action.FORWARD, image), repeat)
+    log_step = _log_space_step(space, model, space_model)
+    log_space = _median_ms(lambda: log_step(image), repeat)
     info = {"n_states": space.n_states, "n_components": n_components,
             "image_shape": list(image_shape)}
     return [BenchResult("pomdp_estimator_step", step, "ms", kernel, "belief_step_kernel",
-                        kernel / step, info)]
+                        kernel / step, info),
+            BenchResult("pomdp_estimator_step_vs_log_space", step, "ms", log_space,
+                        "log_space_numpy_step", log_space / step, info)]
+
+
+def _log_space_step(space, model, space_model) -> Callable[[np.ndarray], tuple]:
+    """The same step with the belief in log space and numpy passes (the estimators' form
+    before the linear-space kernels): log-space predict and update, the (n, k) difference
+    array for the distances, the normalising belief constructor and the covariance."""
+    from probrob.localization.beliefs import PoseGridBelief
+
+    T = model.matrix(Action.FORWARD)
+    volume = space.cell_size ** 2 * 2 * np.pi / space.n_orientations
+    state = [np.full(space.n_states, -np.log(space.n_states))]
+
+    def step(image: np.ndarray) -> tuple:
+        """(centre of the most probable state, covariance about it, its probability)."""
+        prior = PoseGridBelief(belief_predict(state[0], T), space.centers, volume)
+        diff = space_model.weights - space_model.project(image)
+        d = np.sqrt(np.einsum("ij,ij->i", diff, diff)).astype(np.float64)
+        post = PoseGridBelief(belief_update(prior.log_p, observation_inverse(d)),
+                              space.centers, volume)
+        state[0] = post.log_p
+        i = post.map_index()
+        c = space.centers - space.centers[i]
+        c[:, 2] = (c[:, 2] + np.pi) % (2 * np.pi) - np.pi
+        return space.centers[i], (post.p[:, None] * c).T @ c, float(np.exp(post.log_p[i]))
+
+    return step
 
 
 def run_all() -> list[BenchResult]:

@@ -49,3 +49,16 @@ def test_team_comparison_orders_the_methods():
     assert out["BidirectionalICP"]["translation_error_mm_max"] < 5.0
     assert out["RANSAC only"]["translation_error_mm_mean"] > \
         3 * out["BidirectionalICP"]["translation_error_mm_mean"]
+
+
+def test_compiled_kernels_bench_runs_against_the_same_numpy_frames():
+    from probrob.cooperative.bench import _numpy_frame, bench_compiled_kernels, synthetic_pair
+    from probrob.cooperative.frames import DepthFrame
+
+    view, _, _, _ = synthetic_pair(80, 60)
+    fast, slow = DepthFrame.from_depth(view.depth, view.K), _numpy_frame(view.depth, view.K)
+    for f in ("vertices", "normals", "valid"):
+        assert np.array_equal(getattr(fast, f), getattr(slow, f), equal_nan=True)
+    results = bench_compiled_kernels(repeat=1, width=80, height=60)
+    assert [r.name for r in results] == ["frame_pair_preparation", "icp_iteration_vs_numpy"]
+    assert all(r.value > 0 and r.baseline > 0 for r in results)

@@ -15,9 +15,10 @@ def test_bench_functions_run_and_agree_with_the_loop():
         assert r.ratio == r.baseline / r.value and r.info["n_states"] == 240
     proj = bench.bench_projection(image_shape=(12, 16), n_components=5, n_states=10, repeat=2)
     assert {r.name for r in proj} == {"project_image_pair", "distances_image_pair"}
-    (step,) = bench.bench_estimator_step(rows=4, cols=3, n_components=4, image_shape=(6, 8),
-                                         repeat=2)
+    step, vs_log = bench.bench_estimator_step(rows=4, cols=3, n_components=4,
+                                              image_shape=(6, 8), repeat=2)
     assert step.info["n_states"] == 96 and step.value > 0
+    assert vs_log.name == "pomdp_estimator_step_vs_log_space" and vs_log.baseline > 0
     # the loop baseline computes the same step as the kernel it is timed against
     space, model, log_b, log_o = bench.synthetic_problem(4, 3)
     loop = bench.loop_belief_step(log_b, model.predict_matrix("forward"), log_o)

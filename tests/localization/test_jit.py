@@ -114,3 +114,26 @@ def test_linear_belief_is_the_same_distribution_as_the_log_one(rng):
     assert lin.mass(5) == pytest.approx(ref.mass(5), rel=1e-12)
     with pytest.raises(AttributeError):
         lin.not_an_attribute
+
+
+def test_linear_estimator_step_equals_the_log_space_numpy_step():
+    from probrob.localization import bench
+    from probrob.localization.pomdp import POMDPLocalizer
+    from probrob.localization.states import Action
+
+    space, model, _, _ = bench.synthetic_problem(5, 4)
+    rng = np.random.default_rng(2)
+    n_pix, k = 48, 6
+    V = np.linalg.qr(rng.standard_normal((n_pix, k)))[0].T
+    sm = EigenspaceModel((6, 8), np.zeros(n_pix), V,
+                         0.3 * rng.standard_normal((space.n_states, k)),
+                         np.arange(space.n_states), space.n_states)
+    images = rng.integers(0, 256, (4, 6, 8), dtype=np.uint8)
+    est = POMDPLocalizer(space, model, sm).reset()
+    log_step = bench._log_space_step(space, model, sm)
+    for im in images:                               # four steps, each form on its own belief
+        center, cov, mass = log_step(im)
+        e = est.step(Action.FORWARD, im)
+        np.testing.assert_array_equal(e.state, center)
+        np.testing.assert_allclose(e.cov, cov, rtol=1e-9, atol=1e-14)
+        assert e.info["probability"] == pytest.approx(mass, rel=1e-9)
