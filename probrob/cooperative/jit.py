@@ -170,10 +170,9 @@ def fast_projective_associate(points, normals, vertices, vertex_normals, valid, 
     """:func:`~probrob.cooperative.kernels.projective_associate` with the walk compiled
     (same signature, same results bit for bit on maps whose valid pixels have finite
     vertices, as :class:`~probrob.cooperative.frames.DepthFrame` makes them)."""
-    from probrob.cooperative.kernels import project_points
+    from probrob.cooperative.kernels import accept_matches, project_points
 
     H, W = valid.shape
-    n_pts = len(points)
     u, v = project_points(points, K)
     inside = np.isfinite(u) & (u > -0.5) & (u < W - 0.5) & (v > -0.5) & (v < H - 0.5)
     rows = np.rint(v[inside]).astype(np.intp)
@@ -182,14 +181,5 @@ def fast_projective_associate(points, normals, vertices, vertex_normals, valid, 
     associate_walk(np.ascontiguousarray(points[inside], dtype=np.float64), rows, cols,
                    np.ascontiguousarray(vertices, dtype=np.float64),
                    np.ascontiguousarray(valid, dtype=np.bool_), int(walk_steps), best)
-    index = np.full(n_pts, -1, dtype=np.intp)
-    index[inside] = rows * W + cols
-    d_all = np.full(n_pts, np.inf)
-    d_all[inside] = best
-    distance = np.sqrt(d_all)
-    ok = distance <= max_distance
-    if normals is not None and vertex_normals is not None and max_normal_angle_deg < 180.0:
-        cos_ij = np.einsum("ij,ij->i", normals, vertex_normals.reshape(-1, 3)[np.maximum(index, 0)])
-        with np.errstate(invalid="ignore"):
-            ok &= cos_ij >= np.cos(np.deg2rad(max_normal_angle_deg))
-    return np.where(ok, index, -1), np.where(ok, distance, np.inf)
+    return accept_matches(inside, rows * W + cols, best, normals, vertex_normals, max_distance,
+                          max_normal_angle_deg)

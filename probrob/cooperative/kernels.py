@@ -238,7 +238,6 @@ def projective_associate(points: NDArray[np.float64], normals: NDArray[np.float6
         3-D distance to the match, inf where none.
     """
     H, W = valid.shape
-    n_pts = len(points)
     u, v = project_points(points, K)
     inside = np.isfinite(u) & (u > -0.5) & (u < W - 0.5) & (v > -0.5) & (v < H - 0.5)
     rows = np.rint(v[inside]).astype(np.intp)
@@ -262,10 +261,22 @@ def projective_associate(points: NDArray[np.float64], normals: NDArray[np.float6
         active = active[k != 0]                      # the centre was nearest: stop there
         if active.size == 0:
             break
-    index = np.full(n_pts, -1, dtype=np.intp)
-    index[inside] = rows * W + cols
-    d_all = np.full(n_pts, np.inf)
-    d_all[inside] = best
+    return accept_matches(inside, rows * W + cols, best, normals, vertex_normals,
+                          max_distance, max_normal_angle_deg)
+
+
+def accept_matches(inside: NDArray[np.bool_], pixel: NDArray[np.intp], d2: NDArray[np.float64],
+                   normals: NDArray[np.float64] | None,
+                   vertex_normals: NDArray[np.float64] | None, max_distance: float,
+                   max_normal_angle_deg: float) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
+    """The rejections of :func:`projective_associate` after the walk: the flat pixels
+    ``pixel`` and squared distances ``d2`` of the points ``inside`` the image, kept where
+    the distance is at most ``max_distance`` and the normals differ by at most
+    ``max_normal_angle_deg``; -1 and inf elsewhere."""
+    index = np.full(len(inside), -1, dtype=np.intp)
+    index[inside] = pixel
+    d_all = np.full(len(inside), np.inf)
+    d_all[inside] = d2
     distance = np.sqrt(d_all)
     ok = distance <= max_distance
     if normals is not None and vertex_normals is not None and max_normal_angle_deg < 180.0:

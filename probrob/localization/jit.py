@@ -108,7 +108,9 @@ def eigenspace_distances(W, w, out):
     The sum of squares is added in the order of numpy's ``einsum("ij,ij->i", diff, diff)``
     for float32 (its SSE loop: four lanes, lane ``l`` summing the components ``l, l + 4,
     ...``, a block of 16 added highest quarter first, then ``(l0 + l1) + (l2 + l3)``), so
-    the distances equal the numpy form's bit for bit; a test holds the two together.
+    the distances equal the numpy form's bit for bit where numpy's einsum is that loop
+    (x86-64 wheels, whose baseline is SSE; an FMA or NEON build rounds differently at 1e-7);
+    a test holds the two together.
     """
     n, k = W.shape
     k16 = k - k % 16

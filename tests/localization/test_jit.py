@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import platform
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -96,6 +98,8 @@ def test_eigenspace_distances_equal_the_numpy_form(rng, k):
     np.testing.assert_allclose(model.distances_from_weights(w), ref, rtol=1e-6)
     loop = [np.sqrt(sum(float(x) ** 2 for x in row)) for row in diff]   # float64 loop
     np.testing.assert_allclose(model.distances_from_weights(w), loop, rtol=1e-6)
+    if platform.machine().lower() in ("x86_64", "amd64"):    # numpy's SSE einsum: same bits
+        np.testing.assert_array_equal(model.distances_from_weights(w), ref)
 
 
 def test_linear_belief_is_the_same_distribution_as_the_log_one(rng):
