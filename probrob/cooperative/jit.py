@@ -8,7 +8,8 @@ gathers; these loops visit each pixel or each sample once:
 * :func:`points_into` -- :func:`~probrob.cooperative.kernels.depth_to_points`;
 * :func:`normals_into` -- :func:`~probrob.cooperative.kernels.normals_from_vertices`;
 * :func:`associate_walk` -- the "project and walk" of
-  :func:`~probrob.cooperative.kernels.projective_associate` after the projection.
+  :func:`~probrob.cooperative.kernels.projective_associate` after the projection, and
+  :func:`associate_points` -- the whole association (projection, walk, rejections) per point.
 
 Both compute every value with the numpy form's operations in the same order (a 3-vector's
 dot product as numpy's ``einsum`` adds it: ``(a0 b0 + a2 b2) + a1 b1``), no fast-math, so
@@ -20,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["points_into", "normals_into", "associate_walk", "fast_depth_to_points",
+__all__ = ["points_into", "normals_into", "associate_walk", "associate_points", "fast_depth_to_points",
            "fast_normals_from_vertices", "fast_projective_associate"]
 
 _OPTS = dict(nogil=True, cache=True, boundscheck=False, error_model="numpy")
@@ -135,6 +136,40 @@ def associate_walk(x, rows, cols, vertices, valid, walk_steps, best):
         best[m] = d_best
 
 
+@njit(**_OPTS)
+def associate_points(x, fx, fy, cx, cy, vertices, valid, walk_steps, max_distance,
+                     test_normals, min_cos, nx, vertex_normals, index, distance):
+    """Project, walk and accept, per point: the whole of
+    :func:`~probrob.cooperative.kernels.projective_associate` (its projection
+    ``u = f_x x / z + c_x``, rounding half to even, the walk of :func:`associate_walk` and
+    :func:`~probrob.cooperative.kernels.accept_matches`), into ``index`` and ``distance``."""
+    H, W = valid.shape
+    rc = np.empty(1, dtype=np.intp)
+    cc = np.empty(1, dtype=np.intp)
+    best = np.empty(1)
+    for m in range(x.shape[0]):
+        index[m], distance[m] = -1, np.inf
+        z = x[m, 2]
+        zi = 1.0 / z if z > 0 else np.nan
+        u = fx * x[m, 0] * zi + cx
+        v = fy * x[m, 1] * zi + cy
+        if not (np.isfinite(u) and u > -0.5 and u < W - 0.5 and v > -0.5 and v < H - 0.5):
+            continue
+        rc[0], cc[0] = np.intp(np.rint(v)), np.intp(np.rint(u))
+        associate_walk(x[m:m + 1], rc, cc, vertices, valid, walk_steps, best)
+        d = np.sqrt(best[0])
+        if not d <= max_distance:
+            continue
+        k = rc[0] * W + cc[0]
+        if test_normals:
+            r, c = rc[0], cc[0]
+            cos = _dot3(nx[m, 0], nx[m, 1], nx[m, 2], vertex_normals[r, c, 0],
+                        vertex_normals[r, c, 1], vertex_normals[r, c, 2])
+            if not cos >= min_cos:
+                continue
+        index[m], distance[m] = k, d
+
+
 def fast_depth_to_points(depth, K, min_depth: float = 1e-3, max_depth: float = np.inf):
     """:func:`~probrob.cooperative.kernels.depth_to_points` in one compiled pass (same
     arguments, same results bit for bit)."""
@@ -167,19 +202,21 @@ def fast_normals_from_vertices(vertices, valid, max_depth_jump: float = 0.05, st
 def fast_projective_associate(points, normals, vertices, vertex_normals, valid, K, *,
                               max_distance: float, max_normal_angle_deg: float = 180.0,
                               walk_steps: int = 3):
-    """:func:`~probrob.cooperative.kernels.projective_associate` with the walk compiled
-    (same signature, same results bit for bit on maps whose valid pixels have finite
-    vertices, as :class:`~probrob.cooperative.frames.DepthFrame` makes them)."""
-    from probrob.cooperative.kernels import accept_matches, project_points
+    """:func:`~probrob.cooperative.kernels.projective_associate` in one compiled pass (same
+    signature, same results bit for bit on maps whose valid pixels have finite vertices, as
+    :class:`~probrob.cooperative.frames.DepthFrame` makes them)."""
+    from probrob.geometry.camera import intrinsics_parts
 
-    H, W = valid.shape
-    u, v = project_points(points, K)
-    inside = np.isfinite(u) & (u > -0.5) & (u < W - 0.5) & (v > -0.5) & (v < H - 0.5)
-    rows = np.rint(v[inside]).astype(np.intp)
-    cols = np.rint(u[inside]).astype(np.intp)
-    best = np.empty(rows.size)
-    associate_walk(np.ascontiguousarray(points[inside], dtype=np.float64), rows, cols,
-                   np.ascontiguousarray(vertices, dtype=np.float64),
-                   np.ascontiguousarray(valid, dtype=np.bool_), int(walk_steps), best)
-    return accept_matches(inside, rows * W + cols, best, normals, vertex_normals, max_distance,
-                          max_normal_angle_deg)
+    fx, fy, cx, cy = intrinsics_parts(K)
+    x = np.ascontiguousarray(points, dtype=np.float64)
+    test_normals = (normals is not None and vertex_normals is not None
+                    and max_normal_angle_deg < 180.0)
+    nx = np.ascontiguousarray(normals if test_normals else x[:0], dtype=np.float64)
+    vn = np.ascontiguousarray(vertex_normals if test_normals else vertices, dtype=np.float64)
+    index = np.empty(len(x), dtype=np.intp)
+    distance = np.empty(len(x))
+    associate_points(x, fx, fy, cx, cy, np.ascontiguousarray(vertices, dtype=np.float64),
+                     np.ascontiguousarray(valid, dtype=np.bool_), int(walk_steps),
+                     float(max_distance), test_normals,
+                     float(np.cos(np.deg2rad(max_normal_angle_deg))), nx, vn, index, distance)
+    return index, distance
