@@ -89,8 +89,9 @@ def bench_belief_step(rows: int = 100, cols: int = 100, repeat: int = 30,
     loop_ms = _median_ms(lambda: loop_belief_step(log_b, TT, log_o, sample), 3, 1) * n / sample.size
     b = np.exp(log_b - log_b.max())
     o = np.exp(log_o - log_o.max())
+    fast = model.fast_matrix(Action.FORWARD)            # what the estimators multiply by
     cases = {
-        "belief_step_linear": lambda: belief_step_linear(b, T, o),
+        "belief_step_linear": lambda: belief_step_linear(b, fast, o),
         "belief_step_fused": lambda: belief_step(log_b, T, log_o),
         "belief_predict_update": lambda: belief_update(belief_predict(log_b, T), log_o),
         "sparse_matvec_only": lambda: TT @ b,
@@ -150,7 +151,8 @@ def bench_estimator_step(rows: int = 100, cols: int = 100, n_components: int = 3
     T = model.matrix(Action.FORWARD)
     b = np.exp(log_b - log_b.max())
     o = observation_likelihood(space_model.distances(image), ObservationKernel.INVERSE)
-    kernel = _median_ms(lambda: belief_step_linear(b, T, o), repeat)
+    fast = model.fast_matrix(Action.FORWARD)
+    kernel = _median_ms(lambda: belief_step_linear(b, fast, o), repeat)
     step = _median_ms(lambda: est.step(Action.FORWARD, image), repeat)
     log_step = _log_space_step(space, model, space_model)
     log_space = _median_ms(lambda: log_step(image), repeat)

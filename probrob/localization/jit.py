@@ -11,6 +11,8 @@ transcendentals are vectorised for AVX-512 only). These loops do the step in lin
   ``T_a`` (row ``s'`` = where the move starts), the loop of scipy's CSC matrix-vector
   product: for each ``s'`` in order, ``out[s] += T_a[s', s] b[s']``. The sums are therefore
   added in the same order as ``T_a.T @ b``, bit for bit.
+* :func:`ell_matvec` -- the same product from the ELLPACK form of
+  :class:`~probrob.localization.ell.EllMatrix` (fixed-width rows, the same order).
 * :func:`scale_normalise` -- ``out *= o`` (optional), the sum, and ``out /= sum``.
 * :func:`inverse_likelihood` -- ``O = 1 / max(d, d_min)`` with the checks of
   :func:`~probrob.localization.kernels.observation_inverse` (NaN and negative distances
@@ -30,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["scatter_matvec", "scale_normalise", "inverse_likelihood", "eigenspace_distances",
+__all__ = ["scatter_matvec", "ell_matvec", "scale_normalise", "inverse_likelihood", "eigenspace_distances",
            "weighted_pose_cov"]
 
 _OPTS = dict(nogil=True, cache=True, boundscheck=False, error_model="numpy")
@@ -50,6 +52,25 @@ def scatter_matvec(indptr, indices, data, b, out):
             continue
         for k in range(indptr[s0], indptr[s0 + 1]):
             out[indices[k]] += data[k] * bs
+    return out
+
+
+@njit(**_OPTS)
+def ell_matvec(indices, data, b, out):
+    """``out[s] = sum_j data[s, j] b[indices[s, j]]`` for an (n, w) ELLPACK matrix, ``w`` a
+    multiple of 6, each row added from ``j = 0`` in order (six terms unrolled per block, so
+    that consecutive rows' addition chains overlap)."""
+    w = indices.shape[1]
+    for s in range(out.size):
+        acc = 0.0
+        for j in range(0, w, 6):
+            acc += data[s, j] * b[indices[s, j]]
+            acc += data[s, j + 1] * b[indices[s, j + 1]]
+            acc += data[s, j + 2] * b[indices[s, j + 2]]
+            acc += data[s, j + 3] * b[indices[s, j + 3]]
+            acc += data[s, j + 4] * b[indices[s, j + 4]]
+            acc += data[s, j + 5] * b[indices[s, j + 5]]
+        out[s] = acc
     return out
 
 

@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import minimize_scalar
 from scipy.special import logsumexp
 
+from probrob.localization.ell import EllMatrix
 from probrob.localization.jit import inverse_likelihood, scale_normalise, scatter_matvec
 
 
@@ -265,8 +266,11 @@ def belief_step(log_belief: ArrayLike, T_a: sp.spmatrix, log_likelihood: ArrayLi
 
 
 def _scatter(T_a, b: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``T_a^T b`` (sum_{s'} T(s, s', a) b(s')): the compiled loop on a CSR ``T_a``, in the
-    order of scipy's ``T_a.T @ b`` (bit for bit); any other matrix through scipy/numpy."""
+    """``T_a^T b`` (sum_{s'} T(s, s', a) b(s')): the compiled loop on a CSR ``T_a`` or its
+    :class:`~probrob.localization.ell.EllMatrix`, in the order of scipy's ``T_a.T @ b``
+    (bit for bit); any other matrix through scipy/numpy."""
+    if isinstance(T_a, EllMatrix):
+        return T_a.transposed_matvec(b)
     if sp.issparse(T_a) and T_a.format == "csr" and T_a.dtype == np.float64:
         return scatter_matvec(T_a.indptr, T_a.indices, T_a.data, b, np.empty(T_a.shape[1]))
     return np.asarray(T_a.T @ b, dtype=np.float64).reshape(-1)
@@ -276,8 +280,9 @@ def _check_linear(belief: ArrayLike, T_a, name: str) -> NDArray[np.float64]:
     b = np.ascontiguousarray(belief, dtype=np.float64)
     if b.ndim != 1 or b.size == 0 or T_a.shape != (b.size, b.size):
         raise ValueError(f"{name}: expected a vector of shape ({T_a.shape[0]},), got {b.shape}")
-    if not b.min() >= 0:                      # also False for NaN
-        raise ValueError(f"{name}: expected non-negative probabilities, got min {b.min()}")
+    if not (b.min() >= 0 and b.max() < np.inf):          # also False for NaN
+        raise ValueError(f"{name}: expected finite non-negative probabilities, got range "
+                         f"[{b.min()}, {b.max()}]")
     return b
 
 

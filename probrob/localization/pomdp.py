@@ -16,6 +16,7 @@ import numpy as np
 
 from probrob.localization._base import CameraImages, GridLocalizer
 from probrob.localization.beliefs import PoseGridBelief
+from probrob.localization.jit import scale_normalise
 from probrob.localization.kernels import (ObservationKernel, belief_predict_linear,
                                           observation_likelihood)
 from probrob.localization.space_model import EigenspaceModel
@@ -61,7 +62,7 @@ class POMDPLocalizer(GridLocalizer):
         return super()._reset(prior, rng)
 
     def _predict(self, control: Any) -> PoseGridBelief:
-        T = self.transitions.matrix(self._action(control))
+        T = self.transitions.fast_matrix(self._action(control))
         return self._belief_from_p(belief_predict_linear(self.belief_.p, T))  # sum_{s'} T B
 
     def _likelihood(self, observation: Any) -> np.ndarray:
@@ -72,12 +73,10 @@ class POMDPLocalizer(GridLocalizer):
 
     def _update(self, observation: Any) -> PoseGridBelief:
         o = self._likelihood(observation)                               # O(s)
-        p = self.belief_.p
-        post = p * o                                                    # O(s) prior(s)
-        total = post.sum()
-        if not total > 0:
+        post = np.array(self.belief_.p)
+        if not scale_normalise(post, o, True) > 0:                      # K O(s) prior(s)
             raise ValueError("observation: zero likelihood for every state the prior allows")
-        return self._belief_from_p(post / total)                        # * K
+        return self._belief_from_p(post)
 
 
 class TwoCameraPOMDPLocalizer(POMDPLocalizer):

@@ -24,6 +24,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
+from probrob.localization.ell import EllMatrix
 from probrob.localization.states import ACTIONS, Action, GridStateSpace
 
 _FORMAT = "probrob.localization.TransitionModel/1"
@@ -77,6 +78,7 @@ class TransitionModel:
                                                  for c in self.counts))
         # T_a transposed, as CSR, for the prediction sum_{s'} T(s, s', a) B(s'):
         object.__setattr__(self, "_predict_matrices", tuple(m.T.tocsr() for m in mats))
+        object.__setattr__(self, "_ell", tuple(EllMatrix.from_matrix(m) for m in mats))
 
     def __repr__(self) -> str:
         return (f"TransitionModel(n_states={self.state_space.n_states}, alpha={self.alpha}, "
@@ -93,6 +95,13 @@ class TransitionModel:
     def matrix(self, action: Action | str) -> sp.csr_matrix:
         """``T_a[s, s'] = T[s' | s, a]``, shape (n_states, n_states)."""
         return self.matrices[ACTIONS.index(Action.parse(action, "action"))]
+
+    def fast_matrix(self, action: Action | str) -> "EllMatrix | sp.csr_matrix":
+        """:meth:`matrix` in the form of the fastest product: its
+        :class:`~probrob.localization.ell.EllMatrix` where the rows allow it, else the CSR
+        matrix itself (the linear-space kernels take either, with the same result)."""
+        i = ACTIONS.index(Action.parse(action, "action"))
+        return self.matrices[i] if self._ell[i] is None else self._ell[i]
 
     def predict_matrix(self, action: Action | str) -> sp.csr_matrix:
         """The transpose of :meth:`matrix` as CSR: ``(T_a^T @ b)[s] = sum_s' T[s|s',a] b[s']``."""

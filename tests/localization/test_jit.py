@@ -141,3 +141,33 @@ def test_linear_estimator_step_equals_the_log_space_numpy_step():
         np.testing.assert_array_equal(e.state, center)
         np.testing.assert_allclose(e.cov, cov, rtol=1e-9, atol=1e-14)
         assert e.info["probability"] == pytest.approx(mass, rel=1e-9)
+
+
+def test_ell_product_equals_scipy_bit_for_bit(rng):
+    from probrob.localization.ell import EllMatrix
+
+    n = 40
+    T = np.zeros((n, n))
+    for s, k in ((s, k) for s in range(n) for k in (-1, 0, 2, 5)):      # a band, wrapped
+        T[s, (s + k) % n] = rng.random() + 0.1
+    T[7, :] = 0.0
+    T[7, 7] = 1.0                                                       # a shorter row
+    m = sp.csr_matrix(T / T.sum(axis=1, keepdims=True))
+    ell = EllMatrix.from_matrix(m)
+    assert ell is not None and ell.indices.shape[1] % 6 == 0
+    b = rng.dirichlet(np.ones(n))
+    assert np.array_equal(ell.transposed_matvec(b), m.T @ b)
+    o = rng.uniform(0.1, 2.0, n)
+    assert np.array_equal(belief_step_linear(b, ell, o), belief_step_linear(b, m, o))
+    assert EllMatrix.from_matrix(sp.csr_matrix(rng.random((20, 20)))) is None   # rows of 20
+
+
+def test_transition_model_fast_matrix_is_the_same_matrix():
+    from probrob.localization.bench import synthetic_problem
+
+    space, model, _, _ = synthetic_problem(4, 5)
+    b = np.random.default_rng(1).dirichlet(np.ones(space.n_states))
+    for a in ("forward", "turn_left", "turn_right"):
+        fast = model.fast_matrix(a)
+        assert not sp.issparse(fast)
+        assert np.array_equal(fast.transposed_matvec(b), model.matrix(a).T @ b)
