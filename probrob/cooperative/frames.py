@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -87,6 +88,13 @@ class DepthFrame:
     def shape(self) -> tuple[int, int]:
         """``(H, W)``."""
         return self.valid.shape
+
+    @cached_property
+    def valid_pixels(self) -> NDArray[np.intp]:
+        """Flat indices of the usable pixels, ``np.flatnonzero(valid)`` (computed once)."""
+        i = np.flatnonzero(self.valid)
+        i.setflags(write=False)
+        return i
 
     @property
     def n_valid(self) -> int:

@@ -22,10 +22,10 @@ from numpy.typing import ArrayLike, NDArray
 from probrob.cooperative.frames import DepthFrame
 from probrob.cooperative.kernels import (bidirectional_weights, free_space_violations,
                                          gauss_newton_step, point_to_plane_jacobian,
-                                         point_to_plane_residuals, point_to_plane_update,
+                                         point_to_plane_residuals,
                                          sample_pixels)
 from probrob.cooperative.jit import fast_projective_associate
-from probrob.core.se3 import check_rigid, invert
+from probrob.core.se3 import check_rigid, exp_se3
 from probrob.core.seeding import RNGLike, as_generator
 
 __all__ = ["ICPReason", "ICPResult", "Correspondences", "ProjectiveICP", "BidirectionalICP",
@@ -129,6 +129,18 @@ class Correspondences:
                                n_samples=sum(c.n_samples for c in parts))
 
 
+def _inverse(M: NDArray) -> NDArray:
+    """M^-1 = [[R', -R' t], [0, 1]] of a pose the loop has kept rigid (checked once at the
+    start, then only multiplied by exp(alpha.G)): :func:`~probrob.core.se3.invert`'s
+    arithmetic, the same bits, without its rigidity test on every call."""
+    Rt = M[:3, :3].T
+    out = np.zeros((4, 4))
+    out[:3, :3] = Rt
+    out[:3, 3] = -np.einsum("...ij,...j->...i", Rt, M[:3, 3])
+    out[3, 3] = 1.0
+    return out
+
+
 def associate_direction(source: DepthFrame, target: DepthFrame, T_target_source: NDArray,
                         rng: np.random.Generator, *, n_samples: int, max_distance: float,
                         max_normal_angle_deg: float, walk_steps: int,
@@ -142,7 +154,7 @@ def associate_direction(source: DepthFrame, target: DepthFrame, T_target_source:
     Returns the flat source pixels, the flat target pixels (-1 if unmatched) and the
     distances (inf if unmatched), each of shape (n_samples,).
     """
-    i = sample_pixels(source.valid, n_samples, rng)
+    i = sample_pixels(source.valid, n_samples, rng, source.valid_pixels)
     R, t = T_target_source[:3, :3], T_target_source[:3, 3]
     x = np.take(source.vertices.reshape(-1, 3), i, axis=0) @ R.T + t     # M x, target frame
     nx = np.take(source.normals.reshape(-1, 3), i, axis=0) @ R.T
@@ -263,7 +275,7 @@ class ProjectiveICP(ABC):
     def _a_to_b(self, frame_a: DepthFrame, frame_b: DepthFrame, M: NDArray,
                 rng: np.random.Generator, max_distance: float) -> Correspondences:
         """Samples S_a matched in Z_b: C_b = {q_j}, plane of b rotated into a, x = p."""
-        i, j, d = self._direction(frame_a, frame_b, invert(M), rng, max_distance)
+        i, j, d = self._direction(frame_a, frame_b, _inverse(M), rng, max_distance)
         ok = j >= 0
         p = np.take(frame_a.vertices.reshape(-1, 3), i[ok], axis=0)
         q = np.take(frame_b.vertices.reshape(-1, 3), j[ok], axis=0)
@@ -322,7 +334,7 @@ class ProjectiveICP(ABC):
             Drives the sampling (required); same seed, same result.
         """
         M = self._check(frame_a, frame_b, T_init)
-        T0_inv = invert(M)
+        T0_inv = _inverse(M)
         gen = as_generator(rng)
         history: list[float] = []
         best, rising = np.inf, 0
@@ -343,7 +355,7 @@ class ProjectiveICP(ABC):
             M_new = self.update(c, M)
             if M_new is None or not np.all(np.isfinite(M_new)):
                 return fail(ICPReason.DEGENERATE, c)
-            step_t, step_r = self._motion(M_new @ invert(M))
+            step_t, step_r = self._motion(M_new @ _inverse(M))
             M_prev, M = M, M_new
             tot_t, tot_r = self._motion(M @ T0_inv)
             rising = rising + 1 if rms > self.divergence_factor * max(best, 1e-3) else 0
@@ -361,7 +373,7 @@ class ProjectiveICP(ABC):
         """max(f_ab, f_ba): fractions of each view's points (every ``stride``-th pixel) in
         the other camera's free space at M_ab."""
         fractions = []
-        for src, dst, T in ((frame_a, frame_b, invert(M)), (frame_b, frame_a, M)):
+        for src, dst, T in ((frame_a, frame_b, _inverse(M)), (frame_b, frame_a, M)):
             sub = np.zeros(src.shape, dtype=bool)
             sub[::stride, ::stride] = True
             i = np.flatnonzero(src.valid & sub)
@@ -385,19 +397,44 @@ class ProjectiveICP(ABC):
 
 
 class _PointToPlaneGN:
-    """Step 9 as a point-to-plane Gauss-Newton update: M <- exp(sum alpha_k G_k) M."""
+    """Step 9 as a point-to-plane Gauss-Newton update: M <- exp(sum alpha_k G_k) M.
+
+    The loop asks for the residual, the update and the noise test at the same pair (c, M);
+    r, J and alpha are computed once per pair (``_terms``), with the operations of
+    :func:`~probrob.cooperative.kernels.point_to_plane_update`, so the results are the same.
+    """
+
+    def _terms(self, c: Correspondences, M: NDArray) -> dict:
+        memo = getattr(self, "_terms_", None)
+        if memo is not None and memo[0] is c and memo[1] is M:
+            return memo[2]
+        terms = {"r": point_to_plane_residuals(M, c.p, c.q, c.n)}     # r_i = n_i.(M q_i - p_i)
+        self._terms_ = (c, M, terms)
+        return terms
+
+    def _step(self, c: Correspondences, M: NDArray):
+        terms = self._terms(c, M)
+        if "alpha" not in terms:
+            terms["J"] = point_to_plane_jacobian(c.x, c.n)
+            terms["alpha"] = gauss_newton_step(terms["J"], terms["r"], c.w)
+        return terms["r"], terms["J"], terms["alpha"]
+
+    def residual_rms(self, c: Correspondences, M: NDArray) -> float:
+        """Weighted RMS point-to-plane residual sqrt(sum w r^2 / sum w)."""
+        r = self._terms(c, M)["r"]
+        return float(np.sqrt(np.sum(c.w * r * r) / np.sum(c.w)))
 
     def update(self, c: Correspondences, M: NDArray) -> NDArray | None:
-        step = self.gauss_newton_update or point_to_plane_update        # M <- exp(a.G) M
-        return step(M, c.p, c.q, c.n, c.x, c.w)
+        if self.gauss_newton_update is not None:                        # a plugged-in kernel
+            return self.gauss_newton_update(M, c.p, c.q, c.n, c.x, c.w)
+        alpha = self._step(c, M)[2]             # point_to_plane_update, r and J shared
+        return None if alpha is None else exp_se3(alpha) @ M            # M <- exp(a.G) M
 
     def within_noise(self, c: Correspondences, M: NDArray) -> bool:
         """alpha' (J'WJ) alpha / s^2 < convergence_chi2 (the step is within the noise)."""
         if self.convergence_chi2 is None or c.size <= 6:
             return False
-        r = point_to_plane_residuals(M, c.p, c.q, c.n)
-        J = point_to_plane_jacobian(c.x, c.n)
-        alpha = gauss_newton_step(J, r, c.w)
+        r, J, alpha = self._step(c, M)
         if alpha is None:
             return False
         fit = r + J @ alpha                                            # r - J(-alpha)

@@ -172,15 +172,17 @@ def normals_from_vertices(vertices: NDArray[np.float64], valid: NDArray[np.bool_
     return n, ok
 
 
-def sample_pixels(mask: NDArray[np.bool_], n_samples: int, rng: np.random.Generator
-                  ) -> NDArray[np.intp]:
+def sample_pixels(mask: NDArray[np.bool_], n_samples: int, rng: np.random.Generator,
+                  candidates: NDArray[np.intp] | None = None) -> NDArray[np.intp]:
     """Flat indices of ``min(n_samples, mask.sum())`` pixels drawn uniformly without replacement.
 
-    S_a = {x_i | i ~ U(valid pixels of Z_a)}  (Algorithm 1, steps 5-6).
+    S_a = {x_i | i ~ U(valid pixels of Z_a)}  (Algorithm 1, steps 5-6). ``candidates``, if
+    given, is ``np.flatnonzero(mask)`` computed once (a frame's valid pixels).
     """
     if n_samples < 1:
         raise ValueError(f"n_samples: expected a positive integer, got {n_samples}")
-    candidates = np.flatnonzero(mask)
+    if candidates is None:
+        candidates = np.flatnonzero(mask)
     if candidates.size <= n_samples:
         return candidates
     return np.sort(rng.choice(candidates, size=n_samples, replace=False))
