@@ -8,7 +8,7 @@ same iteration with a cKDTree nearest-neighbour association, measured in the sam
 
 from __future__ import annotations
 
-from probrob.bench.runner import BenchmarkResult, register_benchmark
+from probrob.bench.runner import BenchmarkResult, BenchmarkSkipped, register_benchmark
 
 TARGET_MS = 50.0   # 20 Hz
 
@@ -47,3 +47,21 @@ def _compiled(quick: bool, which: str) -> BenchmarkResult:
 
 for _name in ("frame_pair_preparation", "icp_iteration_vs_numpy"):
     register_benchmark("cooperative", _name, lambda quick, _n=_name: _compiled(quick, _n))
+
+
+def _open3d(quick: bool) -> BenchmarkResult:
+    try:
+        import open3d  # noqa: F401
+    except ImportError:
+        raise BenchmarkSkipped("open3d is not installed (pip install open3d: an optional "
+                               "baseline, with wheels for some Pythons and platforms only)") from None
+    from probrob.cooperative.bench import bench_open3d
+
+    size = (160, 120) if quick else (320, 240)
+    r = bench_open3d(repeat=3 if quick else 10, width=size[0], height=size[1])
+    return BenchmarkResult(r.value, "ms", f"Open3D {r.info['open3d_version']} point-to-plane ICP "
+                           "on every valid point, same start", r.baseline,
+                           f"one bidirectional ICP alignment, {size[0]}x{size[1]} depth pair")
+
+
+register_benchmark("cooperative", "icp_alignment_vs_open3d", _open3d)

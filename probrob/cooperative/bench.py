@@ -33,7 +33,7 @@ from probrob.cooperative.team import localize_team
 from probrob.core.se3 import exp_se3, invert
 
 __all__ = ["BenchResult", "synthetic_pair", "kdtree_correspondences", "bench_icp",
-           "bench_compiled_kernels",
+           "bench_compiled_kernels", "bench_open3d",
            "convergence_basin", "team_comparison"]
 
 
@@ -214,6 +214,51 @@ def bench_compiled_kernels(repeat: int = 20, seed: int = 0, width: int = 320,
         out.append(BenchResult(name, 1e3 * t_fast, "ms", 1e3 * t_slow, "numpy kernels",
                                t_slow / t_fast, info))
     return out
+
+
+def bench_open3d(repeat: int = 10, seed: int = 0, width: int = 320, height: int = 240
+                 ) -> BenchResult:
+    """:class:`BidirectionalICP` against Open3D's point-to-plane ICP on the same clouds.
+
+    Open3D (``open3d.pipelines.registration.registration_icp`` with
+    ``TransformationEstimationPointToPlane``) aligns every valid vertex of frame b to every
+    valid vertex of frame a with a's normals, from the same start, the same final
+    correspondence distance and at most the same number of iterations; its KD-tree search
+    and build are inside its time. Raises ``ImportError`` where Open3D is not installed.
+    """
+    import open3d as o3d
+
+    icp = BidirectionalICP()
+    view_a, view_b, M_true, M0 = synthetic_pair(width, height, seed)
+    fa, fb = (DepthFrame.from_depth(v.depth, v.K) for v in (view_a, view_b))
+
+    def cloud(frame: DepthFrame):
+        pc = o3d.geometry.PointCloud()
+        pc.points = o3d.utility.Vector3dVector(frame.vertices[frame.valid])
+        pc.normals = o3d.utility.Vector3dVector(frame.normals[frame.valid])
+        return pc
+
+    source, target = cloud(fb), cloud(fa)                       # x_a = M_ab x_b
+    reg = o3d.pipelines.registration
+    criteria = reg.ICPConvergenceCriteria(max_iteration=icp.max_iterations)
+    results = []
+
+    def open3d_icp():
+        results.append(reg.registration_icp(source, target, icp.max_distance, M0,
+                                            reg.TransformationEstimationPointToPlane(),
+                                            criteria))
+
+    ours, theirs = _interleaved_medians(lambda: icp.align(fa, fb, M0, rng=seed), open3d_icp,
+                                        repeat)
+    own = icp.align(fa, fb, M0, rng=seed)
+    err_mm, err_deg = _errors(own.T, M_true)
+    o3d_mm, o3d_deg = _errors(np.asarray(results[-1].transformation), M_true)
+    info = {"width": width, "height": height, "open3d_version": o3d.__version__,
+            "open3d_points": [len(source.points), len(target.points)],
+            "translation_error_mm": err_mm, "rotation_error_deg": err_deg,
+            "open3d_translation_error_mm": o3d_mm, "open3d_rotation_error_deg": o3d_deg}
+    return BenchResult("icp_alignment_vs_open3d", 1e3 * ours, "ms", 1e3 * theirs,
+                       "open3d point-to-plane ICP", theirs / ours, info)
 
 
 def convergence_basin(magnitudes=((0.03, 2.0), (0.08, 5.0), (0.15, 10.0)), n_trials: int = 20,

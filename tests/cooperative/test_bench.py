@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from probrob.cooperative.bench import bench_icp
 
@@ -62,3 +63,23 @@ def test_compiled_kernels_bench_runs_against_the_same_numpy_frames():
     results = bench_compiled_kernels(repeat=1, width=80, height=60)
     assert [r.name for r in results] == ["frame_pair_preparation", "icp_iteration_vs_numpy"]
     assert all(r.value > 0 and r.baseline > 0 for r in results)
+
+
+def test_open3d_baseline_aligns_the_same_clouds():
+    pytest.importorskip("open3d")
+    from probrob.cooperative.bench import bench_open3d
+
+    r = bench_open3d(repeat=1, width=80, height=60)
+    assert r.name == "icp_alignment_vs_open3d" and r.value > 0 and r.baseline > 0
+    assert r.info["open3d_translation_error_mm"] < 50
+
+
+def test_open3d_benchmark_is_skipped_with_a_reason_where_missing(monkeypatch):
+    import sys
+
+    from probrob.bench.cooperative import _open3d
+    from probrob.bench.runner import BenchmarkSkipped
+
+    monkeypatch.setitem(sys.modules, "open3d", None)           # import open3d fails
+    with pytest.raises(BenchmarkSkipped, match="open3d is not installed"):
+        _open3d(True)
