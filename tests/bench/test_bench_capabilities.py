@@ -30,8 +30,11 @@ def test_loop_baseline_computes_the_fused_kernel():
 
 def test_cooperative_quick_document_shape():
     doc = run_benchmarks("cooperative", quick=True)
-    assert set(doc["benchmarks"]) == {"cooperative.icp_alignment", "cooperative.icp_alignment_with_frames",
-                                      "cooperative.icp_iteration"}
+    assert set(doc["benchmarks"]) | set(doc["skipped"]) == {
+        "cooperative.icp_alignment", "cooperative.icp_alignment_with_frames",
+        "cooperative.icp_iteration", "cooperative.frame_pair_preparation",
+        "cooperative.icp_iteration_vs_numpy", "cooperative.icp_alignment_vs_open3d"}
+    assert set(doc["skipped"]) <= {"cooperative.icp_alignment_vs_open3d"}   # open3d optional
     for entry in doc["benchmarks"].values():
         assert entry["unit"] == "ms" and entry["value"] > 0
 
