@@ -8,17 +8,25 @@ same iteration with a cKDTree nearest-neighbour association, measured in the sam
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 from probrob.bench.runner import BenchmarkResult, BenchmarkSkipped, register_benchmark
 
 TARGET_MS = 50.0   # 20 Hz
 
 
-def _icp(quick: bool, which: str) -> BenchmarkResult:
+@lru_cache(maxsize=2)
+def _icp_results(quick: bool) -> dict:
+    """One run of :func:`bench_icp` per process and size, shared by its three entries."""
     from probrob.cooperative.bench import bench_icp
 
     size = (160, 120) if quick else (320, 240)
-    results = {r.name: r for r in bench_icp(repeat=3 if quick else 20, width=size[0], height=size[1])}
-    r = results[which]
+    return {r.name: r for r in bench_icp(repeat=3 if quick else 20, width=size[0], height=size[1])}
+
+
+def _icp(quick: bool, which: str) -> BenchmarkResult:
+    size = (160, 120) if quick else (320, 240)
+    r = _icp_results(quick)[which]
     shape = f"{size[0]}x{size[1]} depth pair, {r.info['n_samples_per_image']} samples per image"
     if which == "icp_iteration":
         return BenchmarkResult(r.value, "ms", "cKDTree nearest-neighbour association", r.baseline,
@@ -32,13 +40,19 @@ for _name in ("icp_alignment", "icp_alignment_with_frames", "icp_iteration"):
     register_benchmark("cooperative", _name, lambda quick, _n=_name: _icp(quick, _n))
 
 
-def _compiled(quick: bool, which: str) -> BenchmarkResult:
+@lru_cache(maxsize=2)
+def _compiled_results(quick: bool) -> dict:
+    """One run of :func:`bench_compiled_kernels` per process and size, shared by its entries."""
     from probrob.cooperative.bench import bench_compiled_kernels
 
     size = (160, 120) if quick else (320, 240)
-    results = {r.name: r for r in bench_compiled_kernels(repeat=3 if quick else 15,
-                                                         width=size[0], height=size[1])}
-    r = results[which]
+    return {r.name: r for r in bench_compiled_kernels(repeat=3 if quick else 15,
+                                                      width=size[0], height=size[1])}
+
+
+def _compiled(quick: bool, which: str) -> BenchmarkResult:
+    size = (160, 120) if quick else (320, 240)
+    r = _compiled_results(quick)[which]
     what = ("both DepthFrame.from_depth" if which == "frame_pair_preparation"
             else "one ICP iteration")
     return BenchmarkResult(r.value, "ms", "the numpy kernels (same results)", r.baseline,

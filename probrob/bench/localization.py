@@ -11,6 +11,8 @@ POMDP estimator step (image in, estimate out) in at most 3 ms, one image pair in
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 from probrob.bench.runner import BenchmarkResult, register_benchmark
 
 _BASELINES = {
@@ -26,30 +28,47 @@ def _convert(result, size: str) -> BenchmarkResult:
                            result.baseline, f"{result.name}, {size}")
 
 
-def _belief_step(quick: bool, which: str) -> BenchmarkResult:
+@lru_cache(maxsize=2)
+def _belief_step_results(quick: bool) -> tuple:
+    """One run of the belief-step benchmarks per process and size, shared by its entries."""
     from probrob.localization.bench import bench_belief_step
 
     rows = 10 if quick else 100
-    results = bench_belief_step(rows=rows, cols=rows, repeat=3 if quick else 30,
-                                loop_states=200 if quick else 8000)
-    (res,) = [r for r in results if r.name == which]
+    return tuple(bench_belief_step(rows=rows, cols=rows, repeat=3 if quick else 30,
+                                   loop_states=200 if quick else 8000))
+
+
+def _belief_step(quick: bool, which: str) -> BenchmarkResult:
+    rows = 10 if quick else 100
+    (res,) = [r for r in _belief_step_results(quick) if r.name == which]
     return _convert(res, f"{8 * rows * rows} states")
 
 
-def _projection(quick: bool, which: str) -> BenchmarkResult:
+@lru_cache(maxsize=2)
+def _projection_results(quick: bool) -> tuple:
+    """One run of the projection benchmarks per process and size, shared by its entries."""
     from probrob.localization.bench import bench_projection
 
-    results = bench_projection(repeat=5 if quick else 200)
-    (res,) = [r for r in results if r.name == which]
+    return tuple(bench_projection(repeat=5 if quick else 200))
+
+
+def _projection(quick: bool, which: str) -> BenchmarkResult:
+    (res,) = [r for r in _projection_results(quick) if r.name == which]
     return _convert(res, "48x64 images, 30 components, 144 states")
 
 
-def _estimator_step(quick: bool, which: str) -> BenchmarkResult:
+@lru_cache(maxsize=2)
+def _estimator_results(quick: bool) -> tuple:
+    """One run of the estimator-step benchmarks per process and size, shared by its entries."""
     from probrob.localization.bench import bench_estimator_step
 
     rows = 10 if quick else 100
-    results = bench_estimator_step(rows=rows, cols=rows, repeat=3 if quick else 15)
-    (res,) = [r for r in results if r.name == which]
+    return tuple(bench_estimator_step(rows=rows, cols=rows, repeat=3 if quick else 15))
+
+
+def _estimator_step(quick: bool, which: str) -> BenchmarkResult:
+    rows = 10 if quick else 100
+    (res,) = [r for r in _estimator_results(quick) if r.name == which]
     return _convert(res, f"{8 * rows * rows} states")
 
 
