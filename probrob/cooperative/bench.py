@@ -12,13 +12,12 @@ Each function returns :class:`BenchResult` records and neither prints nor assert
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 from scipy.spatial import cKDTree
 
 from probrob.core.benchmarking import NamedBenchResult as BenchResult
-from probrob.core.benchmarking import median_seconds
+from probrob.core.benchmarking import interleaved_medians, median_seconds
 from probrob.cooperative.frames import DepthFrame
 from probrob.cooperative.icp import BidirectionalICP, Correspondences, ForwardICP, ICPResult
 from probrob.cooperative.point_to_point import PointToPointICP
@@ -170,19 +169,6 @@ def _numpy_frame(depth: np.ndarray, K: np.ndarray) -> DepthFrame:
     return DepthFrame(np.array(depth, dtype=np.float64), np.array(K, dtype=np.float64), V, n, ok)
 
 
-def _interleaved_medians(a, b, repeat: int) -> tuple[float, float]:
-    """Median wall times (s) of ``a`` and ``b``, called alternately (A B A B ...) after two
-    warm-up calls each, so that a burst of load hits both."""
-    times: tuple[list, list] = ([], [])
-    for k in range(repeat + 2):
-        for fn, out in ((a, times[0]), (b, times[1])):
-            t0 = time.perf_counter()
-            fn()
-            if k >= 2:
-                out.append(time.perf_counter() - t0)
-    return float(np.median(times[0])), float(np.median(times[1]))
-
-
 def bench_compiled_kernels(repeat: int = 20, seed: int = 0, width: int = 320,
                            height: int = 240) -> list[BenchResult]:
     """The compiled loops against the numpy kernels they replace, interleaved in one run.
@@ -210,9 +196,11 @@ def bench_compiled_kernels(repeat: int = 20, seed: int = 0, width: int = 320,
     info = {"width": width, "height": height, "n_samples_per_image": compiled.n_samples}
     out = []
     for name, (fast, slow) in pairs.items():
-        t_fast, t_slow = _interleaved_medians(fast, slow, repeat)
-        out.append(BenchResult(name, 1e3 * t_fast, "ms", 1e3 * t_slow, "numpy kernels",
-                               t_slow / t_fast, info))
+        t = interleaved_medians(fast, slow, repeat)
+        out.append(BenchResult(name, 1e3 * t["wall"], "ms", 1e3 * t["baseline_wall"],
+                               "numpy kernels", t["baseline_wall"] / t["wall"],
+                               dict(info, cpu_ms=1e3 * t["cpu"],
+                                    baseline_cpu_ms=1e3 * t["baseline_cpu"])))
     return out
 
 
@@ -248,15 +236,16 @@ def bench_open3d(repeat: int = 10, seed: int = 0, width: int = 320, height: int 
                                             reg.TransformationEstimationPointToPlane(),
                                             criteria))
 
-    ours, theirs = _interleaved_medians(lambda: icp.align(fa, fb, M0, rng=seed), open3d_icp,
-                                        repeat)
+    t = interleaved_medians(lambda: icp.align(fa, fb, M0, rng=seed), open3d_icp, repeat)
+    ours, theirs = t["wall"], t["baseline_wall"]
     own = icp.align(fa, fb, M0, rng=seed)
     err_mm, err_deg = _errors(own.T, M_true)
     o3d_mm, o3d_deg = _errors(np.asarray(results[-1].transformation), M_true)
     info = {"width": width, "height": height, "open3d_version": o3d.__version__,
             "open3d_points": [len(source.points), len(target.points)],
             "translation_error_mm": err_mm, "rotation_error_deg": err_deg,
-            "open3d_translation_error_mm": o3d_mm, "open3d_rotation_error_deg": o3d_deg}
+            "open3d_translation_error_mm": o3d_mm, "open3d_rotation_error_deg": o3d_deg,
+            "cpu_ms": 1e3 * t["cpu"], "baseline_cpu_ms": 1e3 * t["baseline_cpu"]}
     return BenchResult("icp_alignment_vs_open3d", 1e3 * ours, "ms", 1e3 * theirs,
                        "open3d point-to-plane ICP", theirs / ours, info)
 

@@ -115,3 +115,21 @@ def median_seconds(fn: Callable[[], object], repeat: int, warmup: int = 2) -> fl
         fn()
         times.append(time.perf_counter() - t0)
     return float(statistics.median(times))
+
+
+def interleaved_medians(fn: Callable[[], object], baseline: Callable[[], object], repeat: int,
+                        warmup: int = 2) -> dict[str, float]:
+    """Medians (seconds) of ``fn`` and ``baseline`` called alternately (A B A B ...), so that
+    a burst of load on a shared machine hits both: wall time (``perf_counter``) and CPU time
+    of the process (``process_time``, far less disturbed by other jobs for single-threaded
+    code). Keys ``wall``, ``cpu``, ``baseline_wall``, ``baseline_cpu``."""
+    samples: dict[str, list[float]] = {"wall": [], "cpu": [], "baseline_wall": [],
+                                       "baseline_cpu": []}
+    for k in range(warmup + repeat):
+        for f, tag in ((fn, ""), (baseline, "baseline_")):
+            t0, c0 = time.perf_counter(), time.process_time()
+            f()
+            if k >= warmup:
+                samples[tag + "wall"].append(time.perf_counter() - t0)
+                samples[tag + "cpu"].append(time.process_time() - c0)
+    return {key: float(statistics.median(v)) for key, v in samples.items()}

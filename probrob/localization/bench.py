@@ -24,7 +24,7 @@ import scipy.sparse as sp
 from sklearn.decomposition import PCA
 
 from probrob.core.benchmarking import NamedBenchResult as BenchResult
-from probrob.core.benchmarking import median_seconds
+from probrob.core.benchmarking import interleaved_medians, median_seconds
 from probrob.localization.executor import NoisyGridExecutor
 from probrob.localization.kernels import (ObservationKernel, belief_predict, belief_step,
                                           belief_step_linear, belief_update,
@@ -155,13 +155,16 @@ def bench_estimator_step(rows: int = 100, cols: int = 100, n_components: int = 3
     kernel = _median_ms(lambda: belief_step_linear(b, fast, o), repeat)
     step = _median_ms(lambda: est.step(Action.FORWARD, image), repeat)
     log_step = _log_space_step(space, model, space_model)
-    log_space = _median_ms(lambda: log_step(image), repeat)
+    ab = interleaved_medians(lambda: est.step(Action.FORWARD, image), lambda: log_step(image),
+                             repeat)
     info = {"n_states": space.n_states, "n_components": n_components,
             "image_shape": list(image_shape)}
     return [BenchResult("pomdp_estimator_step", step, "ms", kernel, "belief_step_kernel",
                         kernel / step, info),
-            BenchResult("pomdp_estimator_step_vs_log_space", step, "ms", log_space,
-                        "log_space_numpy_step", log_space / step, info)]
+            BenchResult("pomdp_estimator_step_vs_log_space", 1e3 * ab["wall"], "ms",
+                        1e3 * ab["baseline_wall"], "log_space_numpy_step",
+                        ab["baseline_wall"] / ab["wall"],
+                        dict(info, cpu_ms=1e3 * ab["cpu"], baseline_cpu_ms=1e3 * ab["baseline_cpu"]))]
 
 
 def _log_space_step(space, model, space_model) -> Callable[[np.ndarray], tuple]:

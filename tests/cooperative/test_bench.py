@@ -83,3 +83,16 @@ def test_open3d_benchmark_is_skipped_with_a_reason_where_missing(monkeypatch):
     monkeypatch.setitem(sys.modules, "open3d", None)           # import open3d fails
     with pytest.raises(BenchmarkSkipped, match="open3d is not installed"):
         _open3d(True)
+
+
+def test_interleaved_medians_alternate_and_report_wall_and_cpu():
+    import time
+
+    from probrob.core.benchmarking import interleaved_medians
+
+    calls = []
+    t = interleaved_medians(lambda: calls.append("a"),
+                            lambda: (calls.append("b"), time.sleep(0.002)), repeat=3, warmup=1)
+    assert calls == ["a", "b"] * 4                           # alternating, warm-up included
+    assert set(t) == {"wall", "cpu", "baseline_wall", "baseline_cpu"}
+    assert t["baseline_wall"] >= 0.002 > t["wall"] and t["baseline_cpu"] < 0.002
