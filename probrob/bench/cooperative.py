@@ -1,9 +1,11 @@
 """``probrob bench cooperative``: one bidirectional ICP alignment of a 320x240 depth pair.
 
-Wraps :func:`probrob.cooperative.bench.bench_icp` (which stays free of this layer). The
-alignment is reported in ms against the issue's target of 20 Hz (50 ms, so the ratio is how
-many times faster than the target); one iteration with projective association against the
-same iteration with a cKDTree nearest-neighbour association, measured in the same run.
+Wraps :mod:`probrob.cooperative.bench` (which stays free of this layer). The alignment is
+reported in ms against its target of 20 Hz (50 ms), the alignment including both frames'
+preparation against 50 Hz (20 ms), so the ratio is how many times faster than the target;
+one iteration with projective association against the same iteration with a cKDTree
+nearest-neighbour association; the frames and the iteration against the numpy kernels the
+compiled loops replace; one alignment against Open3D's point-to-plane ICP (where installed).
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ from functools import lru_cache
 
 from probrob.bench.runner import BenchmarkResult, BenchmarkSkipped, register_benchmark
 
-TARGET_MS = 50.0   # 20 Hz
+TARGET_MS = {"icp_alignment": 50.0, "icp_alignment_with_frames": 20.0}   # 20 Hz, 50 Hz
 
 
 @lru_cache(maxsize=2)
@@ -31,9 +33,9 @@ def _icp(quick: bool, which: str) -> BenchmarkResult:
     if which == "icp_iteration":
         return BenchmarkResult(r.value, "ms", "cKDTree nearest-neighbour association", r.baseline,
                                f"one ICP iteration, projective association, {shape}")
-    ms = 1e3 / r.value
-    return BenchmarkResult(ms, "ms", "the 20 Hz target (50 ms)", TARGET_MS,
-                           f"{which}: one bidirectional ICP alignment, {shape}")
+    ms, target = 1e3 / r.value, TARGET_MS[which]
+    return BenchmarkResult(ms, "ms", f"the {1e3 / target:.0f} Hz target ({target:.0f} ms)",
+                           target, f"{which}: one bidirectional ICP alignment, {shape}")
 
 
 for _name in ("icp_alignment", "icp_alignment_with_frames", "icp_iteration"):

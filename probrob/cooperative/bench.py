@@ -103,9 +103,9 @@ def bench_icp(repeat: int = 20, seed: int = 0, width: int = 320, height: int = 2
 
     Returns three results: ``icp_alignment`` (Hz, frames prepared; target 20 Hz),
     ``icp_alignment_with_frames`` (Hz, including :meth:`DepthFrame.from_depth` of both
-    images) and ``icp_iteration`` (ms, projective association against KD-tree association,
-    both followed by the same Gauss-Newton step; the KD-tree build, once per alignment, is
-    in ``info``).
+    images; target 50 Hz) and ``icp_iteration`` (ms, projective association against KD-tree
+    association, both followed by the same Gauss-Newton step; the KD-tree build, once per
+    alignment, is in ``info``).
     """
     icp = BidirectionalICP() if icp is None else icp
     view_a, view_b, M_true, M0 = synthetic_pair(width, height, seed)
@@ -151,7 +151,7 @@ def bench_icp(repeat: int = 20, seed: int = 0, width: int = 320, height: int = 2
         BenchResult("icp_alignment", 1.0 / t_align, "Hz", np.nan, "target 20 Hz",
                     (1.0 / t_align) / 20.0, dict(info, alignment_ms=1e3 * t_align)),
         BenchResult("icp_alignment_with_frames", 1.0 / (t_align + t_frames), "Hz", np.nan,
-                    "target 20 Hz", (1.0 / (t_align + t_frames)) / 20.0,
+                    "target 50 Hz", (1.0 / (t_align + t_frames)) / 50.0,
                     dict(info, frames_ms=1e3 * t_frames)),
         BenchResult("icp_iteration", 1e3 * t_proj, "ms", 1e3 * t_kd,
                     "cKDTree nearest-neighbour association", t_kd / t_proj,
