@@ -1,4 +1,4 @@
-"""Benchmarks of the localization hot paths, for ``probrob bench localization`` (not wired yet).
+"""Benchmarks of the localization hot paths, for ``probrob bench localization``.
 
 Each function measures one hot path and its baseline in the same run and returns a
 :class:`BenchResult`; the functions print nothing and assert nothing about time.
@@ -24,10 +24,11 @@ import scipy.sparse as sp
 from sklearn.decomposition import PCA
 
 from probrob.core.benchmarking import NamedBenchResult as BenchResult
-from probrob.core.benchmarking import median_seconds
+from probrob.core.benchmarking import interleaved_medians, median_seconds
 from probrob.localization.executor import NoisyGridExecutor
-from probrob.localization.kernels import (belief_predict, belief_step, belief_update,
-                                          observation_inverse)
+from probrob.localization.kernels import (ObservationKernel, belief_predict, belief_step,
+                                          belief_step_linear, belief_update,
+                                          observation_inverse, observation_likelihood)
 from probrob.localization.space_model import EigenspaceModel, normalize_images
 from probrob.localization.states import Action, GridStateSpace
 from probrob.localization.transitions import TransitionModel
@@ -75,7 +76,8 @@ def bench_belief_step(rows: int = 100, cols: int = 100, repeat: int = 30,
                       loop_states: int = 8000, seed: int = 0) -> list[BenchResult]:
     """Sparse predict + update on ``8 * rows * cols`` states against the per-state loop.
 
-    Returns three results: the fused :func:`belief_step`, the two-kernel
+    Returns four results: the linear-space :func:`belief_step_linear` (what the estimators
+    run; target 1 ms on 80,000 states), the log-space :func:`belief_step`, the two-kernel
     :func:`belief_predict` + :func:`belief_update`, and the matrix-vector product alone;
     each with the loop as baseline (timed on ``loop_states`` states and scaled).
     """
@@ -86,7 +88,10 @@ def bench_belief_step(rows: int = 100, cols: int = 100, repeat: int = 30,
     sample = np.random.default_rng(seed).choice(n, size=min(loop_states, n), replace=False)
     loop_ms = _median_ms(lambda: loop_belief_step(log_b, TT, log_o, sample), 3, 1) * n / sample.size
     b = np.exp(log_b - log_b.max())
+    o = np.exp(log_o - log_o.max())
+    fast = model.fast_matrix(Action.FORWARD)            # what the estimators multiply by
     cases = {
+        "belief_step_linear": lambda: belief_step_linear(b, fast, o),
         "belief_step_fused": lambda: belief_step(log_b, T, log_o),
         "belief_predict_update": lambda: belief_update(belief_predict(log_b, T), log_o),
         "sparse_matvec_only": lambda: TT @ b,
@@ -130,7 +135,8 @@ def bench_estimator_step(rows: int = 100, cols: int = 100, n_components: int = 3
                          seed: int = 0) -> list[BenchResult]:
     """The whole :class:`POMDPLocalizer` step (validate, project, distances, predict, update,
     beliefs, estimate) on ``8 * rows * cols`` states with one database vector per state,
-    against the fused kernel :func:`belief_step` alone (the ratio is the overhead factor)."""
+    against the kernel it runs, :func:`belief_step_linear`, alone (the ratio is the overhead
+    factor). Target: 3 ms on 80,000 states."""
     from probrob.localization.pomdp import POMDPLocalizer
 
     space, model, log_b, log_o = synthetic_problem(rows, cols, seed)
@@ -143,12 +149,48 @@ def bench_estimator_step(rows: int = 100, cols: int = 100, n_components: int = 3
     image = rng.integers(0, 256, image_shape, dtype=np.uint8)
     est = POMDPLocalizer(space, model, space_model).reset()
     T = model.matrix(Action.FORWARD)
-    kernel = _median_ms(lambda: belief_step(log_b, T, log_o), repeat)
+    b = np.exp(log_b - log_b.max())
+    o = observation_likelihood(space_model.distances(image), ObservationKernel.INVERSE)
+    fast = model.fast_matrix(Action.FORWARD)
+    kernel = _median_ms(lambda: belief_step_linear(b, fast, o), repeat)
     step = _median_ms(lambda: est.step(Action.FORWARD, image), repeat)
+    log_step = _log_space_step(space, model, space_model)
+    ab = interleaved_medians(lambda: est.step(Action.FORWARD, image), lambda: log_step(image),
+                             repeat)
     info = {"n_states": space.n_states, "n_components": n_components,
             "image_shape": list(image_shape)}
     return [BenchResult("pomdp_estimator_step", step, "ms", kernel, "belief_step_kernel",
-                        kernel / step, info)]
+                        kernel / step, info),
+            BenchResult("pomdp_estimator_step_vs_log_space", 1e3 * ab["wall"], "ms",
+                        1e3 * ab["baseline_wall"], "log_space_numpy_step",
+                        ab["baseline_wall"] / ab["wall"],
+                        dict(info, cpu_ms=1e3 * ab["cpu"], baseline_cpu_ms=1e3 * ab["baseline_cpu"]))]
+
+
+def _log_space_step(space, model, space_model) -> Callable[[np.ndarray], tuple]:
+    """The same step with the belief in log space and numpy passes (the estimators' form
+    before the linear-space kernels): log-space predict and update, the (n, k) difference
+    array for the distances, the normalising belief constructor and the covariance."""
+    from probrob.localization.beliefs import PoseGridBelief
+
+    T = model.matrix(Action.FORWARD)
+    volume = space.cell_size ** 2 * 2 * np.pi / space.n_orientations
+    state = [np.full(space.n_states, -np.log(space.n_states))]
+
+    def step(image: np.ndarray) -> tuple:
+        """(centre of the most probable state, covariance about it, its probability)."""
+        prior = PoseGridBelief(belief_predict(state[0], T), space.centers, volume)
+        diff = space_model.weights - space_model.project(image)
+        d = np.sqrt(np.einsum("ij,ij->i", diff, diff)).astype(np.float64)
+        post = PoseGridBelief(belief_update(prior.log_p, observation_inverse(d)),
+                              space.centers, volume)
+        state[0] = post.log_p
+        i = post.map_index()
+        c = space.centers - space.centers[i]
+        c[:, 2] = (c[:, 2] + np.pi) % (2 * np.pi) - np.pi
+        return space.centers[i], (post.p[:, None] * c).T @ c, float(np.exp(post.log_p[i]))
+
+    return step
 
 
 def run_all() -> list[BenchResult]:
