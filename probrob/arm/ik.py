@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from probrob.arm.kernels import lm_step, matrix_error, matrix_error_jacobian, twist_error
+from probrob.arm.lm_jit import CLIP, IGNORE, RESTART, lm_attempt_matrix
 from probrob.core.seeding import RNGLike, as_generator
 from probrob.geometry.dh import DHTable, _link_frames
 from probrob.geometry.jacobian import jacobian_from_frames
@@ -377,6 +378,19 @@ class MatrixErrorLM(LMSolver):
     def residual(self, T_D, frames):
         return matrix_error(T_D, frames[-1])                         # eq. (2)
 
+    def _attempt(self, T_D, q):
+        """The compiled attempt (:func:`probrob.arm.lm_jit.lm_attempt_matrix`, bit-identical
+        to :meth:`LMSolver._attempt`) unless a subclass writes its own error."""
+        cls = type(self)
+        if cls.residual is not MatrixErrorLM.residual or cls.jacobian is not MatrixErrorLM.jacobian:
+            return super()._attempt(T_D, q)
+        dh = self.dh
+        q, cost, it, outside = lm_attempt_matrix(
+            dh._B, dh.theta_offset, dh.lower, dh.upper, self._mid, T_D, np.asarray(q, np.float64),
+            _MODES[self.joint_limits], self.tolerance ** 2, self.max_iterations, self.lambda_init,
+            self.lambda_factor, self.lambda_max)
+        return q, float(cost), int(it), bool(outside)
+
     def jacobian(self, T_D, frames):
         return matrix_error_jacobian(T_D, frames[-1], jacobian_from_frames(frames))
 
@@ -395,3 +409,6 @@ class TwistErrorLM(LMSolver):
 
     def jacobian(self, T_D, frames):
         return jacobian_from_frames(frames)
+
+
+_MODES = {JointLimits.CLIP: CLIP, JointLimits.RESTART: RESTART, JointLimits.IGNORE: IGNORE}
