@@ -32,6 +32,7 @@ from scipy.spatial.transform import Rotation
 from probrob.core.se3 import check_rigid, compose, invert, pose_to_vector, vector_to_pose
 from probrob.geometry.camera import check_camera_matrix, project_from_pose
 from probrob.recovery.models import PolyhedralModel, symmetry_rotations
+from probrob.recovery.pose_residuals import LineResiduals
 from probrob.recovery.views import project_edges, visible_edges
 
 __all__ = ["PoseResult", "PoseError", "match_lines", "refine_pose", "camera_motion", "pose_error"]
@@ -124,6 +125,8 @@ def match_lines(model: PolyhedralModel, T_camera_object: NDArray[np.float64], K:
 
 
 def _residuals(x, model, K, views, weights_pts):
+    """The residuals of the module docstring at ``x = (t, rotvec)`` (the general path;
+    :class:`~probrob.recovery.pose_residuals.LineResiduals` computes the same numbers fast)."""
     T = vector_to_pose(x)
     out = []
     for (T_ci_c1, edges, segs, w) in views:
@@ -207,7 +210,8 @@ def refine_pose(model: PolyhedralModel, image_lines: ArrayLike, K: ArrayLike, T_
         n = sum(len(v[1]) for v in views)
         if n + (0 if pts is None else len(pts[0])) < 4:
             break
-        result = least_squares(_residuals, x, args=(model, K, views, pts), loss="huber",
+        res = LineResiduals(model.edge_points(), K, views, pts)        # _residuals, fast (same numbers)
+        result = least_squares(res, x, jac=res.jacobian, loss="huber",
                                f_scale=huber_px * np.sqrt(0.5), x_scale="jac", method="trf")
         x = result.x
     n_matches = sum(len(v[1]) for v in views)

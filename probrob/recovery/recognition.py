@@ -46,6 +46,7 @@ from scipy.spatial.transform import Rotation
 
 from probrob.geometry.camera import pixel_rays
 from probrob.recovery.models import PolyhedralModel, symmetry_rotations
+from probrob.recovery.recognition_jit import confidences_views
 from probrob.recovery.views import ModelView, model_views
 
 __all__ = ["Interpretation", "Association", "Hypothesis", "ViewModel", "build_view_model",
@@ -219,14 +220,18 @@ def _confidences(v_mid, v_phi, v_len, img_mid, img_phi, img_len, theta, p: Inter
     return ca * lr[None]
 
 
+def _quick(ca, v_len):
+    """The rotations' scores: sum over model lines of length x best c_a, shape (..., t)."""
+    return (ca.max(axis=-1) * v_len[..., None, :]).sum(axis=-1)                 # best image line each
+
+
 def _labeling(ca, v_len, img_len, v_len_all, img_len_all, p: Interpretation):
     """Best theta of ``ca`` (t, m, n), its one-to-one labeling and the confidence c_i.
 
     ``v_len_all``, ``img_len_all``: the raw lengths the coverages are fractions of.
     Returns (t, rows, cols, c_a of the pairs, c_i).
     """
-    quick = (ca.max(axis=2) * v_len).sum(axis=1)                                # best image line each
-    t = int(np.argmax(quick))
+    t = int(np.argmax(_quick(ca, v_len)))
     cost = np.where(ca[t] >= p.min_confidence, ca[t], 0.0)
     rows, cols = linear_sum_assignment(-cost)                                   # one-to-one labeling
     keep = cost[rows, cols] > 0
@@ -244,19 +249,21 @@ def _view_terms(view: ModelView):
 
 
 def _match_view(view: ModelView, view_terms, lines, img_phi, img_raw, img_frame, theta,
-                p: Interpretation):
+                p: Interpretation, ca=None):
     """One view against the image: (c_i, theta, scale, c_image, c_view, rows, cols, c_a).
 
     First both sides are normalised over all their lines (``view_terms`` from
     :func:`_view_terms`, ``img_frame = _frame(lines)``, both shared by every call on the same
     view / image lines); then, ``p.realign_iterations`` times, over the lines of the current
     labeling only (theta searched within one grid step of the current one), kept while c_i
-    grows.
+    grows. ``ca``: the first pass's c_a when computed already
+    (:func:`~probrob.recovery.recognition_jit.confidences_views`).
     """
     v_raw, v_phi, (v_mid, v_len, c_v, r_v) = view_terms
     i_mid, i_len, c_i, r_i = img_frame
-    t, rows, cols, cas, conf = _labeling(_confidences(v_mid, v_phi, v_len, i_mid, img_phi, i_len, theta, p),
-                                         v_len, i_len, v_raw, img_raw, p)
+    if ca is None:
+        ca = _confidences(v_mid, v_phi, v_len, i_mid, img_phi, i_len, theta, p)
+    t, rows, cols, cas, conf = _labeling(ca, v_len, i_len, v_raw, img_raw, p)
     best = (conf, float(theta[t]), r_i / r_v, c_i, c_v, rows, cols, cas)
     step = np.radians(p.roll_step_deg)
     for _ in range(int(p.realign_iterations)):
@@ -309,6 +316,24 @@ def line_groups(lines: ArrayLike, gap_px: float, max_groups: int = 3) -> list[ND
     return everything + comps[:int(max_groups)]
 
 
+#: views per call of :func:`~probrob.recovery.recognition_jit.confidences_views` (bounds its
+#: output, V x t x m x n)
+_BATCH = 32
+
+
+def _view_batches(views):
+    """The views grouped by their number of lines: (indices, v_mid, v_phi, v_len) stacked."""
+    by_m: dict[int, list[int]] = {}
+    for i, (view, _) in enumerate(views):
+        by_m.setdefault(len(view.lines), []).append(i)
+    out = []
+    for members in by_m.values():
+        terms = [views[i][1] for i in members]
+        out.append((members, np.stack([t[2][0] for t in terms]), np.stack([t[1] for t in terms]),
+                    np.stack([t[2][1] for t in terms])))
+    return out
+
+
 def _same_up_to_symmetry(Ra, Rb, symmetries, max_angle: float) -> bool:
     """Whether rotation ``Ra`` is within ``max_angle`` (rad) of ``Rb S`` for a symmetry S."""
     return bool(np.min(Rotation.from_matrix(Ra @ np.swapaxes(Rb @ symmetries, 1, 2)).magnitude()) < max_angle)
@@ -354,12 +379,21 @@ def generate_hypotheses(image_lines: ArrayLike, K: ArrayLike, view_model: ViewMo
     theta = np.radians(np.arange(0.0, 360.0, params.roll_step_deg))
     candidates = []
     views = [(view, _view_terms(view)) for view in view_model.views if len(view.lines) >= 3]
+    batches = _view_batches(views)
     for group in line_groups(pixels, params.group_gap_px, params.max_groups):
         g_lines = lines[group]
         g_frame = _frame(g_lines)
-        for view, terms in views:
+        first = [None] * len(views)                         # the first pass, a batch of views at a time
+        for members, v_mid, v_phi, v_len in batches:
+            for lo in range(0, len(members), _BATCH):
+                ca = confidences_views(v_mid[lo:lo + _BATCH], v_phi[lo:lo + _BATCH], v_len[lo:lo + _BATCH],
+                                       g_frame[0], img_phi[group], g_frame[1], theta,
+                                       2 * params.sigma_midpoint ** 2, 2 * np.radians(params.sigma_angle_deg) ** 2)
+                for i, c in zip(members[lo:lo + _BATCH], ca):
+                    first[i] = c
+        for (view, terms), ca in zip(views, first):
             conf, th, scale, c_img, c_view, rows, cols, cas = _match_view(
-                view, terms, g_lines, img_phi[group], img_raw[group], g_frame, theta, params)
+                view, terms, g_lines, img_phi[group], img_raw[group], g_frame, theta, params, ca)
             candidates.append((view, (conf, th, scale, c_img, c_view, rows, group[cols], cas)))
     candidates.sort(key=lambda c: -c[1][0])
     out: list[Hypothesis] = []
