@@ -33,6 +33,7 @@ BENCHMARK_MODULES: dict[str, str] = {
     "tracking": "probrob.bench.tracking",
     "sim": "probrob.bench.sim",
     "exercises": "probrob.bench.exercises",
+    "recovery": "probrob.bench.recovery",
 }
 
 _REGISTRY: dict[str, dict[str, Callable[[bool], "BenchmarkResult"]]] = {}

@@ -334,6 +334,40 @@ def _view_batches(views):
     return out
 
 
+def _prepared(view_model: ViewModel):
+    """The views with at least three lines, their :func:`_view_terms` and their batches
+    (:func:`_view_batches`): the same for every image, computed once per view model."""
+    cached = view_model.__dict__.get("_prepared")
+    if cached is None:
+        views = [(view, _view_terms(view)) for view in view_model.views if len(view.lines) >= 3]
+        cached = (views, _view_batches(views))
+        object.__setattr__(view_model, "_prepared", cached)        # not a field: eq, repr unchanged
+    return cached
+
+
+#: the trace formula's angle is trusted this far (rad) from the threshold (its error on
+#: orthonormal products is about 1e-8 near 0 and pi, far less elsewhere)
+_ANGLE_MARGIN = 1e-6
+
+
+def _duplicate(R_hyps, Rb, symmetries, max_angle: float) -> bool:
+    """``any(_same_up_to_symmetry(Ra, Rb, symmetries, max_angle) for Ra in R_hyps)``.
+
+    The angles of all pairs at once from the trace, ``cos = (tr(R_a (R_b S)') - 1) / 2``;
+    only a hypothesis within :data:`_ANGLE_MARGIN` of the threshold is decided by
+    :func:`_same_up_to_symmetry` itself, so the answer is the same.
+    """
+    if len(R_hyps) == 0:
+        return False
+    RbS = Rb @ symmetries                                                       # (s, 3, 3)
+    tr = np.einsum("hij,sij->hs", R_hyps, RbS)
+    angle = np.arccos(np.clip((tr - 1.0) / 2.0, -1.0, 1.0)).min(axis=1)
+    if np.any(angle < max_angle - _ANGLE_MARGIN):
+        return True
+    return any(_same_up_to_symmetry(R_hyps[k], Rb, symmetries, max_angle)
+               for k in np.flatnonzero(angle <= max_angle + _ANGLE_MARGIN))
+
+
 def _same_up_to_symmetry(Ra, Rb, symmetries, max_angle: float) -> bool:
     """Whether rotation ``Ra`` is within ``max_angle`` (rad) of ``Rb S`` for a symmetry S."""
     return bool(np.min(Rotation.from_matrix(Ra @ np.swapaxes(Rb @ symmetries, 1, 2)).magnitude()) < max_angle)
@@ -378,8 +412,7 @@ def generate_hypotheses(image_lines: ArrayLike, K: ArrayLike, view_model: ViewMo
     img_raw = np.linalg.norm(lines[:, 1] - lines[:, 0], axis=1)
     theta = np.radians(np.arange(0.0, 360.0, params.roll_step_deg))
     candidates = []
-    views = [(view, _view_terms(view)) for view in view_model.views if len(view.lines) >= 3]
-    batches = _view_batches(views)
+    views, batches = _prepared(view_model)
     for group in line_groups(pixels, params.group_gap_px, params.max_groups):
         g_lines = lines[group]
         g_frame = _frame(g_lines)
@@ -400,8 +433,8 @@ def generate_hypotheses(image_lines: ArrayLike, K: ArrayLike, view_model: ViewMo
     max_angle = np.radians(params.duplicate_angle_deg)
     for view, (conf, th, scale, c_img, c_view, rows, cols, cas) in candidates:
         T = _rough_pose(view_model, view, th, scale, c_img, c_view)
-        if any(_same_up_to_symmetry(h.T_camera_object[:3, :3], T[:3, :3], view_model.symmetries, max_angle)
-               for h in out):
+        if _duplicate(np.array([h.T_camera_object[:3, :3] for h in out]), T[:3, :3], view_model.symmetries,
+                      max_angle):
             continue
         assoc = tuple(Association(int(j), int(view.edge_index[i]), view.index, float(a))
                       for i, j, a in zip(rows, cols, cas))
