@@ -17,6 +17,8 @@ for _name, _fn in {**IK_BENCHMARKS, **SLAM_BENCHMARKS}.items():
 
 def _ik_vs_pybullet(quick: bool):
     """Warm-started MatrixErrorLM against pybullet's calculateInverseKinematics on the same URDF."""
+    import os
+    import statistics
     import time
 
     import numpy as np
@@ -55,14 +57,17 @@ def _ik_vs_pybullet(quick: bool):
         def ours():
             return solver.solve_trajectory(targets, q_path[0])
 
-        best = {}
-        for name, fn in (("ours", ours), ("pybullet", pybullet_track)):
-            t = []
-            for _ in range(1 if quick else 3):
-                t0 = time.perf_counter()
+        best, wall, cpu = {}, {"ours": [], "pybullet": []}, {"ours": [], "pybullet": []}
+        load = os.getloadavg()[0]
+        ours()                                                           # warm-up (numba's cache)
+        for _ in range(1 if quick else 5):                               # interleaved, medians
+            for name, fn in (("ours", ours), ("pybullet", pybullet_track)):
+                t0, c0 = time.perf_counter(), time.process_time()
                 res = fn()
-                t.append(time.perf_counter() - t0)
-            best[name] = (1e3 * min(t) / len(targets), res)
+                wall[name].append(time.perf_counter() - t0)
+                cpu[name].append(time.process_time() - c0)
+                best[name] = (1e3 * statistics.median(wall[name]) / len(targets), res)
+        cpu_ms = {k: 1e3 * statistics.median(v) / len(targets) for k, v in cpu.items()}
         q_pb = best["pybullet"][1]
         err_pb = max(np.linalg.norm(forward_kinematics(IRB120, q)[:3, 3] - T[:3, 3])
                      for q, T in zip(q_pb, targets))
@@ -73,8 +78,10 @@ def _ik_vs_pybullet(quick: bool):
     return BenchmarkResult(
         best["ours"][0], "ms", "pybullet.calculateInverseKinematics (100 iterations max), warm-started",
         best["pybullet"][0],
-        f"warm-started MatrixErrorLM vs pybullet on the IRB 120 URDF, {len(targets)} targets; max "
-        f"position error ours {1e3 * err_ours:.2g} mm, pybullet {1e3 * err_pb:.2g} mm")
+        f"warm-started MatrixErrorLM vs pybullet on the IRB 120 URDF, {len(targets)} targets, medians "
+        f"of interleaved runs; CPU {cpu_ms['ours']:.3f} ms against {cpu_ms['pybullet']:.3f} ms; max "
+        f"position error ours {1e3 * err_ours:.2g} mm, pybullet {1e3 * err_pb:.2g} mm; load average "
+        f"{load:.1f} at the start")
 
 
 register_benchmark("arm", "ik_warm_vs_pybullet", _ik_vs_pybullet)

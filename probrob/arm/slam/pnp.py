@@ -170,23 +170,35 @@ def refine_pose_rgbd(T_world_camera: ArrayLike, points_world: ArrayLike, uv: Arr
     fx, fy, cx, cy, s = K[0, 0], K[1, 1], K[0, 2], K[1, 2], K[0, 1]
     bf = float(baseline_m) * fx
     has_d = np.isfinite(z_obs)
+    bf_z = bf / np.where(has_d, z_obs, 1.0)
+    u_obs, v_obs = uv[:, 0], uv[:, 1]
+    zeros = np.zeros(n)
     T = invert(np.asarray(T_world_camera, dtype=np.float64))               # T_cw
+    # r (n, 3) and J (n, 3, 6) are filled in place: the same numbers, in the same layout, as
+    # stacking the columns (np.column_stack, np.cross, np.hstack, np.stack) would give
+    r = np.empty((n, 3))
+    J = np.empty((n, 3, 6))
     for _ in range(int(iterations)):
         p = X @ T[:3, :3].T + T[:3, 3]
         x, y, z = p[:, 0], p[:, 1], p[:, 2]
         if np.any(z <= 1e-6):
             break
         iz = 1.0 / z
-        r = np.column_stack([(uv[:, 0] - (fx * x + s * y) * iz - cx) / sigma,
-                             (uv[:, 1] - fy * y * iz - cy) / sigma,
-                             np.where(has_d, bf / np.where(has_d, z_obs, 1.0) - bf * iz, 0.0)])
-        # rows [g, p x g] for g = d(pred)/dp: g [I, -[p]x] = [g, (p x g)']
-        g_u = np.column_stack([fx * iz, s * iz, -(fx * x + s * y) * iz ** 2]) / sigma[:, None]
-        g_v = np.column_stack([np.zeros(n), fy * iz, -fy * y * iz ** 2]) / sigma[:, None]
-        g_d = np.zeros((n, 3))
-        g_d[:, 2] = np.where(has_d, -bf * iz ** 2, 0.0)
-        J = -np.stack([np.hstack([g, np.cross(p, g)]) for g in (g_u, g_v, g_d)],
-                      axis=1).reshape(3 * n, 6)                            # dr/d delta
+        iz2 = iz ** 2
+        fxs = fx * x + s * y
+        r[:, 0] = (u_obs - fxs * iz - cx) / sigma
+        r[:, 1] = (v_obs - fy * y * iz - cy) / sigma
+        r[:, 2] = np.where(has_d, bf_z - bf * iz, 0.0)
+        # rows [g, p x g] for g = d(pred)/dp: g [I, -[p]x] = [g, (p x g)']; J = -rows
+        g_u = (fx * iz / sigma, s * iz / sigma, -fxs * iz2 / sigma)
+        g_v = (zeros / sigma, fy * iz / sigma, -fy * y * iz2 / sigma)
+        g_d = (zeros, zeros, np.where(has_d, -bf * iz2, 0.0))
+        for k, (g0, g1, g2) in enumerate((g_u, g_v, g_d)):
+            J[:, k, 0], J[:, k, 1], J[:, k, 2] = -g0, -g1, -g2
+            J[:, k, 3] = -(y * g2 - z * g1)                                  # p x g, as np.cross
+            J[:, k, 4] = -(z * g0 - x * g2)
+            J[:, k, 5] = -(x * g1 - y * g0)
+        J = J.reshape(3 * n, 6)                                              # dr/d delta
         r = r.ravel()
         a = np.abs(r)
         w = np.where(a <= huber_px, 1.0, huber_px / np.maximum(a, 1e-12))  # Huber IRLS weights
@@ -199,4 +211,5 @@ def refine_pose_rgbd(T_world_camera: ArrayLike, points_world: ArrayLike, uv: Arr
         T = exp_se3(delta) @ T
         if np.linalg.norm(delta) < 1e-8:
             break
+        r, J = r.reshape(n, 3), J.reshape(n, 3, 6)
     return invert(T)
