@@ -84,17 +84,24 @@ class LineResiduals:
         self._last: tuple[bytes, NDArray[np.float64]] | None = None
 
     def _project(self, T, P):
-        p = P @ T[:3, :3].T + T[:3, 3]                                   # R P + t
+        """Pixels of P under each pose of the batch T (b, 4, 4): shape (b, len(P), 2)."""
+        p = P @ np.swapaxes(T[:, :3, :3], 1, 2) + T[:, None, :3, 3]     # R P + t
         uvw = p @ self.KT                                                # K p
         with np.errstate(divide="ignore", invalid="ignore"):
-            return uvw[:, :2] / uvw[:, 2:3]
+            return uvw[..., :2] / uvw[..., 2:3]
 
-    def __call__(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
-        T = _pose(x)
+    def batch(self, xs: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The residuals at each row of ``xs`` (b, 6), shape (b, m).
+
+        numpy's stacked matmul multiplies each pose as the two-dimensional product does
+        (one BLAS call per pose), and the rest is elementwise, so every row is what
+        :func:`probrob.recovery.pose._residuals` gives for that pose (tests).
+        """
+        T = np.stack([_pose(x) for x in xs])
         out = []
         for Tc, P, q0, q1, sw in self.views:
-            pe = self._project(Tc @ T, P).reshape(-1, 4)                 # (u_a, v_a, u_b, v_b)
-            ua, va, ub, vb = pe[:, 0], pe[:, 1], pe[:, 2], pe[:, 3]
+            pe = self._project(Tc @ T, P).reshape(len(xs), -1, 4)        # (u_a, v_a, u_b, v_b)
+            ua, va, ub, vb = pe[..., 0], pe[..., 1], pe[..., 2], pe[..., 3]
             # l = [p_a, 1] x [p_b, 1] as numpy's cross computes it (products by 1 are exact)
             l0, l1, l2 = va - vb, ub - ua, ua * vb - va * ub
             norm = np.maximum(np.sqrt(l0 * l0 + l1 * l1), 1e-12)
@@ -103,8 +110,11 @@ class LineResiduals:
                 out.append(sw * ((l0 * q[:, 0] + l1 * q[:, 1]) + l2))
         if self.points is not None:
             Pm, q, sw = self.points
-            out.append((sw * (self._project(T, Pm) - q)).ravel())
-        f = np.concatenate(out)
+            out.append((sw * (self._project(T, Pm) - q)).reshape(len(xs), -1))
+        return np.concatenate(out, axis=1)
+
+    def __call__(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        f = self.batch(x[None])[0]
         self._last = (x.tobytes(), f)
         return f
 
@@ -115,10 +125,10 @@ class LineResiduals:
         sign = (x >= 0).astype(float) * 2 - 1
         h = _REL_STEP * sign * np.maximum(1.0, np.abs(x))
         n = x.size
+        xs = np.repeat(x[None], n, axis=0)
+        xs[np.arange(n), np.arange(n)] = x + h                           # x + h_i e_i, all at once
+        F = self.batch(xs)
         J_transposed = np.empty((n, f0.size))
         for i in range(n):
-            x1 = np.copy(x)
-            x1[i] = x[i] + h[i]
-            J_transposed[i] = (self(x1) - f0) / ((x[i] + h[i]) - x[i])
-        self._last = (x.tobytes(), f0)
+            J_transposed[i] = (F[i] - f0) / ((x[i] + h[i]) - x[i])
         return J_transposed.T
