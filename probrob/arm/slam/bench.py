@@ -16,6 +16,7 @@ from ``ArmCellScenario(camera="flange_rgbd_vga")``).
 
 from __future__ import annotations
 
+import os
 import time
 from typing import Callable, Sequence
 
@@ -66,18 +67,22 @@ def bench_tracking(quick: bool = False, frames: Sequence[RGBDFrame] | None = Non
     repeat = 1 if quick else 3
     orb = OrbExtractor(1000)
 
-    def run(make: Callable[[], object]) -> tuple[float, object]:
+    cpu: dict[str, float] = {}
+
+    def run(make: Callable[[], object], name: str) -> tuple[float, object]:
         best, tracker = np.inf, None
         for _ in range(repeat):
             tracker = make()
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             for f in frames:
                 tracker.track(f)
             best = min(best, time.perf_counter() - t0)
+            cpu[name] = min(cpu.get(name, np.inf), time.process_time() - c0)
         return 1e3 * best / len(frames), tracker
 
-    slam_ms, slam = run(lambda: RGBDSlam(board, T_base_board))
-    vo_ms, _ = run(lambda: FrameToFrameVO(board, T_base_board))
+    load = os.getloadavg()[0]
+    slam_ms, slam = run(lambda: RGBDSlam(board, T_base_board), "slam")
+    vo_ms, _ = run(lambda: FrameToFrameVO(board, T_base_board), "vo")
     greys = [f.gray for f in frames]
     t0 = time.perf_counter()
     for g in greys:
@@ -95,7 +100,8 @@ def bench_tracking(quick: bool = False, frames: Sequence[RGBDFrame] | None = Non
         f"{1e3 / slam_ms:.0f} Hz (target >= 30 Hz); without keyframes/local BA "
         f"{slam_ms - mapping_ms:.1f} ms = {1e3 / (slam_ms - mapping_ms):.0f} Hz; ORB alone "
         f"{orb_ms:.1f} ms; {len(frames)} frames, {len(slam.map_.keyframes)} keyframes, "
-        f"{ok:.0%} tracked{err}")
+        f"{ok:.0%} tracked{err}; CPU time (all threads) {1e3 * cpu['slam'] / len(frames):.1f} ms per frame, "
+        f"VO {1e3 * cpu['vo'] / len(frames):.1f} ms; load average {load:.1f} at the start")
 
 
 #: name -> benchmark, for ``register_benchmark("arm", name, fn)``.
