@@ -32,18 +32,16 @@ from probrob.recovery.indicators import Thresholds
 from probrob.recovery.models import box
 from probrob.recovery.observations import localise_observation
 from probrob.recovery.planner import decide, Observation
-from probrob.recovery.recognition import Interpretation, build_view_model
+from probrob.recovery.recognition import build_view_model
 from probrob.recovery.synthetic import InjectedFault, SyntheticPerception, make_scene
 
 __all__ = ["bench_image", "reference_kernels", "BENCHMARKS"]
 
 
-def _confidences_one_view_at_a_time(v_mid, v_phi, v_len, img_mid, img_phi, img_len, theta, two_sm2, two_sa2):
-    p = Interpretation()
-    if (2 * p.sigma_midpoint ** 2, 2 * np.radians(p.sigma_angle_deg) ** 2) != (two_sm2, two_sa2):
-        raise ValueError("reference_kernels: only the default Interpretation's sigmas")
-    return np.stack([_recognition._confidences(v_mid[k], v_phi[k], v_len[k], img_mid, img_phi, img_len, theta, p)
-                     for k in range(len(v_phi))])
+def _no_first_pass(n_views, *args):
+    """Leaves every view's first pass to :func:`probrob.recovery.recognition._match_view`
+    (numpy, one view at a time), as before the compiled pass."""
+    return [None] * n_views
 
 
 class _GeneralResiduals:
@@ -66,14 +64,14 @@ _MODEL: list = [None]
 def reference_kernels(model):
     """Within the block, :mod:`probrob.recovery` uses the general kernels (module docstring)
     for ``model``'s refinement; not thread-safe (it rebinds two module attributes)."""
-    saved = _recognition.confidences_views, _pose.LineResiduals, _MODEL[0]
-    _recognition.confidences_views = _confidences_one_view_at_a_time
+    saved = _recognition._first_pass, _pose.LineResiduals, _MODEL[0]
+    _recognition._first_pass = _no_first_pass
     _pose.LineResiduals = _GeneralResiduals
     _MODEL[0] = model
     try:
         yield
     finally:
-        _recognition.confidences_views, _pose.LineResiduals, _MODEL[0] = saved
+        _recognition._first_pass, _pose.LineResiduals, _MODEL[0] = saved
 
 
 def _images(view_model, n_scenes: int):

@@ -46,7 +46,7 @@ from scipy.spatial.transform import Rotation
 
 from probrob.geometry.camera import pixel_rays
 from probrob.recovery.models import PolyhedralModel, symmetry_rotations
-from probrob.recovery.recognition_jit import confidences_views
+from probrob.recovery.recognition_jit import confidences_at, max_confidences_views
 from probrob.recovery.views import ModelView, model_views
 
 __all__ = ["Interpretation", "Association", "Hypothesis", "ViewModel", "build_view_model",
@@ -225,14 +225,16 @@ def _quick(ca, v_len):
     return (ca.max(axis=-1) * v_len[..., None, :]).sum(axis=-1)                 # best image line each
 
 
-def _labeling(ca, v_len, img_len, v_len_all, img_len_all, p: Interpretation):
+def _labeling(ca, v_len, img_len, v_len_all, img_len_all, p: Interpretation, best=None):
     """Best theta of ``ca`` (t, m, n), its one-to-one labeling and the confidence c_i.
 
     ``v_len_all``, ``img_len_all``: the raw lengths the coverages are fractions of.
+    ``best``: ``(t, ca[t])`` when already known (then ``ca`` is not used).
     Returns (t, rows, cols, c_a of the pairs, c_i).
     """
-    t = int(np.argmax(_quick(ca, v_len)))
-    cost = np.where(ca[t] >= p.min_confidence, ca[t], 0.0)
+    t, ca_t = best if best is not None else (int(np.argmax(_quick(ca, v_len))), None)
+    ca_t = ca[t] if ca_t is None else ca_t
+    cost = np.where(ca_t >= p.min_confidence, ca_t, 0.0)
     rows, cols = linear_sum_assignment(-cost)                                   # one-to-one labeling
     keep = cost[rows, cols] > 0
     rows, cols = rows[keep], cols[keep]
@@ -249,21 +251,20 @@ def _view_terms(view: ModelView):
 
 
 def _match_view(view: ModelView, view_terms, lines, img_phi, img_raw, img_frame, theta,
-                p: Interpretation, ca=None):
+                p: Interpretation, first=None):
     """One view against the image: (c_i, theta, scale, c_image, c_view, rows, cols, c_a).
 
     First both sides are normalised over all their lines (``view_terms`` from
     :func:`_view_terms`, ``img_frame = _frame(lines)``, both shared by every call on the same
     view / image lines); then, ``p.realign_iterations`` times, over the lines of the current
     labeling only (theta searched within one grid step of the current one), kept while c_i
-    grows. ``ca``: the first pass's c_a when computed already
-    (:func:`~probrob.recovery.recognition_jit.confidences_views`).
+    grows. ``first``: the first pass's best rotation and its c_a, ``(t, ca[t])``, when
+    computed already (:func:`_first_pass`).
     """
     v_raw, v_phi, (v_mid, v_len, c_v, r_v) = view_terms
     i_mid, i_len, c_i, r_i = img_frame
-    if ca is None:
-        ca = _confidences(v_mid, v_phi, v_len, i_mid, img_phi, i_len, theta, p)
-    t, rows, cols, cas, conf = _labeling(ca, v_len, i_len, v_raw, img_raw, p)
+    ca = None if first is not None else _confidences(v_mid, v_phi, v_len, i_mid, img_phi, i_len, theta, p)
+    t, rows, cols, cas, conf = _labeling(ca, v_len, i_len, v_raw, img_raw, p, first)
     best = (conf, float(theta[t]), r_i / r_v, c_i, c_v, rows, cols, cas)
     step = np.radians(p.roll_step_deg)
     for _ in range(int(p.realign_iterations)):
@@ -316,9 +317,22 @@ def line_groups(lines: ArrayLike, gap_px: float, max_groups: int = 3) -> list[ND
     return everything + comps[:int(max_groups)]
 
 
-#: views per call of :func:`~probrob.recovery.recognition_jit.confidences_views` (bounds its
-#: output, V x t x m x n)
-_BATCH = 32
+def _first_pass(n_views: int, batches, img_frame, img_phi, theta, p: Interpretation):
+    """Every view's best rotation t and its c_a (m, n), as :func:`_labeling` finds them from
+    :func:`_confidences`, for all views in a few compiled calls: the largest c_a of every
+    (view, theta, model line) (:func:`~probrob.recovery.recognition_jit.max_confidences_views`),
+    the rotations' scores and their first maximum by numpy as before, then c_a at the best
+    rotation only (:func:`~probrob.recovery.recognition_jit.confidences_at`). Bit-identical.
+    """
+    s2 = (2 * p.sigma_midpoint ** 2, 2 * np.radians(p.sigma_angle_deg) ** 2)
+    out = [None] * n_views
+    for members, v_mid, v_phi, v_len in batches:
+        best = max_confidences_views(v_mid, v_phi, v_len, img_frame[0], img_phi, img_frame[1], theta, *s2)
+        t = np.argmax((best * v_len[:, None, :]).sum(axis=-1), axis=1)     # _quick, per view
+        ca = confidences_at(v_mid, v_phi, v_len, img_frame[0], img_phi, img_frame[1], theta[t], *s2)
+        for i, tv, c in zip(members, t, ca):
+            out[i] = (int(tv), c)
+    return out
 
 
 def _view_batches(views):
@@ -416,17 +430,10 @@ def generate_hypotheses(image_lines: ArrayLike, K: ArrayLike, view_model: ViewMo
     for group in line_groups(pixels, params.group_gap_px, params.max_groups):
         g_lines = lines[group]
         g_frame = _frame(g_lines)
-        first = [None] * len(views)                         # the first pass, a batch of views at a time
-        for members, v_mid, v_phi, v_len in batches:
-            for lo in range(0, len(members), _BATCH):
-                ca = confidences_views(v_mid[lo:lo + _BATCH], v_phi[lo:lo + _BATCH], v_len[lo:lo + _BATCH],
-                                       g_frame[0], img_phi[group], g_frame[1], theta,
-                                       2 * params.sigma_midpoint ** 2, 2 * np.radians(params.sigma_angle_deg) ** 2)
-                for i, c in zip(members[lo:lo + _BATCH], ca):
-                    first[i] = c
-        for (view, terms), ca in zip(views, first):
+        first = _first_pass(len(views), batches, g_frame, img_phi[group], theta, params)
+        for (view, terms), f in zip(views, first):
             conf, th, scale, c_img, c_view, rows, cols, cas = _match_view(
-                view, terms, g_lines, img_phi[group], img_raw[group], g_frame, theta, params, ca)
+                view, terms, g_lines, img_phi[group], img_raw[group], g_frame, theta, params, f)
             candidates.append((view, (conf, th, scale, c_img, c_view, rows, group[cols], cas)))
     candidates.sort(key=lambda c: -c[1][0])
     out: list[Hypothesis] = []

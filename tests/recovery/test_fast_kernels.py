@@ -14,8 +14,11 @@ from probrob.recovery.localisation import localise
 from probrob.recovery.models import box, wedge
 from probrob.recovery.pose import _residuals, match_lines
 from probrob.recovery.pose_residuals import LineResiduals, rotvec_matrix
-from probrob.recovery.recognition_jit import confidences_views
+from numba import njit
 
+from probrob.recovery.recognition_jit import _mod_pi, confidences_at, confidences_views, max_confidences_views
+
+mod_pi = njit(lambda x: _mod_pi(x))
 K = np.array([[800.0, 0.0, 320.0], [0.0, 800.0, 240.0], [0.0, 0.0, 1.0]])
 
 
@@ -32,12 +35,25 @@ def test_confidences_of_a_batch_equal_one_view_at_a_time(wedge_vm):
     img = rng.uniform(-1, 1, (11, 2, 2))
     i_mid, i_len, _, _ = rc._frame(img)
     i_phi = rc._angles(img)
+    s2 = (2 * p.sigma_midpoint ** 2, 2 * np.radians(p.sigma_angle_deg) ** 2)
     for members, v_mid, v_phi, v_len in batches:
-        fast = confidences_views(v_mid, v_phi, v_len, i_mid, i_phi, i_len, theta, 2 * p.sigma_midpoint ** 2,
-                                 2 * np.radians(p.sigma_angle_deg) ** 2)
+        fast = confidences_views(v_mid, v_phi, v_len, i_mid, i_phi, i_len, theta, *s2)
+        best = max_confidences_views(v_mid, v_phi, v_len, i_mid, i_phi, i_len, theta, *s2)
+        t = rng.integers(0, len(theta), len(members))
+        at = confidences_at(v_mid, v_phi, v_len, i_mid, i_phi, i_len, theta[t], *s2)
         for k in range(len(members)):
             ref = rc._confidences(v_mid[k], v_phi[k], v_len[k], i_mid, i_phi, i_len, theta, p)
             assert np.array_equal(fast[k], ref)
+            assert np.array_equal(best[k], ref.max(axis=-1))
+            assert np.array_equal(at[k], ref[t[k]])
+
+
+def test_remainder_by_pi_is_pythons():
+    rng = np.random.default_rng(4)
+    x = np.r_[rng.uniform(-2 * np.pi - 1, 4.6 * np.pi, 20000), 0.0, -0.0, np.pi, -np.pi, 2 * np.pi,
+              -2 * np.pi, 3 * np.pi, 4 * np.pi, np.nextafter(np.pi, 0), np.nextafter(-np.pi, -4)]
+    got = np.array([mod_pi(v) for v in x])
+    assert np.array_equal(got, x % np.pi) and np.array_equal(np.signbit(got), np.signbit(x % np.pi))
 
 
 def test_rotvec_matrix_is_scipys():
