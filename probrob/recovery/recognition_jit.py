@@ -116,8 +116,8 @@ def max_confidences_views(v_mid, v_phi, v_len, img_mid, img_phi, img_len, theta,
 
     Of every row (view, theta, model line) only the image lines whose key
     ``E + log(lr)`` (``c_a = exp(E) lr``) comes within :data:`_KEY_MARGIN` of the row's
-    largest are evaluated with ``exp``; a row near underflow (largest key below -700) is
-    evaluated whole.
+    largest are evaluated with ``exp``; a row near underflow (largest key below -700) or with
+    a NaN is evaluated whole (and NaN propagates, as in numpy's ``max``).
     """
     V, m = v_phi.shape
     n = img_phi.shape[0]
@@ -142,17 +142,24 @@ def max_confidences_views(v_mid, v_phi, v_len, img_mid, img_phi, img_len, theta,
                 m1 = s * v_mid[v, i, 0] + c * v_mid[v, i, 1]
                 base = v_phi[v, i] + theta[t]
                 kmax = -np.inf
+                nan = False
                 for j in range(n):
                     e0 = m0 - img_mid[j, 0]
                     e1 = m1 - img_mid[j, 1]
                     d2 = e0 * e0 + e1 * e1
                     dphi = _mod_pi(base - img_phi[j] + half_pi) - half_pi
                     E[j] = -d2 / two_sm2 - dphi * dphi / two_sa2
-                    kmax = max(kmax, E[j] + log_lr[i, j])
-                cut = -np.inf if kmax < -700.0 else kmax - _KEY_MARGIN
+                    key = E[j] + log_lr[i, j]
+                    nan |= key != key
+                    kmax = max(kmax, key)
+                cut = -np.inf if (nan or kmax < -700.0) else kmax - _KEY_MARGIN
                 best = -np.inf
                 for j in range(n):
-                    if E[j] + log_lr[i, j] >= cut:
-                        best = max(best, math.exp(E[j]) * lr[i, j])
+                    if nan or E[j] + log_lr[i, j] >= cut:
+                        val = math.exp(E[j]) * lr[i, j]
+                        if val != val:                            # numpy's max propagates NaN
+                            best = val
+                            break
+                        best = max(best, val)
                 out[v, t, i] = best
     return out

@@ -48,6 +48,21 @@ def test_confidences_of_a_batch_equal_one_view_at_a_time(wedge_vm):
             assert np.array_equal(at[k], ref[t[k]])
 
 
+def test_largest_confidence_propagates_nan_like_numpy(wedge_vm):
+    p = rc.Interpretation()
+    theta = np.radians(np.arange(0.0, 360.0, 30.0))
+    _, batches = rc._prepared(wedge_vm)
+    _, v_mid, v_phi, v_len = batches[0]
+    img = np.random.default_rng(5).uniform(-1, 1, (6, 2, 2))
+    i_mid, i_len, _, _ = rc._frame(img)
+    i_mid[2] = np.nan
+    i_len[4] = 0.0                                                      # lr = 0, log lr = -inf
+    s2 = (2 * p.sigma_midpoint ** 2, 2 * np.radians(p.sigma_angle_deg) ** 2)
+    ref = confidences_views(v_mid, v_phi, v_len, i_mid, rc._angles(img), i_len, theta, *s2).max(axis=-1)
+    got = max_confidences_views(v_mid, v_phi, v_len, i_mid, rc._angles(img), i_len, theta, *s2)
+    assert np.isnan(got).all() and np.array_equal(got, ref, equal_nan=True)
+
+
 def test_remainder_by_pi_is_pythons():
     rng = np.random.default_rng(4)
     x = np.r_[rng.uniform(-2 * np.pi - 1, 4.6 * np.pi, 20000), 0.0, -0.0, np.pi, -np.pi, 2 * np.pi,
