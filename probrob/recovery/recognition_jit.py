@@ -31,13 +31,19 @@ def confidences_views(v_mid, v_phi, v_len, img_mid, img_phi, img_len, theta, two
     out = np.empty((V, T, m, n))
     lr = np.empty((m, n))
     for v in range(V):
-        for i in range(m):
-            for j in range(n):
-                a, b = v_len[v, i], img_len[j]
-                lr[i, j] = math.sqrt(min(a, b) / max(a, b))
+        _length_ratios(v_len[v], img_len, lr)
         for t in range(T):
             _rows(v_mid[v], v_phi[v], img_mid, img_phi, theta[t], lr, two_sm2, two_sa2, out[v, t])
     return out
+
+
+@njit(inline="always", boundscheck=False)
+def _length_ratios(v_len, img_len, lr):
+    """sqrt(min(L_i, L_j) / max(L_i, L_j)) (m, n) of one view's lines into ``lr``."""
+    for i in range(v_len.shape[0]):
+        for j in range(img_len.shape[0]):
+            a, b = v_len[i], img_len[j]
+            lr[i, j] = math.sqrt(min(a, b) / max(a, b))
 
 
 @njit(inline="always", boundscheck=False)
@@ -67,10 +73,7 @@ def confidences_at(v_mid, v_phi, v_len, img_mid, img_phi, img_len, theta_of_view
     out = np.empty((V, m, n))
     lr = np.empty((m, n))
     for v in range(V):
-        for i in range(m):
-            for j in range(n):
-                a, b = v_len[v, i], img_len[j]
-                lr[i, j] = math.sqrt(min(a, b) / max(a, b))
+        _length_ratios(v_len[v], img_len, lr)
         _rows(v_mid[v], v_phi[v], img_mid, img_phi, theta_of_view[v], lr, two_sm2, two_sa2, out[v])
     return out
 
@@ -128,10 +131,9 @@ def max_confidences_views(v_mid, v_phi, v_len, img_mid, img_phi, img_len, theta,
     log_lr = np.empty((m, n))
     E = np.empty(n)
     for v in range(V):
+        _length_ratios(v_len[v], img_len, lr)
         for i in range(m):
             for j in range(n):
-                a, b = v_len[v, i], img_len[j]
-                lr[i, j] = math.sqrt(min(a, b) / max(a, b))
                 log_lr[i, j] = math.log(lr[i, j])
         for t in range(T):
             c = math.cos(theta[t])
