@@ -46,6 +46,7 @@ from scipy.spatial.transform import Rotation
 
 from probrob.geometry.camera import pixel_rays
 from probrob.recovery.models import PolyhedralModel, symmetry_rotations
+from probrob.recovery.recognition_jit import confidences_at, max_confidences_views
 from probrob.recovery.views import ModelView, model_views
 
 __all__ = ["Interpretation", "Association", "Hypothesis", "ViewModel", "build_view_model",
@@ -219,15 +220,21 @@ def _confidences(v_mid, v_phi, v_len, img_mid, img_phi, img_len, theta, p: Inter
     return ca * lr[None]
 
 
-def _labeling(ca, v_len, img_len, v_len_all, img_len_all, p: Interpretation):
+def _quick(ca, v_len):
+    """The rotations' scores: sum over model lines of length x best c_a, shape (..., t)."""
+    return (ca.max(axis=-1) * v_len[..., None, :]).sum(axis=-1)                 # best image line each
+
+
+def _labeling(ca, v_len, img_len, v_len_all, img_len_all, p: Interpretation, best=None):
     """Best theta of ``ca`` (t, m, n), its one-to-one labeling and the confidence c_i.
 
     ``v_len_all``, ``img_len_all``: the raw lengths the coverages are fractions of.
+    ``best``: ``(t, ca[t])`` when already known (then ``ca`` is not used).
     Returns (t, rows, cols, c_a of the pairs, c_i).
     """
-    quick = (ca.max(axis=2) * v_len).sum(axis=1)                                # best image line each
-    t = int(np.argmax(quick))
-    cost = np.where(ca[t] >= p.min_confidence, ca[t], 0.0)
+    t, ca_t = best if best is not None else (int(np.argmax(_quick(ca, v_len))), None)
+    ca_t = ca[t] if ca_t is None else ca_t
+    cost = np.where(ca_t >= p.min_confidence, ca_t, 0.0)
     rows, cols = linear_sum_assignment(-cost)                                   # one-to-one labeling
     keep = cost[rows, cols] > 0
     rows, cols = rows[keep], cols[keep]
@@ -244,19 +251,20 @@ def _view_terms(view: ModelView):
 
 
 def _match_view(view: ModelView, view_terms, lines, img_phi, img_raw, img_frame, theta,
-                p: Interpretation):
+                p: Interpretation, first=None):
     """One view against the image: (c_i, theta, scale, c_image, c_view, rows, cols, c_a).
 
     First both sides are normalised over all their lines (``view_terms`` from
     :func:`_view_terms`, ``img_frame = _frame(lines)``, both shared by every call on the same
     view / image lines); then, ``p.realign_iterations`` times, over the lines of the current
     labeling only (theta searched within one grid step of the current one), kept while c_i
-    grows.
+    grows. ``first``: the first pass's best rotation and its c_a, ``(t, ca[t])``, when
+    computed already (:func:`_first_pass`).
     """
     v_raw, v_phi, (v_mid, v_len, c_v, r_v) = view_terms
     i_mid, i_len, c_i, r_i = img_frame
-    t, rows, cols, cas, conf = _labeling(_confidences(v_mid, v_phi, v_len, i_mid, img_phi, i_len, theta, p),
-                                         v_len, i_len, v_raw, img_raw, p)
+    ca = None if first is not None else _confidences(v_mid, v_phi, v_len, i_mid, img_phi, i_len, theta, p)
+    t, rows, cols, cas, conf = _labeling(ca, v_len, i_len, v_raw, img_raw, p, first)
     best = (conf, float(theta[t]), r_i / r_v, c_i, c_v, rows, cols, cas)
     step = np.radians(p.roll_step_deg)
     for _ in range(int(p.realign_iterations)):
@@ -309,6 +317,71 @@ def line_groups(lines: ArrayLike, gap_px: float, max_groups: int = 3) -> list[ND
     return everything + comps[:int(max_groups)]
 
 
+def _first_pass(n_views: int, batches, img_frame, img_phi, theta, p: Interpretation):
+    """Every view's best rotation t and its c_a (m, n), as :func:`_labeling` finds them from
+    :func:`_confidences`, for all views in a few compiled calls: the largest c_a of every
+    (view, theta, model line) (:func:`~probrob.recovery.recognition_jit.max_confidences_views`),
+    the rotations' scores and their first maximum by numpy as before, then c_a at the best
+    rotation only (:func:`~probrob.recovery.recognition_jit.confidences_at`). Bit-identical.
+    """
+    s2 = (2 * p.sigma_midpoint ** 2, 2 * np.radians(p.sigma_angle_deg) ** 2)
+    out = [None] * n_views
+    for members, v_mid, v_phi, v_len in batches:
+        best = max_confidences_views(v_mid, v_phi, v_len, img_frame[0], img_phi, img_frame[1], theta, *s2)
+        t = np.argmax((best * v_len[:, None, :]).sum(axis=-1), axis=1)     # _quick, per view
+        ca = confidences_at(v_mid, v_phi, v_len, img_frame[0], img_phi, img_frame[1], theta[t], *s2)
+        for i, tv, c in zip(members, t, ca):
+            out[i] = (int(tv), c)
+    return out
+
+
+def _view_batches(views):
+    """The views grouped by their number of lines: (indices, v_mid, v_phi, v_len) stacked."""
+    by_m: dict[int, list[int]] = {}
+    for i, (view, _) in enumerate(views):
+        by_m.setdefault(len(view.lines), []).append(i)
+    out = []
+    for members in by_m.values():
+        terms = [views[i][1] for i in members]
+        out.append((members, np.stack([t[2][0] for t in terms]), np.stack([t[1] for t in terms]),
+                    np.stack([t[2][1] for t in terms])))
+    return out
+
+
+def _prepared(view_model: ViewModel):
+    """The views with at least three lines, their :func:`_view_terms` and their batches
+    (:func:`_view_batches`): the same for every image, computed once per view model."""
+    cached = view_model.__dict__.get("_prepared")
+    if cached is None:
+        views = [(view, _view_terms(view)) for view in view_model.views if len(view.lines) >= 3]
+        cached = (views, _view_batches(views))
+        object.__setattr__(view_model, "_prepared", cached)        # not a field: eq, repr unchanged
+    return cached
+
+
+#: the trace formula's angle is trusted this far (rad) from the threshold (its error on
+#: orthonormal products is about 1e-8 near 0 and pi, far less elsewhere)
+_ANGLE_MARGIN = 1e-6
+
+
+def _duplicate(R_hyps, Rb, symmetries, max_angle: float) -> bool:
+    """``any(_same_up_to_symmetry(Ra, Rb, symmetries, max_angle) for Ra in R_hyps)``.
+
+    The angles of all pairs at once from the trace, ``cos = (tr(R_a (R_b S)') - 1) / 2``;
+    only a hypothesis within :data:`_ANGLE_MARGIN` of the threshold is decided by
+    :func:`_same_up_to_symmetry` itself, so the answer is the same.
+    """
+    if len(R_hyps) == 0:
+        return False
+    RbS = Rb @ symmetries                                                       # (s, 3, 3)
+    tr = np.einsum("hij,sij->hs", R_hyps, RbS)
+    angle = np.arccos(np.clip((tr - 1.0) / 2.0, -1.0, 1.0)).min(axis=1)
+    if np.any(angle < max_angle - _ANGLE_MARGIN):
+        return True
+    return any(_same_up_to_symmetry(R_hyps[k], Rb, symmetries, max_angle)
+               for k in np.flatnonzero(angle <= max_angle + _ANGLE_MARGIN))
+
+
 def _same_up_to_symmetry(Ra, Rb, symmetries, max_angle: float) -> bool:
     """Whether rotation ``Ra`` is within ``max_angle`` (rad) of ``Rb S`` for a symmetry S."""
     return bool(np.min(Rotation.from_matrix(Ra @ np.swapaxes(Rb @ symmetries, 1, 2)).magnitude()) < max_angle)
@@ -353,21 +426,22 @@ def generate_hypotheses(image_lines: ArrayLike, K: ArrayLike, view_model: ViewMo
     img_raw = np.linalg.norm(lines[:, 1] - lines[:, 0], axis=1)
     theta = np.radians(np.arange(0.0, 360.0, params.roll_step_deg))
     candidates = []
-    views = [(view, _view_terms(view)) for view in view_model.views if len(view.lines) >= 3]
+    views, batches = _prepared(view_model)
     for group in line_groups(pixels, params.group_gap_px, params.max_groups):
         g_lines = lines[group]
         g_frame = _frame(g_lines)
-        for view, terms in views:
+        first = _first_pass(len(views), batches, g_frame, img_phi[group], theta, params)
+        for (view, terms), f in zip(views, first):
             conf, th, scale, c_img, c_view, rows, cols, cas = _match_view(
-                view, terms, g_lines, img_phi[group], img_raw[group], g_frame, theta, params)
+                view, terms, g_lines, img_phi[group], img_raw[group], g_frame, theta, params, f)
             candidates.append((view, (conf, th, scale, c_img, c_view, rows, group[cols], cas)))
     candidates.sort(key=lambda c: -c[1][0])
     out: list[Hypothesis] = []
     max_angle = np.radians(params.duplicate_angle_deg)
     for view, (conf, th, scale, c_img, c_view, rows, cols, cas) in candidates:
         T = _rough_pose(view_model, view, th, scale, c_img, c_view)
-        if any(_same_up_to_symmetry(h.T_camera_object[:3, :3], T[:3, :3], view_model.symmetries, max_angle)
-               for h in out):
+        if _duplicate(np.array([h.T_camera_object[:3, :3] for h in out]), T[:3, :3], view_model.symmetries,
+                      max_angle):
             continue
         assoc = tuple(Association(int(j), int(view.edge_index[i]), view.index, float(a))
                       for i, j, a in zip(rows, cols, cas))
