@@ -17,11 +17,14 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from probrob.core.benchmarking import NamedBenchResult as BenchResult
-from probrob.core.benchmarking import median_seconds
+from probrob.core.benchmarking import interleaved_medians, median_seconds
 from probrob.cooperative.frames import DepthFrame
 from probrob.cooperative.icp import BidirectionalICP, Correspondences, ForwardICP, ICPResult
 from probrob.cooperative.point_to_point import PointToPointICP
-from probrob.cooperative.kernels import bidirectional_weights, kdtree_associate, sample_pixels
+from probrob.cooperative.kernels import (bidirectional_weights, depth_mask, depth_to_points,
+                                         kdtree_associate, normals_from_vertices,
+                                         projective_associate, sample_pixels,
+                                         smooth_inverse_depth)
 from probrob.geometry.frames import offset_at_magnitude
 from probrob.cooperative.synthetic import (TEAM_CAMERAS, add_depth_noise, default_room,
                                            intrinsics, look_at, punch_holes, render)
@@ -29,6 +32,7 @@ from probrob.cooperative.team import localize_team
 from probrob.core.se3 import exp_se3, invert
 
 __all__ = ["BenchResult", "synthetic_pair", "kdtree_correspondences", "bench_icp",
+           "bench_compiled_kernels", "bench_open3d",
            "convergence_basin", "team_comparison"]
 
 
@@ -99,9 +103,9 @@ def bench_icp(repeat: int = 20, seed: int = 0, width: int = 320, height: int = 2
 
     Returns three results: ``icp_alignment`` (Hz, frames prepared; target 20 Hz),
     ``icp_alignment_with_frames`` (Hz, including :meth:`DepthFrame.from_depth` of both
-    images) and ``icp_iteration`` (ms, projective association against KD-tree association,
-    both followed by the same Gauss-Newton step; the KD-tree build, once per alignment, is
-    in ``info``).
+    images; target 50 Hz) and ``icp_iteration`` (ms, projective association against KD-tree
+    association, both followed by the same Gauss-Newton step; the KD-tree build, once per
+    alignment, is in ``info``).
     """
     icp = BidirectionalICP() if icp is None else icp
     view_a, view_b, M_true, M0 = synthetic_pair(width, height, seed)
@@ -147,13 +151,103 @@ def bench_icp(repeat: int = 20, seed: int = 0, width: int = 320, height: int = 2
         BenchResult("icp_alignment", 1.0 / t_align, "Hz", np.nan, "target 20 Hz",
                     (1.0 / t_align) / 20.0, dict(info, alignment_ms=1e3 * t_align)),
         BenchResult("icp_alignment_with_frames", 1.0 / (t_align + t_frames), "Hz", np.nan,
-                    "target 20 Hz", (1.0 / (t_align + t_frames)) / 20.0,
+                    "target 50 Hz", (1.0 / (t_align + t_frames)) / 50.0,
                     dict(info, frames_ms=1e3 * t_frames)),
         BenchResult("icp_iteration", 1e3 * t_proj, "ms", 1e3 * t_kd,
                     "cKDTree nearest-neighbour association", t_kd / t_proj,
                     dict(info, kdtree_build_ms_per_alignment=1e3 * t_build,
                          alignment_ms_per_iteration=1e3 * per_iteration)),
     ]
+
+
+def _numpy_frame(depth: np.ndarray, K: np.ndarray) -> DepthFrame:
+    """:meth:`DepthFrame.from_depth` with the numpy kernels (the baseline of the compiled
+    loops; the same frame bit for bit)."""
+    smooth = smooth_inverse_depth(depth, depth_mask(depth, 0.1, 10.0), 5)
+    V, has_point = depth_to_points(np.nan_to_num(smooth, nan=0.0), K, 0.1, 10.0)
+    n, ok = normals_from_vertices(V, has_point, 0.05, 2)
+    return DepthFrame(np.array(depth, dtype=np.float64), np.array(K, dtype=np.float64), V, n, ok)
+
+
+def bench_compiled_kernels(repeat: int = 20, seed: int = 0, width: int = 320,
+                           height: int = 240) -> list[BenchResult]:
+    """The compiled loops against the numpy kernels they replace, interleaved in one run.
+
+    Returns ``frame_pair_preparation`` (both :meth:`DepthFrame.from_depth`, ms, against the
+    numpy back-projection and normals) and ``icp_iteration_vs_numpy`` (one iteration, ms,
+    against the same iteration with
+    :func:`~probrob.cooperative.kernels.projective_associate`).
+    """
+    view_a, view_b, _, M0 = synthetic_pair(width, height, seed)
+    views = (view_a, view_b)
+    compiled, numpy_icp = BidirectionalICP(), BidirectionalICP(associate=projective_associate)
+    frames = [DepthFrame.from_depth(v.depth, v.K) for v in views]
+    gens = [np.random.default_rng(seed), np.random.default_rng(seed)]
+
+    def iteration(icp, gen):
+        return icp.update(icp.correspondences(*frames, M0, gen, icp.max_distance), M0)
+
+    pairs = {
+        "frame_pair_preparation": (lambda: [DepthFrame.from_depth(v.depth, v.K) for v in views],
+                                   lambda: [_numpy_frame(v.depth, v.K) for v in views]),
+        "icp_iteration_vs_numpy": (lambda: iteration(compiled, gens[0]),
+                                   lambda: iteration(numpy_icp, gens[1])),
+    }
+    info = {"width": width, "height": height, "n_samples_per_image": compiled.n_samples}
+    out = []
+    for name, (fast, slow) in pairs.items():
+        t = interleaved_medians(fast, slow, repeat)
+        out.append(BenchResult(name, 1e3 * t["wall"], "ms", 1e3 * t["baseline_wall"],
+                               "numpy kernels", t["baseline_wall"] / t["wall"],
+                               dict(info, cpu_ms=1e3 * t["cpu"],
+                                    baseline_cpu_ms=1e3 * t["baseline_cpu"])))
+    return out
+
+
+def bench_open3d(repeat: int = 10, seed: int = 0, width: int = 320, height: int = 240
+                 ) -> BenchResult:
+    """:class:`BidirectionalICP` against Open3D's point-to-plane ICP on the same clouds.
+
+    Open3D (``open3d.pipelines.registration.registration_icp`` with
+    ``TransformationEstimationPointToPlane``) aligns every valid vertex of frame b to every
+    valid vertex of frame a with a's normals, from the same start, the same final
+    correspondence distance and at most the same number of iterations; its KD-tree search
+    and build are inside its time. Raises ``ImportError`` where Open3D is not installed.
+    """
+    import open3d as o3d
+
+    icp = BidirectionalICP()
+    view_a, view_b, M_true, M0 = synthetic_pair(width, height, seed)
+    fa, fb = (DepthFrame.from_depth(v.depth, v.K) for v in (view_a, view_b))
+
+    def cloud(frame: DepthFrame):
+        pc = o3d.geometry.PointCloud()
+        pc.points = o3d.utility.Vector3dVector(frame.vertices[frame.valid])
+        pc.normals = o3d.utility.Vector3dVector(frame.normals[frame.valid])
+        return pc
+
+    source, target = cloud(fb), cloud(fa)                       # x_a = M_ab x_b
+    reg = o3d.pipelines.registration
+    criteria = reg.ICPConvergenceCriteria(max_iteration=icp.max_iterations)
+    results = []
+
+    def open3d_icp():
+        results.append(reg.registration_icp(source, target, icp.max_distance, M0,
+                                            reg.TransformationEstimationPointToPlane(),
+                                            criteria))
+
+    t = interleaved_medians(lambda: icp.align(fa, fb, M0, rng=seed), open3d_icp, repeat)
+    ours, theirs = t["wall"], t["baseline_wall"]
+    own = icp.align(fa, fb, M0, rng=seed)
+    err_mm, err_deg = _errors(own.T, M_true)
+    o3d_mm, o3d_deg = _errors(np.asarray(results[-1].transformation), M_true)
+    info = {"width": width, "height": height, "open3d_version": o3d.__version__,
+            "open3d_points": [len(source.points), len(target.points)],
+            "translation_error_mm": err_mm, "rotation_error_deg": err_deg,
+            "open3d_translation_error_mm": o3d_mm, "open3d_rotation_error_deg": o3d_deg,
+            "cpu_ms": 1e3 * t["cpu"], "baseline_cpu_ms": 1e3 * t["baseline_cpu"]}
+    return BenchResult("icp_alignment_vs_open3d", 1e3 * ours, "ms", 1e3 * theirs,
+                       "open3d point-to-plane ICP", theirs / ours, info)
 
 
 def convergence_basin(magnitudes=((0.03, 2.0), (0.08, 5.0), (0.15, 10.0)), n_trials: int = 20,

@@ -24,12 +24,12 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.special import logsumexp
 
 from probrob.localization._base import CameraImages, GridLocalizer
 from probrob.localization.beliefs import PoseGridBelief
-from probrob.localization.kernels import (ObservationKernel, belief_predict, belief_update,
-                                          log_observation, mix_uniform, two_camera_log_likelihood)
+from probrob.localization.jit import scale_normalise
+from probrob.localization.kernels import (ObservationKernel, belief_predict_linear,
+                                          observation_likelihood)
 from probrob.localization.space_model import EigenspaceModel
 from probrob.localization.states import GridStateSpace
 from probrob.localization.transitions import TransitionModel
@@ -54,9 +54,7 @@ class POMDPLocalizer(GridLocalizer):
         Mix only when the observation is a surprise: when the predicted belief explains it
         worse than a uniform belief would, ``sum_s B^-(s) O(s) < mean_s O(s)`` (a
         re-localisation trigger, like the growing neighbourhood's "the robot estimates its
-        state is not sure enough", Section 3, without its threshold). A likelihood that is
-        over-confident under another light then does not pull the belief to a look-alike
-        state while the robot is where it thinks.
+        state is not sure enough", Section 3, without its threshold).
 
     References
     ----------
@@ -92,24 +90,32 @@ class POMDPLocalizer(GridLocalizer):
             raise ValueError(f"kidnap_on_surprise: expected a bool, got {self.kidnap_on_surprise!r}")
         return super()._reset(prior, rng)
 
-    def _predict(self, control: Any) -> PoseGridBelief:
-        T = self.transitions.matrix(self._action(control))
-        log_p = belief_predict(self.belief_.log_p, T)                 # sum_{s'} T B_{t-1}
-        if self.kidnap_probability > 0 and not self.kidnap_on_surprise:
-            log_p = mix_uniform(log_p, float(self.kidnap_probability))
-        return self._belief(log_p)
+    def _mixed(self, p: np.ndarray) -> np.ndarray:
+        """``(1 - eps) p + eps / n`` (normalised if ``p`` is)."""
+        eps = float(self.kidnap_probability)
+        return (1.0 - eps) * p + eps / p.size
 
-    def _log_likelihood(self, observation: Any) -> np.ndarray:
+    def _predict(self, control: Any) -> PoseGridBelief:
+        T = self.transitions.fast_matrix(self._action(control))
+        p = belief_predict_linear(self.belief_.p, T)                    # sum_{s'} T B
+        if self.kidnap_probability > 0 and not self.kidnap_on_surprise:
+            p = self._mixed(p)
+        return self._belief_from_p(p)
+
+    def _likelihood(self, observation: Any) -> np.ndarray:
+        """O(s) up to a constant factor (linear space)."""
         obs = CameraImages.coerce(observation)
-        return log_observation(self._distances(obs.forward), self.kernel, self.kernel_scale)
+        return observation_likelihood(self._distances(obs.forward), self.kernel,
+                                      self.kernel_scale)
 
     def _update(self, observation: Any) -> PoseGridBelief:
-        log_o = self._log_likelihood(observation)                     # log O(s)
-        log_prior = self.belief_.log_p
-        if self.kidnap_probability > 0 and self.kidnap_on_surprise and \
-                logsumexp(log_prior + log_o) < logsumexp(log_o) - np.log(log_o.size):
-            log_prior = mix_uniform(log_prior, float(self.kidnap_probability))
-        return self._belief(belief_update(log_prior, log_o))          # K O(s) prior(s)
+        o = self._likelihood(observation)                               # O(s)
+        post = np.array(self.belief_.p)
+        if self.kidnap_probability > 0 and self.kidnap_on_surprise and post @ o < o.mean():
+            post = self._mixed(post)                                    # a surprise
+        if not scale_normalise(post, o, True) > 0:                      # K O(s) prior(s)
+            raise ValueError("observation: zero likelihood for every state the prior allows")
+        return self._belief_from_p(post)
 
 
 class TwoCameraPOMDPLocalizer(POMDPLocalizer):
@@ -151,7 +157,7 @@ class TwoCameraPOMDPLocalizer(POMDPLocalizer):
                              f"got {self.side_heading_offset!r}")
         return super()._reset(prior, rng)
 
-    def _log_likelihood(self, observation: Any) -> np.ndarray:
+    def _likelihood(self, observation: Any) -> np.ndarray:
         obs = CameraImages.coerce(observation)
         if obs.side is None:
             raise ValueError("observation: expected two images (forward, side), got only the "
@@ -162,5 +168,5 @@ class TwoCameraPOMDPLocalizer(POMDPLocalizer):
         else:
             d2 = self._distances(obs.side, "observation.side")[
                 self.state_space.rotated(self.side_heading_offset)]
-        return two_camera_log_likelihood(log_observation(d1, self.kernel, self.kernel_scale),
-                                         log_observation(d2, self.kernel, self.kernel_scale))
+        return (observation_likelihood(d1, self.kernel, self.kernel_scale)       # O_1(s)
+                * observation_likelihood(d2, self.kernel, self.kernel_scale))    # * O_2(s)

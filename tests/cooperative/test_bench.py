@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from probrob.cooperative.bench import bench_icp
 
@@ -49,3 +50,49 @@ def test_team_comparison_orders_the_methods():
     assert out["BidirectionalICP"]["translation_error_mm_max"] < 5.0
     assert out["RANSAC only"]["translation_error_mm_mean"] > \
         3 * out["BidirectionalICP"]["translation_error_mm_mean"]
+
+
+def test_compiled_kernels_bench_runs_against_the_same_numpy_frames():
+    from probrob.cooperative.bench import _numpy_frame, bench_compiled_kernels, synthetic_pair
+    from probrob.cooperative.frames import DepthFrame
+
+    view, _, _, _ = synthetic_pair(80, 60)
+    fast, slow = DepthFrame.from_depth(view.depth, view.K), _numpy_frame(view.depth, view.K)
+    for f in ("vertices", "normals", "valid"):
+        assert np.array_equal(getattr(fast, f), getattr(slow, f), equal_nan=True)
+    results = bench_compiled_kernels(repeat=1, width=80, height=60)
+    assert [r.name for r in results] == ["frame_pair_preparation", "icp_iteration_vs_numpy"]
+    assert all(r.value > 0 and r.baseline > 0 for r in results)
+
+
+def test_open3d_baseline_aligns_the_same_clouds():
+    pytest.importorskip("open3d")
+    from probrob.cooperative.bench import bench_open3d
+
+    r = bench_open3d(repeat=1, width=80, height=60)
+    assert r.name == "icp_alignment_vs_open3d" and r.value > 0 and r.baseline > 0
+    assert r.info["open3d_translation_error_mm"] < 50
+
+
+def test_open3d_benchmark_is_skipped_with_a_reason_where_missing(monkeypatch):
+    import sys
+
+    from probrob.bench.cooperative import _open3d
+    from probrob.bench.runner import BenchmarkSkipped
+
+    monkeypatch.setitem(sys.modules, "open3d", None)           # import open3d fails
+    with pytest.raises(BenchmarkSkipped, match="open3d is not installed"):
+        _open3d(True)
+
+
+def test_interleaved_medians_alternate_and_report_wall_and_cpu():
+    import time
+
+    from probrob.core.benchmarking import interleaved_medians
+
+    calls = []
+    t = interleaved_medians(lambda: calls.append("a"),
+                            lambda: (calls.append("b"), time.sleep(0.002)), repeat=3, warmup=1)
+    assert calls == ["a", "b"] * 4                           # alternating, warm-up included
+    assert set(t) == {"wall", "cpu", "baseline_wall", "baseline_cpu"}
+    assert t["baseline_wall"] >= 0.002 > t["wall"] and t["baseline_cpu"] < 0.002

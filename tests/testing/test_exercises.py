@@ -78,9 +78,15 @@ def test_start_then_check_round_trip(exercise, tmp_path):
     path = start_exercise(exercise.id, student)
     assert path == student / f"{exercise.id}.py"
     assert path.read_text() == exercise.stub_path.read_text()
-    assert check_exercise(exercise.id, student, pytest_args=["-q"]) == pytest.ExitCode.TESTS_FAILED
+    # (that the untouched stub fails every test is test_untouched_stub_fails_every_test's, in
+    # this process; through the check's child process it is checked once, below)
     path.write_text(_reference_solution(exercise))
     assert check_exercise(exercise.id, student, pytest_args=["-q"]) == pytest.ExitCode.OK
+
+
+def test_check_of_a_just_started_exercise_fails(tmp_path):
+    start_exercise("bayes_update", tmp_path)
+    assert check_exercise("bayes_update", tmp_path, pytest_args=["-q"]) == pytest.ExitCode.TESTS_FAILED
 
 
 #: A solution that never returns, after starting a process of its own (whose pid it writes
@@ -109,9 +115,11 @@ def test_check_stops_a_looping_solution_and_what_it_started(tmp_path):
     path = start_exercise("bayes_update", tmp_path)
     path.write_text(LOOPING)
     start = time.monotonic()
-    with pytest.raises(ExerciseTimeout, match=r"bayes_update.*did not finish within 3 s"):
-        check_exercise("bayes_update", tmp_path, pytest_args=["-q"], timeout_s=3)
-    assert time.monotonic() - start < 3 + 20                  # the limit, plus start-up
+    # the limit counts from the start of the check's process, so it must cover pytest's and
+    # probrob's start-up on a loaded machine (over 3 s at a load of 12) before the loop begins
+    with pytest.raises(ExerciseTimeout, match=r"bayes_update.*did not finish within 10 s"):
+        check_exercise("bayes_update", tmp_path, pytest_args=["-q"], timeout_s=10)
+    assert time.monotonic() - start < 10 + 20                 # the limit, plus clean-up
     pid = int((tmp_path / "child.pid").read_text())
     deadline = time.monotonic() + 5
     while _alive(pid) and time.monotonic() < deadline:
