@@ -157,8 +157,8 @@ def test_bad_widening_is_refused_at_reset(bad):
 
 
 def test_comparison_records_the_filters_counts_in_its_state():
-    """The comparison's estimator reports the filter's own counts as the last two state
-    entries (its metrics ``widened_updates`` and ``skipped_updates``), as its wrapper did."""
+    """The comparison's estimator reports the filter's own counts as state entries 8 and 9
+    (its metrics ``widened_updates`` and ``skipped_updates``), as its wrapper did."""
     from probrob.experiments.tracking import TrackingRBPF
 
     f, ref = _filter(TrackingRBPF), _filter(_OldWrapper, underflow_widening=None)
@@ -166,5 +166,5 @@ def test_comparison_records_the_filters_counts_in_its_state():
         s = f.step(CameraMotion(np.eye(4)), _frame(v)).state
         r = ref.step(CameraMotion(np.eye(4)), _frame(v)).state
         np.testing.assert_array_equal(s[:6], r)
-        assert tuple(s[8:]) == (ref.widened, ref.skipped)
-    assert tuple(s[8:]) == (1, 1)
+        assert tuple(s[8:10]) == (ref.widened, ref.skipped)   # then the particle mean and covariance
+    assert tuple(s[8:10]) == (1, 1)
