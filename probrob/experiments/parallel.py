@@ -14,9 +14,11 @@ processes before the exception goes on, so none is left running.
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import sys
 import warnings
-from typing import Any
+from typing import Any, Iterator
 
 from probrob.experiments.checkpoint import active_store, task_name
 from probrob.experiments.interrupts import signals_interrupt
@@ -71,3 +73,31 @@ def execute(tasks: list, jobs: int, progress: bool, desc: str, local_pool: bool 
         finally:
             bar.close()
     return [done[i] for i in range(len(tasks))]
+
+
+#: The loggers of a Dask client's event loop: a client closed while its futures are pending
+#: (a signal mid-comparison) makes them log each lost connection as an error.
+_DASK_LOGGERS = ("distributed", "tornado")
+
+
+@contextlib.contextmanager
+def dask_backend(address: str) -> Iterator[None]:
+    """joblib's tasks go to the Dask scheduler at ``address`` within the block.
+
+    When the block is left by an exception (an :class:`~probrob.experiments.interrupts.
+    Interrupted` signal among them), the client's lost connections are not logged: the
+    command's one line says what happened, not the event loop's tracebacks.
+    """
+    import joblib
+    from dask.distributed import Client
+
+    client = Client(address, timeout="20s")
+    try:
+        with joblib.parallel_config(backend="dask"):
+            yield
+    except BaseException:
+        for name in _DASK_LOGGERS:
+            logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+        raise
+    finally:
+        client.close()

@@ -34,7 +34,7 @@ import numpy as np
 from probrob.core.scenario import SCENARIO_MEMBERS
 from probrob.experiments.episode import EpisodeResult
 from probrob.experiments.options import FAST_PROFILE, check_world, options_json, profile_name
-from probrob.experiments.parallel import execute
+from probrob.experiments.parallel import dask_backend, execute
 from probrob.experiments.checkpoint import RunStore, using_store
 from probrob.experiments.registry import ScenarioSpec, get_scenario
 from probrob.experiments.snapshots import snapshot, snapshot_steps
@@ -386,10 +386,7 @@ def _compare(spec: ScenarioSpec, factories: Mapping[str, Any], runs: int, seed: 
              for i, ss in enumerate(run_seeds)]
     desc = f"{spec.name}: {runs} runs"
     if dask_scheduler:
-        import joblib
-        from dask.distributed import Client
-
-        with Client(dask_scheduler, timeout="20s") as _client, joblib.parallel_config(backend="dask"):
+        with dask_backend(dask_scheduler):
             results = execute(tasks, -1, progress, desc, local_pool=False)
     else:
         results = execute(tasks, jobs, progress, desc)
@@ -425,11 +422,8 @@ def run_custom(spec: ScenarioSpec, fn: Callable[..., dict], selected: Mapping[st
                               "estimators": dict(selected), "progress": progress,
                               "max_frames": max_frames}
     if dask_scheduler:
-        import joblib
-        from dask.distributed import Client
-
         kwargs["jobs"] = -1
-        with Client(dask_scheduler, timeout="20s") as _client, joblib.parallel_config(backend="dask"):
+        with dask_backend(dask_scheduler):
             doc = fn(spec, **kwargs)
     else:
         doc = fn(spec, **kwargs)

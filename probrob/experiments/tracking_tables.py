@@ -77,7 +77,10 @@ def tracking_table(doc: dict, *, digits: int = 3) -> str:
 
 def pooled_coverage(doc: dict, estimator: str, objects: Any = None) -> float:
     """``sum coverage_inside / sum coverage_steps`` over the runs (of ``objects`` only, if
-    given): the fraction of all converged steps with the truth in the 95 % ellipsoid."""
+    given): the fraction of all converged steps with the truth in the 95 % ellipsoid; NaN
+    (printed n/a) for a document from before the filters recorded their coverage."""
+    if "coverage_inside" not in doc["estimators"][estimator]["metrics"]:
+        return math.nan
     inside, steps = (per_object(doc, estimator, k) for k in ("coverage_inside", "coverage_steps"))
     keep = list(inside) if objects is None else [o for o in objects if o in inside]
     n = sum(sum(steps[o]) for o in keep)

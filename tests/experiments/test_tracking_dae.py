@@ -26,8 +26,12 @@ def test_dae_estimators_are_registered_pca_stays_default():
 def _result(rng, n=5):
     truth = np.c_[rng.normal(scale=0.1, size=(n, 2)), rng.uniform(0.5, 1.5, (n, 1)),
                   rng.normal(scale=0.5, size=(n, 3))]
+    # the estimator's state: pose, spreads, the two underflow counts, then the particle mean
+    # and the upper triangle of its covariance (xx, xy, xz, yy, yz, zz)
+    mean = truth[:, :3] + rng.normal(scale=0.005, size=(n, 3))
+    cov = np.tile([1e-4, 0.0, 0.0, 1e-4, 0.0, 1e-4], (n, 1))
     states = np.c_[truth + rng.normal(scale=0.01, size=truth.shape),
-                   rng.uniform(0.001, 0.05, n), rng.uniform(1, 90, n), np.zeros((n, 2))]
+                   rng.uniform(0.001, 0.05, n), rng.uniform(1, 90, n), np.zeros((n, 2)), mean, cov]
     log_probs = rng.normal(scale=20, size=n)
     return EpisodeResult("tracking", "multi_view", 0, truth, states, np.ones(n), log_probs,
                          np.full(n - 1, 0.01), (3, 4, 5))
@@ -45,6 +49,9 @@ def test_per_step_traces_of_uncertainty_and_loglik(rng):
     np.testing.assert_allclose(m["orientation_loglik_mean"],
                                np.mean([m[f"loglik_{k:02d}"] for k in range(5)]))
     assert "t_spread_mm_05" not in m
+    # the truth is 5 mm (per axis) from a mean with a 10 mm standard deviation per axis: inside
+    # the 95 % ellipsoid in each step that counts
+    assert m["coverage_inside"] == m["coverage_steps"]
 
 
 def _doc(values: dict[str, list[float]], objects=(0, 1, 0)) -> dict:
@@ -64,8 +71,9 @@ def test_single_view_better_lists_the_runs(rng):
     assert single_view_better(doc) == [(1, "mug", 2.0, 9.0), (2, "duck", 1.0, 3.0)]
     assert single_view_better(doc, "multi_view_dae", "single_view_dae") == \
         [(2, "duck", 3.5, 4.0)]
-    table = tracking_table(doc)
+    table = tracking_table(doc)     # a document without the coverage metrics: n/a
     assert "lower ADD-S in 2 of 3 runs: run 1 (mug" in table
+    assert "multi_view n/a" in table
     assert "lower ADD-S in 1 of 3 runs (single_view_dae vs multi_view_dae): run 2 (duck" in table
     with pytest.raises(ValueError, match="no estimator 'single_view_dae'"):
         single_view_better(_doc({"multi_view": [1.0] * 3}), "multi_view", "single_view_dae")
